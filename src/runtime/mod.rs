@@ -1,0 +1,3 @@
+//! The runtime: integrates a [`Plan`](crate::Plan) against a world.
+
+pub mod timing;

@@ -1,0 +1,328 @@
+//! Timing dynamics of a timed movement (thesis sec. 3.1–3.2).
+//!
+//! A pair of timing variables `(x, y)` switches between a postural regime (a fixed
+//! point at `x_post`) and a Hopf oscillator whose half cycle carries `x` from
+//! `x_init` to `x_target` (eqs. 3.1, 3.2). The gates `c_post` and `c_hopf` are the
+//! outputs of the 'fix' and 'move' intention nodes; `c_up` (the 'update' intention
+//! node) drives the initial-state update of eq. 3.8. The movement time is kept
+//! either by re-setting the oscillator frequency on-line (eq. 3.3) or by coupling
+//! the oscillator to its analytic solution (eqs. 3.4–3.6).
+//!
+//! Choices where the thesis is silent, each tested below:
+//! - **Time scale.** `ω = π τ / T_hcycle`, so a half cycle lasts `T_hcycle` seconds
+//!   whatever `τ` is (the thesis uses `τ = 1 s`, where this is its `ω = π / T_hcycle`).
+//! - **Guard of eq. 3.3.** While the oscillator runs and `d(t) = |x_target − x|`
+//!   falls below `arrive`, the Hopf term is switched off ("arrived", `x` holds) until
+//!   `c_hopf` drops below ½; `T_hcycle` is never computed from `d < arrive`, so the
+//!   rule never divides by zero. A non-positive or non-finite `b_tim` keeps the last
+//!   frequency; `T_hcycle` is bounded below by `min_half_cycle`.
+//! - **Analytic solution (3.4, 3.5)** is taken relative to `x_init`,
+//!   `x' = x_init + r (1 − cos φ)`, `y' = −r sin φ`, with the phase `φ` integrated
+//!   as `φ̇ = ω/τ` from the moment `c_hopf` rises above ½ (the thesis's timer).
+//! - **Sub-steps.** One plan step of `dt` is integrated as `substeps` Euler steps:
+//!   at `dt = 0.02 s` a fast catch (`ω ≈ 10 rad/s`) inflates the cycle radius by
+//!   about 2 % per single Euler step.
+
+/// Which rule keeps the movement time (sec. 3.2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TimeRule {
+    /// `T_hcycle` is the `half_cycle` input, unmodulated (Fig. 3.2).
+    Fixed,
+    /// Frequency update, eq. 3.3: `T_hcycle = 2 |r| b_tim / d(t)`.
+    Frequency,
+    /// Coupling to the analytic solution, eqs. 3.4–3.6, at the fixed `half_cycle`.
+    Coupling,
+}
+
+/// Constant parameters of one timing system (Table A.2).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimingParams {
+    /// Time scale τ, s.
+    pub tau: f64,
+    /// Fixation strength `a` of the postural regime and of eq. 3.8.
+    pub a: f64,
+    /// Noise standard deviation on `x` and `y`.
+    pub noise: f64,
+    /// Movement-time rule.
+    pub rule: TimeRule,
+    /// Coupling strength `c_w` of eq. 3.6 (only for [`TimeRule::Coupling`]).
+    pub coupling: f64,
+    /// Distance to the target under which the oscillation is switched off.
+    pub arrive: f64,
+    /// Lower bound on `T_hcycle`, s.
+    pub min_half_cycle: f64,
+    /// Euler sub-steps per plan step.
+    pub substeps: u32,
+}
+
+impl Default for TimingParams {
+    /// Table A.2 (`a = 3`, `τ = 1 s`, noise 0) with the frequency rule.
+    fn default() -> Self {
+        Self {
+            tau: 1.0,
+            a: 3.0,
+            noise: 0.0,
+            rule: TimeRule::Frequency,
+            coupling: 10.0,
+            arrive: 1e-3,
+            min_half_cycle: 0.05,
+            substeps: 10,
+        }
+    }
+}
+
+/// The values a timing system reads each step (from nodes, readouts and ports).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimingInputs {
+    /// Postural gate `c_post ∈ [0, 1]` ('fix' intention node output).
+    pub c_post: f64,
+    /// Oscillatory gate `c_hopf ∈ [0, 1]` ('move' intention node output).
+    pub c_hopf: f64,
+    /// Update gate `c_up ∈ [0, 1]` ('update' intention node output), eq. 3.8.
+    pub c_up: f64,
+    /// Movement target `x_target` (peak readout of the 'move' intention field).
+    pub target: f64,
+    /// Current effector state `x_cur` (eq. 3.8).
+    pub current: f64,
+    /// Postural fixed point `x_post`.
+    pub post: f64,
+    /// Half-cycle time used when no update rule is active, s.
+    pub half_cycle: f64,
+    /// Time-to-impact `b_tim` for eq. 3.3, s.
+    pub time_to_impact: f64,
+    /// How much the update rule is in force, in [0, 1] (1 when always on).
+    pub rule_gate: f64,
+}
+
+/// State of one timing system.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimingState {
+    /// Timing variable `x` (the effector command).
+    pub x: f64,
+    /// Auxiliary oscillator variable `y`.
+    pub y: f64,
+    /// Initial state `x_init` of the current movement (eq. 3.8).
+    pub x_init: f64,
+    /// Current intrinsic frequency ω, rad/s (at τ = 1).
+    pub omega: f64,
+    /// Current half-cycle time `T_hcycle`, s.
+    pub half_cycle: f64,
+    /// Phase of the analytic solution since the oscillation started, rad.
+    pub phase: f64,
+    /// Whether the oscillation is running (`c_hopf > ½`).
+    pub oscillating: bool,
+    /// Whether the target was reached during this oscillation (guard latched).
+    pub arrived: bool,
+}
+
+impl TimingState {
+    /// At rest at `x0`: `y = 0`, `x_init = x0`.
+    pub fn at_rest(x0: f64) -> Self {
+        Self {
+            x: x0,
+            y: 0.0,
+            x_init: x0,
+            omega: 0.0,
+            half_cycle: f64::NAN,
+            phase: 0.0,
+            oscillating: false,
+            arrived: false,
+        }
+    }
+
+    /// Radius `r = (x_target − x_init) / 2` of eq. 3.2 for a given target.
+    pub fn radius(&self, target: f64) -> f64 {
+        (target - self.x_init) / 2.0
+    }
+}
+
+/// Hopf term `H(x, y)` of eq. 3.2 with `λ = r²`, in the shifted coordinate
+/// `X = x − r − x_init`.
+pub fn hopf(x: f64, y: f64, x_init: f64, r: f64, omega: f64) -> (f64, f64) {
+    let lambda = r * r;
+    let xs = x - r - x_init;
+    let rho2 = xs * xs + y * y;
+    (
+        lambda * xs - omega * y - rho2 * xs,
+        omega * xs + lambda * y - rho2 * y,
+    )
+}
+
+/// Half-cycle time by the frequency rule, eq. 3.3: `T = 2 |r| b_tim / d`.
+/// `None` when it cannot be computed (`d` below `arrive`, `b_tim` not positive or
+/// not finite): the caller keeps the last value.
+pub fn frequency_rule(r: f64, time_to_impact: f64, distance: f64, arrive: f64) -> Option<f64> {
+    if distance.is_nan()
+        || distance < arrive
+        || time_to_impact.is_nan()
+        || time_to_impact <= 0.0
+        || !time_to_impact.is_finite()
+    {
+        return None;
+    }
+    let t = 2.0 * r.abs() * time_to_impact / distance;
+    t.is_finite().then_some(t)
+}
+
+/// Advance one plan step of length `dt` (eqs. 3.1–3.6, 3.8).
+///
+/// `noise` holds one standard-normal draw for `x` and one for `y`; they are used on
+/// the first sub-step only, so the noise variance per plan step is that of one
+/// Euler–Maruyama step of length `dt`.
+pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, noise: [f64; 2]) {
+    let n = p.substeps.max(1);
+    let h = dt / f64::from(n);
+    let r = s.radius(inp.target);
+
+    // Oscillation on/off (edge of the c_hopf gate) resets the timer and the guard.
+    let osc = inp.c_hopf > 0.5;
+    if osc && !s.oscillating {
+        s.phase = 0.0;
+        s.arrived = false;
+    }
+    if !osc {
+        s.arrived = false;
+    }
+    s.oscillating = osc;
+
+    // Movement time: fixed, or eq. 3.3 blended in by the rule gate.
+    let fixed = inp.half_cycle;
+    let distance = (inp.target - s.x).abs();
+    if osc && distance < p.arrive {
+        s.arrived = true;
+    }
+    let mut t_half = match p.rule {
+        TimeRule::Fixed | TimeRule::Coupling => fixed,
+        TimeRule::Frequency => {
+            let g = inp.rule_gate.clamp(0.0, 1.0);
+            if g > 0.0 {
+                match frequency_rule(r, inp.time_to_impact, distance, p.arrive) {
+                    Some(t) => g * t + (1.0 - g) * fixed,
+                    // Keep the last modulated value rather than jump to `fixed`.
+                    None if s.half_cycle.is_finite() && osc => s.half_cycle,
+                    None => fixed,
+                }
+            } else {
+                fixed
+            }
+        }
+    };
+    if !t_half.is_finite() || t_half < p.min_half_cycle {
+        t_half = if t_half.is_finite() {
+            p.min_half_cycle
+        } else {
+            s.half_cycle.max(p.min_half_cycle)
+        };
+    }
+    if t_half.is_finite() {
+        s.half_cycle = t_half;
+        s.omega = std::f64::consts::PI * p.tau / t_half;
+    }
+    let omega = if s.omega.is_finite() { s.omega } else { 0.0 };
+
+    let c_hopf = if s.arrived { 0.0 } else { inp.c_hopf };
+    let sd = p.noise * dt.sqrt() / p.tau;
+    for k in 0..n {
+        let (hx, hy) = hopf(s.x, s.y, s.x_init, r, omega);
+        // Postural state, eq. 3.1.
+        let mut dx = -inp.c_post * p.a * (s.x - inp.post) + c_hopf * hx;
+        let mut dy = -inp.c_post * p.a * s.y + c_hopf * hy;
+        if p.rule == TimeRule::Coupling {
+            // Coupling to the analytic solution, eqs. 3.4–3.6.
+            let xa = s.x_init + r * (1.0 - s.phase.cos());
+            let ya = -r * s.phase.sin();
+            dx += c_hopf * p.coupling * (xa - s.x);
+            dy += c_hopf * p.coupling * (ya - s.y);
+        }
+        s.x += h / p.tau * dx;
+        s.y += h / p.tau * dy;
+        if k == 0 && sd > 0.0 {
+            s.x += sd * noise[0];
+            s.y += sd * noise[1];
+        }
+        if osc {
+            s.phase += h * omega / p.tau;
+        }
+        // Initial-state update, eq. 3.8.
+        s.x_init += -h * inp.c_up * p.a * (s.x_init - inp.current);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn moving(target: f64, t_half: f64) -> TimingInputs {
+        TimingInputs {
+            c_post: 0.0,
+            c_hopf: 1.0,
+            c_up: 0.0,
+            target,
+            current: 0.0,
+            post: 0.0,
+            half_cycle: t_half,
+            time_to_impact: t_half,
+            rule_gate: 0.0,
+        }
+    }
+
+    #[test]
+    fn half_cycle_reaches_target_in_time() {
+        let p = TimingParams {
+            rule: TimeRule::Fixed,
+            ..TimingParams::default()
+        };
+        let mut s = TimingState::at_rest(0.0);
+        let dt = 0.01;
+        let inp = moving(2.0, 3.0);
+        let mut t = 0.0;
+        while !s.arrived && t < 5.0 {
+            step(&p, &mut s, &inp, dt, [0.0; 2]);
+            t += dt;
+        }
+        assert!(s.arrived, "never arrived: x = {}", s.x);
+        assert!((t - 3.0).abs() < 0.1, "arrived at {t} s");
+        assert!((s.x - 2.0).abs() < 2e-3, "x = {}", s.x);
+    }
+
+    #[test]
+    fn frequency_rule_never_divides_by_zero() {
+        assert_eq!(frequency_rule(1.0, 1.0, 0.0, 1e-3), None);
+        assert_eq!(frequency_rule(1.0, 0.0, 1.0, 1e-3), None);
+        assert_eq!(frequency_rule(1.0, f64::NAN, 1.0, 1e-3), None);
+        assert_eq!(frequency_rule(1.0, 1.5, 2.0, 1e-3), Some(1.5));
+    }
+
+    #[test]
+    fn postural_regime_relaxes_to_x_post() {
+        let p = TimingParams::default();
+        let mut s = TimingState::at_rest(1.0);
+        let inp = TimingInputs {
+            c_post: 1.0,
+            c_hopf: 0.0,
+            post: 0.5,
+            ..moving(2.0, 1.0)
+        };
+        for _ in 0..500 {
+            step(&p, &mut s, &inp, 0.02, [0.0; 2]);
+        }
+        assert!((s.x - 0.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn initial_state_follows_current() {
+        let p = TimingParams::default();
+        let mut s = TimingState::at_rest(0.0);
+        let inp = TimingInputs {
+            c_post: 1.0,
+            c_hopf: 0.0,
+            c_up: 1.0,
+            current: 0.3,
+            ..moving(2.0, 1.0)
+        };
+        for _ in 0..200 {
+            step(&p, &mut s, &inp, 0.02, [0.0; 2]);
+        }
+        assert!((s.x_init - 0.3).abs() < 1e-4, "x_init = {}", s.x_init);
+    }
+}

@@ -1,0 +1,105 @@
+//! Worlds: what the architecture senses and moves.
+//!
+//! A [`World`] is a small trait in three verbs — [`sense`](World::sense),
+//! [`act`](World::act), [`advance`](World::advance) — so that a simulated world, a
+//! replayed trace and a robot link are swaps of one value. A world declares its
+//! sensor and motor ports with units; the binding against an architecture's declared
+//! ports is checked before the first step (see `runtime::bind`).
+//!
+//! Ports are plain `f64` slices in the order the world declared them, so the runtime
+//! can copy them without allocating. A sensor that has no fresh reading this step
+//! writes `NaN`; the runtime's stale-sensor policy decides what happens next (hold
+//! the last value for a bounded number of steps, then stop with an error).
+
+use std::fmt;
+
+/// One named scalar port of a world, with the unit of its values (SI; `"1"` for
+/// dimensionless).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PortDecl {
+    /// Port name as architectures refer to it, e.g. `ball.catch_point`.
+    pub name: String,
+    /// Unit of the values, e.g. `"m"`, `"s"`, `"rad"`, `"1"`.
+    pub unit: String,
+    /// One line saying what the port carries.
+    pub doc: String,
+}
+
+impl PortDecl {
+    /// A port declaration.
+    pub fn new(name: &str, unit: &str, doc: &str) -> Self {
+        Self {
+            name: name.to_owned(),
+            unit: unit.to_owned(),
+            doc: doc.to_owned(),
+        }
+    }
+}
+
+/// Something that happened in a world (ball launched, caught, reflected, ...), for
+/// the trace's events channel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorldEvent {
+    /// World time of the event, s.
+    pub t: f64,
+    /// Short event name: `launched`, `caught`, `missed`, `reflected`, `deviated`,
+    /// `hit`, `lost`, ...
+    pub name: String,
+    /// Free-form detail (positions, speeds), human readable.
+    pub detail: String,
+}
+
+/// A world failed in a way the run cannot continue from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorldError {
+    /// What went wrong, in a sentence.
+    pub message: String,
+}
+
+impl fmt::Display for WorldError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for WorldError {}
+
+impl WorldError {
+    /// An error with a message.
+    pub fn new(message: impl Into<String>) -> Self {
+        Self {
+            message: message.into(),
+        }
+    }
+}
+
+/// A world or robot the runtime drives in lock-step (simulation) or in real time
+/// (hardware).
+///
+/// Call order per step: `sense` → (integrate) → `act` → `advance(dt)`.
+pub trait World {
+    /// Name used on the command line (`--world NAME`).
+    fn name(&self) -> &str;
+    /// Sensor ports, in the order `sense` writes them.
+    fn sensors(&self) -> &[PortDecl];
+    /// Motor ports, in the order `act` reads them.
+    fn motors(&self) -> &[PortDecl];
+    /// Write the current sensor values into `out` (`out.len() == sensors().len()`);
+    /// `NaN` where a sensor has no reading.
+    fn sense(&mut self, out: &mut [f64]);
+    /// Accept motor commands (`motors.len() == motors().len()`).
+    fn act(&mut self, motors: &[f64]);
+    /// Advance world time by `dt` seconds.
+    fn advance(&mut self, dt: f64) -> Result<(), WorldError>;
+    /// Current world time, s.
+    fn time(&self) -> f64;
+    /// Move the events that happened since the last call into `out`.
+    fn drain_events(&mut self, out: &mut Vec<WorldEvent>) {
+        let _ = out;
+    }
+    /// Ground-truth or diagnostic values worth recording beside the ports
+    /// (name, value); empty by default.
+    fn truth(&self) -> Vec<(String, f64)> {
+        Vec::new()
+    }
+}
