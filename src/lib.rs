@@ -4,9 +4,12 @@
 //! Data flows one way: architecture files → [`compile`] → [`Plan`] →
 //! [`runtime`] against a [`world::World`] → traces. See `ARCHITECTURE.md`.
 
+pub mod compile;
 pub mod plan;
 pub mod plot;
 pub mod runtime;
+pub mod spec;
 pub mod world;
 
+pub use compile::{Diagnostics, check_file, compile};
 pub use plan::Plan;

@@ -214,6 +214,35 @@ pub enum InputPlan {
         /// Amplitude multiplier from a signal (1 when absent).
         gain: Option<Signal>,
     },
+    /// Homogeneous `weight · f(1 − |a − b| / within)` with `f` the logistic of
+    /// steepness 10: on (≈1) when the two signals coincide, ½ at distance `within`,
+    /// off (≈0) beyond `2 within` — the "target approached within an offset" input
+    /// of the offset-suppression nodes (sec. 3.3.2).
+    Near {
+        /// First signal.
+        a: Signal,
+        /// Second signal.
+        b: Signal,
+        /// Distance at which the input is half on.
+        within: f64,
+        /// Weight.
+        weight: f64,
+    },
+}
+
+impl InputPlan {
+    /// Steepness of the logistic of [`InputPlan::Near`].
+    pub const NEAR_STEEPNESS: f64 = 10.0;
+
+    /// Value of a `Near` input for two signal values.
+    #[inline]
+    pub fn near_value(a: f64, b: f64, within: f64, weight: f64) -> f64 {
+        let s = Sigmoid {
+            beta: Self::NEAR_STEEPNESS,
+            x0: 0.0,
+        };
+        weight * s.eval(1.0 - (a - b).abs() / within)
+    }
 }
 
 /// An input to node `target` or field `target`.

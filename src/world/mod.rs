@@ -103,3 +103,17 @@ pub trait World {
         Vec::new()
     }
 }
+
+/// The ports of a known world, by name, for `dfc check --world NAME`:
+/// `(name, sensors, motors)`.
+pub fn ports_of(name: &str) -> Result<(String, Vec<PortDecl>, Vec<PortDecl>), WorldError> {
+    match name {
+        // The null world provides whatever the architecture declares.
+        "null" => Err(WorldError::new(
+            "the null world offers exactly the ports an architecture declares; there is nothing to check",
+        )),
+        other => Err(WorldError::new(format!(
+            "unknown world '{other}' (known: null)"
+        ))),
+    }
+}

@@ -1,0 +1,365 @@
+//! The flat element list produced by expansion: every module instance inlined,
+//! constraint sugar turned into nodes and couplings, defaults applied, parameters
+//! bound, numbers checked finite. Names are full (`instance.element`); references
+//! are full names not yet looked up.
+
+use std::ops::Range;
+use std::rc::Rc;
+
+use crate::compile::diag::{Diagnostic, FileId, Label};
+
+/// Where an element or value was written, and the `use` sites that brought it in.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Origin {
+    /// File.
+    pub file: FileId,
+    /// Byte span.
+    pub span: Range<usize>,
+    /// Expansion frames, innermost first.
+    pub trace: Rc<[Label]>,
+}
+
+impl Origin {
+    /// Start a diagnostic pointing here.
+    pub fn error(
+        &self,
+        code: &'static str,
+        message: impl Into<String>,
+        label: impl Into<String>,
+    ) -> Diagnostic {
+        Diagnostic::error(code, message)
+            .at(self.file, self.span.clone(), label)
+            .with_trace(&self.trace)
+    }
+    /// Start a warning pointing here.
+    pub fn warning(
+        &self,
+        code: &'static str,
+        message: impl Into<String>,
+        label: impl Into<String>,
+    ) -> Diagnostic {
+        Diagnostic::warning(code, message)
+            .at(self.file, self.span.clone(), label)
+            .with_trace(&self.trace)
+    }
+}
+
+/// A reference to a named thing, qualified by the scope it was written in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ref {
+    /// Full name to look up.
+    pub name: String,
+    /// Scope prefix it was written in (`""` at top level).
+    pub scope: String,
+    /// Where.
+    pub at: Origin,
+}
+
+/// A signal before lookup.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SigIr {
+    /// Constant.
+    Lit(f64),
+    /// Named.
+    Ref(Ref),
+}
+
+/// Dynamics parameters with defaults applied.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DynIr {
+    /// τ, s.
+    pub tau: f64,
+    /// Resting level.
+    pub h: f64,
+    /// Sigmoid β.
+    pub beta: f64,
+    /// Sigmoid x0.
+    pub x0: f64,
+    /// Noise s.d.
+    pub noise: f64,
+}
+
+/// A width given in samples or in the dimension's unit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Width {
+    /// In samples.
+    Samples(f64),
+    /// In the dimension's unit.
+    Units(f64),
+}
+
+/// An input.
+#[derive(Debug, Clone, PartialEq)]
+pub enum InputKind {
+    /// Constant.
+    Constant(f64),
+    /// Homogeneous boost.
+    Boost {
+        /// Signal.
+        signal: SigIr,
+        /// Weight.
+        weight: f64,
+        /// Optional sigmoid (β, x0).
+        sigmoid: Option<(f64, f64)>,
+    },
+    /// Gaussian (fields).
+    Gauss {
+        /// Centre.
+        center: SigIr,
+        /// Amplitude.
+        amplitude: f64,
+        /// Width.
+        width: Width,
+        /// Optional gain.
+        gain: Option<SigIr>,
+    },
+    /// Boost while two signals are close.
+    Near {
+        /// First signal.
+        a: SigIr,
+        /// Second signal.
+        b: SigIr,
+        /// Distance.
+        within: f64,
+        /// Weight.
+        weight: f64,
+    },
+}
+
+/// An input and where it was written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InputIr {
+    /// The input.
+    pub kind: InputKind,
+    /// Where.
+    pub at: Origin,
+}
+
+/// A node.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeIr {
+    /// Full name.
+    pub name: String,
+    /// Where its name was written.
+    pub at: Origin,
+    /// Dynamics.
+    pub dynp: DynIr,
+    /// Self-excitation.
+    pub self_exc: f64,
+    /// Inputs (constant input included).
+    pub inputs: Vec<InputIr>,
+    /// Initial activation.
+    pub init: Option<f64>,
+}
+
+/// Kernel truncation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Truncate {
+    /// At this many widths.
+    Widths(f64),
+    /// At this many samples each side.
+    Samples(f64),
+}
+
+/// A lateral kernel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KernelIr {
+    /// c_exc.
+    pub c_exc: f64,
+    /// c_inh.
+    pub c_inh: f64,
+    /// Width.
+    pub width: Width,
+    /// Truncation.
+    pub truncate: Truncate,
+    /// Normalise the local part.
+    pub normalize: bool,
+    /// Where.
+    pub at: Origin,
+}
+
+/// A field.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldIr {
+    /// Full name.
+    pub name: String,
+    /// Where its name was written.
+    pub at: Origin,
+    /// Dimension.
+    pub over: Ref,
+    /// Dynamics.
+    pub dynp: DynIr,
+    /// Kernel.
+    pub kernel: Option<KernelIr>,
+    /// Circular boundary.
+    pub circular: bool,
+    /// Inputs.
+    pub inputs: Vec<InputIr>,
+    /// Initial activation.
+    pub init: Option<f64>,
+}
+
+/// A dimension.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DimIr {
+    /// Full name.
+    pub name: String,
+    /// Where.
+    pub at: Origin,
+    /// Range.
+    pub min: f64,
+    /// Range.
+    pub max: f64,
+    /// Where the range was written.
+    pub range_at: Origin,
+    /// Samples as written (checked to be a whole number ≥ 2 later).
+    pub samples: f64,
+    /// Where the sample count was written.
+    pub samples_at: Origin,
+    /// Unit.
+    pub unit: String,
+}
+
+/// Declared role of a coupling.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sign {
+    /// ≥ 0.
+    Excitatory,
+    /// ≤ 0.
+    Inhibitory,
+}
+
+/// A coupling.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CoupleIr {
+    /// Source.
+    pub from: Ref,
+    /// Target.
+    pub to: Ref,
+    /// Weight.
+    pub weight: f64,
+    /// Where the weight was written.
+    pub weight_at: Origin,
+    /// Declared role.
+    pub sign: Option<Sign>,
+    /// Must switch the target off (sec. 2.2.2 inequality).
+    pub silences: bool,
+    /// What it is, for messages ("precondition 'up.prec'").
+    pub role: String,
+}
+
+/// A readout.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReadoutIr {
+    /// Full name.
+    pub name: String,
+    /// Where.
+    pub at: Origin,
+    /// Field read.
+    pub field: Ref,
+    /// τ.
+    pub tau: f64,
+    /// Initial value.
+    pub init: Option<f64>,
+}
+
+/// A timing system.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimingIr {
+    /// Full name.
+    pub name: String,
+    /// Where.
+    pub at: Origin,
+    /// Parameters.
+    pub params: crate::runtime::timing::TimingParams,
+    /// Postural gate.
+    pub c_post: SigIr,
+    /// Hopf gate.
+    pub c_hopf: SigIr,
+    /// Update gate.
+    pub c_up: SigIr,
+    /// Target.
+    pub target: SigIr,
+    /// Current state.
+    pub current: SigIr,
+    /// Postural fixed point.
+    pub post: SigIr,
+    /// Half-cycle time.
+    pub half_cycle: SigIr,
+    /// Time-to-impact.
+    pub time_to_impact: SigIr,
+    /// Rule gate.
+    pub rule_gate: SigIr,
+    /// Initial x.
+    pub init: f64,
+}
+
+/// A select.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SelectIr {
+    /// Full name.
+    pub name: String,
+    /// Where.
+    pub at: Origin,
+    /// `(gate, value)`.
+    pub cases: Vec<(SigIr, SigIr)>,
+    /// Default.
+    pub default: SigIr,
+}
+
+/// A sensor port.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensorIr {
+    /// Port name.
+    pub name: String,
+    /// Where.
+    pub at: Origin,
+    /// Unit.
+    pub unit: String,
+    /// Hold steps.
+    pub hold: f64,
+    /// Initial value.
+    pub init: f64,
+}
+
+/// A motor port.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotorIr {
+    /// Port name.
+    pub name: String,
+    /// Where.
+    pub at: Origin,
+    /// Source.
+    pub from: SigIr,
+    /// Unit.
+    pub unit: String,
+}
+
+/// The expanded architecture.
+#[derive(Debug, Clone, Default)]
+pub struct Ir {
+    /// Name.
+    pub name: String,
+    /// dt, s.
+    pub dt: f64,
+    /// Where dt was written.
+    pub dt_at: Option<Origin>,
+    /// Dimensions.
+    pub dims: Vec<DimIr>,
+    /// Nodes.
+    pub nodes: Vec<NodeIr>,
+    /// Fields.
+    pub fields: Vec<FieldIr>,
+    /// Couplings.
+    pub couples: Vec<CoupleIr>,
+    /// Readouts.
+    pub readouts: Vec<ReadoutIr>,
+    /// Timing systems.
+    pub timings: Vec<TimingIr>,
+    /// Selects.
+    pub selects: Vec<SelectIr>,
+    /// Sensors.
+    pub sensors: Vec<SensorIr>,
+    /// Motors.
+    pub motors: Vec<MotorIr>,
+}

@@ -1,0 +1,402 @@
+//! Lowering: a checked architecture becomes a flat, index-based [`Plan`].
+//!
+//! Conversions happen here, once: kernel and Gaussian widths to samples, kernels
+//! sampled and truncated, constant inputs folded into the bias, self-excitation
+//! turned into a node→node self-coupling, field→field resampling tables computed.
+
+use super::check::{Checked, End};
+use super::ir::*;
+use crate::plan::*;
+use crate::runtime::conv;
+
+/// Lower a checked architecture. `sources` are the files it came from.
+pub fn lower(c: &Checked, sources: Vec<SourceFile>) -> Plan {
+    let ir = &c.ir;
+    let dims: Vec<DimPlan> = ir
+        .dims
+        .iter()
+        .map(|d| DimPlan {
+            name: d.name.clone(),
+            min: d.min,
+            max: d.max,
+            samples: d.samples as usize,
+            unit: d.unit.clone(),
+        })
+        .collect();
+    let dyn_of = |d: &DynIr, inputs: &[InputIr]| Dynamics {
+        tau: d.tau,
+        bias: d.h
+            + inputs
+                .iter()
+                .map(|i| {
+                    if let InputKind::Constant(v) = i.kind {
+                        v
+                    } else {
+                        0.0
+                    }
+                })
+                .sum::<f64>(),
+        sigmoid: Sigmoid {
+            beta: d.beta,
+            x0: d.x0,
+        },
+        noise: d.noise,
+    };
+
+    let mut couplings = Couplings::default();
+    let mut nodes = Vec::new();
+    let mut node_inputs = Vec::new();
+    for (i, n) in ir.nodes.iter().enumerate() {
+        nodes.push(NodePlan {
+            name: n.name.clone(),
+            dyn_: dyn_of(&n.dynp, &n.inputs),
+            u0: n.init.unwrap_or(n.dynp.h),
+        });
+        if n.self_exc != 0.0 {
+            couplings.node_node.push(Coupling {
+                from: i as u32,
+                to: i as u32,
+                weight: n.self_exc,
+            });
+        }
+        for inp in &n.inputs {
+            if let Some(p) = lower_input(c, inp, None) {
+                node_inputs.push(TargetedInput {
+                    target: i as u32,
+                    input: p,
+                });
+            }
+        }
+    }
+
+    let mut fields = Vec::new();
+    let mut field_inputs = Vec::new();
+    let mut offset = 0;
+    for (i, f) in ir.fields.iter().enumerate() {
+        let dim = dims[c.field_dims[i] as usize].clone();
+        let kernel = f.kernel.as_ref().map(|k| kernel(k, &dim, f.circular));
+        for inp in &f.inputs {
+            if let Some(p) = lower_input(c, inp, Some((&dim, f.circular))) {
+                field_inputs.push(TargetedInput {
+                    target: i as u32,
+                    input: p,
+                });
+            }
+        }
+        fields.push(FieldPlan {
+            name: f.name.clone(),
+            offset,
+            dyn_: dyn_of(&f.dynp, &f.inputs),
+            kernel,
+            u0: f.init.unwrap_or(f.dynp.h),
+            dim: dim.clone(),
+        });
+        offset += dim.samples;
+    }
+
+    for (k, cp) in ir.couples.iter().enumerate() {
+        let (a, b) = c.couple_ends[k];
+        let w = cp.weight;
+        match (a, b) {
+            (End::Node(f), End::Node(t)) => couplings.node_node.push(Coupling {
+                from: f,
+                to: t,
+                weight: w,
+            }),
+            (End::Node(f), End::Field(t)) => couplings.node_field.push(Coupling {
+                from: f,
+                to: t,
+                weight: w,
+            }),
+            (End::Field(f), End::Node(t)) => couplings.field_node.push(Coupling {
+                from: f,
+                to: t,
+                weight: w,
+            }),
+            (End::Field(f), End::Field(t)) => {
+                let (src, dst) = (&fields[f as usize].dim, &fields[t as usize].dim);
+                let resample = (src != dst).then(|| resample(src, dst));
+                couplings.field_field.push(FieldCoupling {
+                    from: f,
+                    to: t,
+                    weight: w,
+                    resample,
+                });
+            }
+        }
+    }
+
+    let readouts = ir
+        .readouts
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let dim = &fields[c.readout_fields[i] as usize].dim;
+            ReadoutPlan {
+                name: r.name.clone(),
+                field: c.readout_fields[i],
+                tau: r.tau,
+                init: r.init.unwrap_or(0.5 * (dim.min + dim.max)),
+            }
+        })
+        .collect();
+    let timings = ir
+        .timings
+        .iter()
+        .map(|t| TimingPlan {
+            name: t.name.clone(),
+            params: t.params.clone(),
+            c_post: c.signal(&t.c_post),
+            c_hopf: c.signal(&t.c_hopf),
+            c_up: c.signal(&t.c_up),
+            target: c.signal(&t.target),
+            current: c.signal(&t.current),
+            post: c.signal(&t.post),
+            half_cycle: c.signal(&t.half_cycle),
+            time_to_impact: c.signal(&t.time_to_impact),
+            rule_gate: c.signal(&t.rule_gate),
+            x0: t.init,
+        })
+        .collect();
+    // Selects are renumbered into evaluation order.
+    let mut renumber = vec![0u32; ir.selects.len()];
+    for (pos, &i) in c.select_order.iter().enumerate() {
+        renumber[i as usize] = pos as u32;
+    }
+    let fix = |s: Signal| match s {
+        Signal::Select(i) => Signal::Select(renumber[i as usize]),
+        s => s,
+    };
+    let selects: Vec<SelectPlan> = c
+        .select_order
+        .iter()
+        .map(|&i| {
+            let s = &ir.selects[i as usize];
+            SelectPlan {
+                name: s.name.clone(),
+                cases: s
+                    .cases
+                    .iter()
+                    .map(|(g, v)| (fix(c.signal(g)), fix(c.signal(v))))
+                    .collect(),
+                default: fix(c.signal(&s.default)),
+            }
+        })
+        .collect();
+    let sensors = ir
+        .sensors
+        .iter()
+        .map(|s| SensorPlan {
+            name: s.name.clone(),
+            unit: s.unit.clone(),
+            stale: StalePolicy {
+                hold_steps: s.hold as u32,
+            },
+            init: s.init,
+        })
+        .collect();
+    let motors = ir
+        .motors
+        .iter()
+        .map(|m| MotorPlan {
+            name: m.name.clone(),
+            unit: m.unit.clone(),
+            source: fix(c.signal(&m.from)),
+        })
+        .collect();
+    let mut plan = Plan {
+        name: ir.name.clone(),
+        dt: ir.dt,
+        nodes,
+        fields,
+        field_len: offset,
+        node_inputs,
+        field_inputs,
+        couplings,
+        readouts,
+        timings,
+        selects,
+        sensors,
+        motors,
+        sources,
+    };
+    renumber_selects(&mut plan, &renumber);
+    plan
+}
+
+/// Select indices in inputs and timing systems follow the evaluation order too.
+fn renumber_selects(plan: &mut Plan, renumber: &[u32]) {
+    let fix = |s: &mut Signal| {
+        if let Signal::Select(i) = s {
+            *i = renumber[*i as usize];
+        }
+    };
+    for t in plan
+        .node_inputs
+        .iter_mut()
+        .chain(plan.field_inputs.iter_mut())
+    {
+        match &mut t.input {
+            InputPlan::Boost { signal, .. } => fix(signal),
+            InputPlan::Gauss { center, gain, .. } => {
+                fix(center);
+                if let Some(g) = gain {
+                    fix(g);
+                }
+            }
+            InputPlan::Near { a, b, .. } => {
+                fix(a);
+                fix(b);
+            }
+        }
+    }
+    for t in &mut plan.timings {
+        for s in [
+            &mut t.c_post,
+            &mut t.c_hopf,
+            &mut t.c_up,
+            &mut t.target,
+            &mut t.current,
+            &mut t.post,
+            &mut t.half_cycle,
+            &mut t.time_to_impact,
+            &mut t.rule_gate,
+        ] {
+            fix(s);
+        }
+    }
+}
+
+fn width_in_samples(w: Width, dim: &DimPlan) -> f64 {
+    match w {
+        Width::Samples(s) => s,
+        Width::Units(u) => u / dim.step(),
+    }
+}
+
+fn lower_input(c: &Checked, i: &InputIr, dim: Option<(&DimPlan, bool)>) -> Option<InputPlan> {
+    Some(match &i.kind {
+        InputKind::Constant(_) => return None,
+        InputKind::Boost {
+            signal,
+            weight,
+            sigmoid,
+        } => InputPlan::Boost {
+            signal: c.signal(signal),
+            weight: *weight,
+            sigmoid: sigmoid.map(|(beta, x0)| Sigmoid { beta, x0 }),
+        },
+        InputKind::Gauss {
+            center,
+            amplitude,
+            width,
+            gain,
+        } => {
+            let (dim, circular) = dim?;
+            InputPlan::Gauss {
+                center: c.signal(center),
+                amplitude: *amplitude,
+                sigma: width_in_samples(*width, dim),
+                circular,
+                gain: gain.as_ref().map(|g| c.signal(g)),
+            }
+        }
+        InputKind::Near {
+            a,
+            b,
+            within,
+            weight,
+        } => InputPlan::Near {
+            a: c.signal(a),
+            b: c.signal(b),
+            within: *within,
+            weight: *weight,
+        },
+    })
+}
+
+/// Sample eq. 2.8's local part at integer offsets, truncate, optionally normalise.
+fn kernel(k: &KernelIr, dim: &DimPlan, circular: bool) -> KernelPlan {
+    let sigma = width_in_samples(k.width, dim);
+    let half = match k.truncate {
+        Truncate::Widths(t) => (t * sigma).ceil(),
+        Truncate::Samples(h) => h.round(),
+    } as usize;
+    // Beyond the field nothing is read: zero boundary needs at most n − 1 taps each
+    // side; a circular kernel wider than the field would wrap onto itself, so it is
+    // cut at half the field.
+    let n = dim.samples;
+    let half = if circular {
+        half.min((n - 1) / 2)
+    } else {
+        half.min(n - 1)
+    };
+    let mut taps: Vec<f64> = (0..=2 * half)
+        .map(|i| {
+            let d = i as f64 - half as f64;
+            (-d * d / (2.0 * sigma * sigma)).exp()
+        })
+        .collect();
+    let scale = if k.normalize {
+        let sum: f64 = taps.iter().sum();
+        k.c_exc / sum
+    } else {
+        k.c_exc
+    };
+    for t in &mut taps {
+        *t *= scale;
+    }
+    let method = conv::choose_method(n, taps.len());
+    KernelPlan {
+        taps,
+        global: k.c_inh,
+        boundary: if circular {
+            Boundary::Circular
+        } else {
+            Boundary::Zero
+        },
+        method,
+    }
+}
+
+/// Linear interpolation of `src` samples at `dst` sample positions.
+fn resample(src: &DimPlan, dst: &DimPlan) -> Vec<(usize, f64)> {
+    let eps = 1e-9 * src.step().abs();
+    (0..dst.samples)
+        .map(|i| {
+            let x = dst.position(i);
+            let s = (x - src.min) / src.step();
+            if x < src.min - eps || x > src.max + eps {
+                (usize::MAX, 0.0)
+            } else {
+                let i0 = (s.floor().max(0.0) as usize).min(src.samples - 2);
+                (i0, (s - i0 as f64).clamp(0.0, 1.0))
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dim(min: f64, max: f64, n: usize) -> DimPlan {
+        DimPlan {
+            name: "x".into(),
+            min,
+            max,
+            samples: n,
+            unit: "m".into(),
+        }
+    }
+
+    #[test]
+    fn resampling_interpolates_and_zeroes_outside() {
+        let r = resample(&dim(0.0, 1.0, 11), &dim(-0.5, 1.0, 4));
+        assert_eq!(r[0].0, usize::MAX);
+        assert_eq!(r[1], (0, 0.0));
+        assert_eq!(r[2].0, 5);
+        assert!(r[2].1.abs() < 1e-9);
+        assert_eq!(r[3], (9, 1.0));
+    }
+}

@@ -1,0 +1,103 @@
+//! The compiler: architecture files → validated dependency graph → [`Plan`].
+//!
+//! ```text
+//! parse (spec::parse_file, spans kept) → expand (modules, sugar, defaults)
+//!   → check (resolve names, validate, petgraph graph) → lower (Plan)
+//! ```
+//! Every stage returns all of its diagnostics and carries on where it safely can;
+//! lowering takes the [`check::Checked`] proof, so it cannot run on an invalid
+//! architecture.
+
+pub mod check;
+pub mod diag;
+mod expand;
+pub mod graph;
+pub mod ir;
+mod lower;
+
+use std::path::Path;
+
+pub use check::WorldPorts;
+pub use diag::{Diagnostic, Diagnostics, Severity};
+
+use crate::plan::{Plan, SourceFile};
+
+/// A successful compilation: the plan, its graph, and any warnings.
+#[derive(Debug)]
+pub struct Compiled {
+    /// The lowered plan.
+    pub plan: Plan,
+    /// The flattened dependency graph.
+    pub graph: check::Graph,
+}
+
+/// Compile an architecture file into a [`Plan`]. Warnings are dropped; use
+/// [`check_file`] to see them.
+pub fn compile(path: impl AsRef<Path>) -> Result<Plan, Diagnostics> {
+    let (compiled, diags) = check_file(path.as_ref(), None);
+    compiled.map(|c| c.plan).ok_or(diags)
+}
+
+/// Compile and report everything: the result when there is no error, and all
+/// diagnostics (errors and warnings) in source order. With `world`, the ports are
+/// checked against the world's.
+pub fn check_file(path: &Path, world: Option<WorldPorts<'_>>) -> (Option<Compiled>, Diagnostics) {
+    let text = match expand::read_text(path) {
+        Ok(t) => t,
+        Err(msg) => {
+            let mut d = Diagnostics::default();
+            d.items.push(
+                Diagnostic::error("dfc::io", msg)
+                    .hint("give the path of an architecture .toml file"),
+            );
+            return (None, d);
+        }
+    };
+    check_source(path, text, world)
+}
+
+/// Like [`check_file`] for text already in memory (`path` names it in messages and
+/// anchors relative module paths).
+pub fn check_source(
+    path: &Path,
+    text: String,
+    world: Option<WorldPorts<'_>>,
+) -> (Option<Compiled>, Diagnostics) {
+    let ex = expand::Expander::run(path, text);
+    let mut diags = Diagnostics {
+        sources: ex.sources,
+        items: ex.diags,
+    };
+    if diags.has_errors() {
+        diags.sort();
+        return (None, diags);
+    }
+    let (checked, mut more) = check::check(ex.ir, world);
+    diags.items.append(&mut more);
+    diags.sort();
+    let Some(checked) = checked else {
+        return (None, diags);
+    };
+    let sources = diags
+        .sources
+        .iter()
+        .map(|(_, p, t)| SourceFile {
+            path: p.to_string(),
+            text: t.to_string(),
+        })
+        .collect();
+    let plan = lower::lower(&checked, sources);
+    (
+        Some(Compiled {
+            plan,
+            graph: checked.graph,
+        }),
+        diags,
+    )
+}
+
+/// Whether `path`'s diagnostics are an I/O failure rather than problems in the file
+/// (for exit code 2).
+pub fn is_io_failure(d: &Diagnostics) -> bool {
+    d.items.iter().any(|d| d.code == "dfc::io")
+}
