@@ -59,6 +59,8 @@ enum Bound {
     Num(f64),
     /// A full name (qualified at the use site).
     Name(String),
+    /// Binding failed and was reported; uses stay silent instead of cascading.
+    Poisoned,
 }
 
 /// One file being expanded under one scope.
@@ -275,6 +277,7 @@ impl Expander {
             Num::Param(s) => {
                 match self.param(cx, s, &at)? {
                     Bound::Num(v) => v,
+                    Bound::Poisoned => return None,
                     Bound::Name(name) => {
                         self.diags.push(
                         at.error("dfc::param-kind", format!("'{s}' is bound to the name '{name}', but a number is needed here"), "needs a number")
@@ -315,8 +318,10 @@ impl Expander {
             );
             return None;
         };
-        if let Some(b) = cx.env.get(name) {
-            return Some(b.clone());
+        match cx.env.get(name) {
+            Some(Bound::Poisoned) => return None,
+            Some(b) => return Some(b.clone()),
+            None => {}
         }
         let mut d = at.error(
             "dfc::unknown-param",
@@ -340,6 +345,7 @@ impl Expander {
         let name = if written.starts_with('$') {
             match self.param(cx, written, &at)? {
                 Bound::Name(n) => n,
+                Bound::Poisoned => return None,
                 Bound::Num(v) => {
                     self.diags.push(
                         at.error(
@@ -392,6 +398,7 @@ impl Expander {
             Sig::Name(n) => {
                 if n.starts_with('$') {
                     return match self.param(cx, n, &at)? {
+                        Bound::Poisoned => None,
                         Bound::Num(v) => Some(SigIr::Lit(v)),
                         Bound::Name(name) => Some(SigIr::Ref(Ref {
                             name,
@@ -1258,9 +1265,10 @@ impl Expander {
                 continue;
             };
             let kind = *decl.get_ref().kind.get_ref();
-            if let Some(b) = self.bind_value(cx, key, kind, value, &at) {
-                env.insert(key.clone(), b);
-            }
+            let b = self
+                .bind_value(cx, key, kind, value, &at)
+                .unwrap_or(Bound::Poisoned);
+            env.insert(key.clone(), b);
         }
         let mcx_scope = cx.qualify(&u.name);
         for (key, decl) in &m.params {
@@ -1281,9 +1289,10 @@ impl Expander {
                         depth: cx.depth + 1,
                     };
                     let at = inner.origin(def.span());
-                    if let Some(b) = self.bind_value(&inner, key, kind, def, &at) {
-                        env.insert(key.clone(), b);
-                    }
+                    let b = self
+                        .bind_value(&inner, key, kind, def, &at)
+                        .unwrap_or(Bound::Poisoned);
+                    env.insert(key.clone(), b);
                 }
                 None => {
                     self.diags.push(
@@ -1356,6 +1365,7 @@ impl Expander {
             let found = match &b {
                 Bound::Num(v) => format!("the number {v}"),
                 Bound::Name(n) => format!("the name '{n}'"),
+                Bound::Poisoned => return None,
             };
             self.diags.push(
                 at.error(

@@ -1,0 +1,116 @@
+//! The command line as a user meets it: output, formats and exit codes.
+
+use std::process::Command;
+
+fn dfc(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_dfc"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run dfc");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn temp(name: &str, text: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("dfc-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn clean_architecture_prints_nothing_and_exits_0() {
+    let (code, out, err) = dfc(&["check", "architectures/catching.toml"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        out.is_empty() && err.is_empty(),
+        "stdout: {out}\nstderr: {err}"
+    );
+}
+
+#[test]
+fn plan_summary_counts_elements() {
+    let (code, out, _) = dfc(&["check", "--plan", "architectures/catching.toml"]);
+    assert_eq!(code, 0);
+    assert!(
+        out.contains("16 nodes") && out.contains("8 fields") && out.contains("couplings"),
+        "{out}"
+    );
+}
+
+#[test]
+fn problems_exit_1_with_location_code_and_hint() {
+    let p = temp(
+        "typo.toml",
+        "[architecture]\nname = \"t\"\ndt = 0.02\n[node.task]\ninput = 6.0\n[node.b]\n[[couple]]\nfrom = \"tsak\"\nto = \"b\"\nweight = 1.0\n",
+    );
+    let (code, _, err) = dfc(&["check", p.to_str().unwrap()]);
+    assert_eq!(code, 1);
+    assert!(err.contains("error[dfc::unknown-element]"), "{err}");
+    assert!(err.contains("typo.toml:8:8"), "{err}");
+    assert!(err.contains("did you mean 'task'?"), "{err}");
+}
+
+#[test]
+fn json_format_is_machine_readable() {
+    let p = temp(
+        "bad.toml",
+        "[architecture]\nname = \"t\"\ndt = 0.02\n[node.a]\ntua = 1\n",
+    );
+    let (code, out, _) = dfc(&["check", "--format", "json", p.to_str().unwrap()]);
+    assert_eq!(code, 1);
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(v["errors"], 1);
+    let d = &v["diagnostics"][0];
+    assert_eq!(d["code"], "dfc::unknown-key");
+    assert_eq!(d["line"], 5);
+    assert_eq!(d["column"], 1);
+    assert_eq!(d["hint"], "did you mean 'tau'?");
+}
+
+#[test]
+fn missing_file_exits_2() {
+    let (code, _, err) = dfc(&["check", "no/such/file.toml"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("cannot read"), "{err}");
+}
+
+#[test]
+fn usage_error_exits_2() {
+    let (code, _, _) = dfc(&["check"]);
+    assert_eq!(code, 2);
+}
+
+#[test]
+fn graph_is_dot_clustered_by_instance() {
+    let (code, out, _) = dfc(&["graph", "architectures/catching.toml"]);
+    assert_eq!(code, 0);
+    assert!(out.starts_with("digraph"));
+    for cluster in [
+        "cluster_mtc",
+        "cluster_mtb",
+        "cluster_mm",
+        "cluster_mm.up",
+        "cluster_mm.move",
+        "cluster_mm.fix",
+    ] {
+        assert!(out.contains(&format!("\"{cluster}\"")), "missing {cluster}");
+    }
+    assert!(
+        out.contains("arrowhead=tee"),
+        "inhibitory edges must be distinguishable"
+    );
+}
+
+#[test]
+fn schema_is_json() {
+    let (code, out, _) = dfc(&["schema"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["title"], "dfc architecture");
+}
