@@ -12,16 +12,28 @@
 //! - **Time scale.** `ω = π τ / T_hcycle`, so a half cycle lasts `T_hcycle` seconds
 //!   whatever `τ` is (the thesis uses `τ = 1 s`, where this is its `ω = π / T_hcycle`).
 //! - **Guard of eq. 3.3.** While the oscillator runs and `d(t) = |x_target − x|`
-//!   falls below `arrive`, the Hopf term is switched off ("arrived", `x` holds) until
-//!   `c_hopf` drops below ½; `T_hcycle` is never computed from `d < arrive`, so the
+//!   falls below `arrive`, or `x` crosses the target, the Hopf term is switched off
+//!   ("arrived", `x` holds) until `c_hopf` drops below ½. It is checked on every
+//!   sub-step, not once per plan step: near the end of a movement eq. 3.3 can make
+//!   `ω` large enough (up to `π / min_half_cycle`) to step over the target between
+//!   two plan steps, which left Fig. 3.5's decelerated run 0.009 short (now 0.0002); `T_hcycle` is never computed from `d < arrive`, so the
 //!   rule never divides by zero. A non-positive or non-finite `b_tim` keeps the last
 //!   frequency; `T_hcycle` is bounded below by `min_half_cycle`.
 //! - **Analytic solution (3.4, 3.5)** is taken relative to `x_init`,
 //!   `x' = x_init + r (1 − cos φ)`, `y' = −r sin φ`, with the phase `φ` integrated
 //!   as `φ̇ = ω/τ` from the moment `c_hopf` rises above ½ (the thesis's timer).
+//! - **Coupling strength** `c_w = 3 /s` (the thesis gives none): the coupling
+//!   term of eq. 3.6 answers an instantaneous target move `Δx'` with a velocity
+//!   jump of about `c_w Δx'`. With `c_w = 10` the 2 → 3 move of Fig. 3.6 peaks at
+//!   ẋ ≈ 7.9 /s, five times the unperturbed 0 → 3 peak (1.57 /s); with `c_w = 3`
+//!   it peaks at 3.2 /s and still arrives within 10⁻³ of the target at `MT`
+//!   (tested in `tests/timing.rs`). `c_w` is a rate: scale it with `1 / MT` for
+//!   movements much shorter than a few seconds.
 //! - **Sub-steps.** One plan step of `dt` is integrated as `substeps` Euler steps:
 //!   at `dt = 0.02 s` a fast catch (`ω ≈ 10 rad/s`) inflates the cycle radius by
 //!   about 2 % per single Euler step.
+
+pub mod experiments;
 
 /// Which rule keeps the movement time (sec. 3.2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -63,7 +75,7 @@ impl Default for TimingParams {
             a: 3.0,
             noise: 0.0,
             rule: TimeRule::Frequency,
-            coupling: 10.0,
+            coupling: 3.0,
             arrive: 1e-3,
             min_half_cycle: 0.05,
             substeps: 10,
@@ -188,9 +200,6 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
     // Movement time: fixed, or eq. 3.3 blended in by the rule gate.
     let fixed = inp.half_cycle;
     let distance = (inp.target - s.x).abs();
-    if osc && distance < p.arrive {
-        s.arrived = true;
-    }
     let mut t_half = match p.rule {
         TimeRule::Fixed | TimeRule::Coupling => fixed,
         TimeRule::Frequency => {
@@ -220,8 +229,13 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
     }
     let omega = if s.omega.is_finite() { s.omega } else { 0.0 };
 
-    let c_hopf = if s.arrived { 0.0 } else { inp.c_hopf };
+    let mut c_hopf = if s.arrived { 0.0 } else { inp.c_hopf };
     let sd = p.noise * dt.sqrt() / p.tau;
+    let mut gap = inp.target - s.x;
+    if osc && gap.abs() < p.arrive {
+        s.arrived = true;
+        c_hopf = 0.0;
+    }
     for k in 0..n {
         let (hx, hy) = hopf(s.x, s.y, s.x_init, r, omega);
         // Postural state, eq. 3.1.
@@ -245,6 +259,15 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
         }
         // Initial-state update, eq. 3.8.
         s.x_init += -h * inp.c_up * p.a * (s.x_init - inp.current);
+        // The guard is checked after every sub-step, and crossing the target counts
+        // as reaching it: under eq. 3.3 the oscillator may turn by more than a
+        // radian in one plan step near the end of a movement.
+        let now = inp.target - s.x;
+        if osc && !s.arrived && (now.abs() < p.arrive || now * gap < 0.0) {
+            s.arrived = true;
+            c_hopf = 0.0;
+        }
+        gap = now;
     }
 }
 
@@ -283,6 +306,30 @@ mod tests {
         assert!(s.arrived, "never arrived: x = {}", s.x);
         assert!((t - 3.0).abs() < 0.1, "arrived at {t} s");
         assert!((s.x - 2.0).abs() < 2e-3, "x = {}", s.x);
+    }
+
+    #[test]
+    fn guard_stops_on_the_target_within_a_plan_step() {
+        // A fast oscillator (T_hcycle = 0.05 s, 1.26 rad per 0.02 s step) 0.5 rad
+        // before the top of its half cycle: one plan step passes the target.
+        let p = TimingParams {
+            rule: TimeRule::Fixed,
+            ..TimingParams::default()
+        };
+        let mut s = TimingState::at_rest(0.0);
+        let phi = std::f64::consts::PI - 0.5;
+        s.x = 1.0 - phi.cos();
+        s.y = -phi.sin();
+        s.oscillating = true;
+        let inp = moving(2.0, 0.05);
+        step(&p, &mut s, &inp, 0.02, [0.0; 2]);
+        assert!(s.arrived, "guard missed the target: x = {}", s.x);
+        // Checked once per plan step, the guard let x end this step back at 1.79;
+        // with it, x stops within one sub-step (0.13 rad at ω = 63 /s) of the top.
+        assert!((s.x - 2.0).abs() < 0.02, "x = {}", s.x);
+        let held = s.x;
+        step(&p, &mut s, &inp, 0.02, [0.0; 2]);
+        assert_eq!(s.x, held, "x must hold after arrival");
     }
 
     #[test]
