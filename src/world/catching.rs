@@ -1,0 +1,780 @@
+//! The simulated catching world of thesis sec. 3.4: a two-DoF planar arm carrying a
+//! basket along `x`, a ball falling freely from 2 m, and an algorithmic visual system.
+//!
+//! Frame: `x` horizontal, `z` up, origin at the arm's shoulder (both in metres). The
+//! basket moves along the line `z = arm.basket_z`; the architecture commands its `x`
+//! (motor `arm.x_cmd`), the world converts it into joint angles by inverse
+//! kinematics, and reports the real end-effector `x` from forward kinematics of the
+//! joint angles (sensor `arm.x`). All numbers live in `worlds/catching.toml` (world)
+//! and `worlds/catching/<scenario>.toml` (scenarios); none are in this file.
+//!
+//! Choices where the thesis is silent, each tested in `tests/catching_world.rs`:
+//! - **Timeline.** The ball is released at rest at `t = 0` from `ball.release_z`
+//!   = 2 m above the shoulder. The thesis catches it at `t ≈ 0.675 s`; a free fall of
+//!   0.675 s covers `½ g t² = 2.235 m`, so the basket runs 0.235 m below the
+//!   shoulder (`basket_z = −0.235`), which gives a catch at 0.6750 s with
+//!   `g = 9.81 m/s²`.
+//! - **Detection.** The visual system needs `vision.detection_latency` = 0.225 s to
+//!   pick the ball up (the thesis's first detection). Before that, and whenever the
+//!   ball is not falling inside the catching region `vision.region` = [0.2, 0.6] m,
+//!   `ball.catchable` is −1: nothing to catch. It is 1 while the ball is tracked,
+//!   falling (`v_z < 0`) and predicted to cross the basket height inside the region;
+//!   −1 once it is caught, missed, moving up or lost.
+//! - **Readings without a ball.** Sensors never read NaN (the runtime would treat a
+//!   long NaN as a failed sensor): without a prediction `ball.catch_point` holds the
+//!   last prediction (the base station before the first) and `ball.tim` is 0.
+//! - **Prediction.** `ball.catch_point` is where the ballistic path crosses the
+//!   basket height, `ball.tim` (the thesis's `b_tim`) the time until then — exact for
+//!   the simulated ball, plus optional Gaussian noise (`vision.*_noise`, seeded).
+//! - **Catch and miss.** When the ball crosses the basket height going down, it is
+//!   caught if it is within `arm.catch_tolerance` (the basket's half width) of the
+//!   basket, and then rides in the basket; otherwise it is missed and falls on to
+//!   the floor (`ball.floor_z`), where it leaves the world.
+//! - **Reflection** (scenarios `reflect`, `reactivate`): at `reflect.at` the ball's
+//!   velocity becomes `reflect.speed` straight up. In `reflect` it is fast enough to
+//!   leave the view (`vision.view_top`), and a ball that leaves the view is lost for
+//!   good; in `reactivate` it turns below the view top and falls again.
+//! - **Deviation** (scenario `deviate`): at `deviate.at` the ball gains the
+//!   horizontal speed that shifts its catch point by `deviate.shift`.
+//! - **Arm.** Elbow-up inverse kinematics (the elbow above the shoulder–hand line);
+//!   the joints follow their IK targets with a first-order lag `arm.servo_tau`
+//!   (0: ideally). A command outside the reachable stretch of the basket line (in
+//!   front of the shoulder, between `|l1 − l2|` and `l1 + l2` from it) is clamped to
+//!   it, and reported once per excursion as an `unreachable` event; a non-finite
+//!   command is ignored (the last command holds).
+//! - **Integration.** The ball's flight is exact between internal sub-steps of at
+//!   most `world.substep`; crossings are interpolated inside a sub-step, timed
+//!   perturbations happen at the first sub-step boundary at or after their time.
+
+use std::path::{Path, PathBuf};
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::Deserialize;
+
+use super::{PortDecl, World, WorldError, WorldEvent};
+
+/// Sensor indices, in declaration order.
+const S_CATCH_POINT: usize = 0;
+const S_TIM: usize = 1;
+const S_CATCHABLE: usize = 2;
+const S_ARM_X: usize = 3;
+
+/// World parameters (`worlds/catching.toml`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorldParams {
+    /// General constants.
+    pub world: General,
+    /// The manipulator and its basket.
+    pub arm: ArmParams,
+    /// The visual system.
+    pub vision: VisionParams,
+    /// The ball.
+    pub ball: BallParams,
+}
+
+/// General constants of the world.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct General {
+    /// Gravitational acceleration, m/s².
+    pub g: f64,
+    /// Longest internal integration step, s.
+    pub substep: f64,
+}
+
+/// The two-DoF arm and its basket.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmParams {
+    /// Link lengths `[l1, l2]`, m.
+    pub links: [f64; 2],
+    /// Height of the line the basket moves along, relative to the shoulder, m.
+    pub basket_z: f64,
+    /// Base station `x`, where the basket starts and returns to, m.
+    pub base_x: f64,
+    /// Half width of the basket: the catch tolerance, m.
+    pub catch_tolerance: f64,
+    /// Time constant of the joint servos, s (0: joints follow instantly).
+    pub servo_tau: f64,
+}
+
+/// The visual system.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VisionParams {
+    /// Catching region `[x_min, x_max]` along `x`, m.
+    pub region: [f64; 2],
+    /// Time after launch at which the ball is first detected, s.
+    pub detection_latency: f64,
+    /// Height above which the ball is out of view (and lost), m.
+    pub view_top: f64,
+    /// Standard deviation of the catch-point prediction noise, m.
+    pub catch_point_noise: f64,
+    /// Standard deviation of the time-to-impact noise, s.
+    pub tim_noise: f64,
+}
+
+/// The ball.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BallParams {
+    /// Release height, m.
+    pub release_z: f64,
+    /// Floor height, where a missed ball leaves the world, m.
+    pub floor_z: f64,
+}
+
+/// A scenario (`worlds/catching/<name>.toml`), after thesis sec. 3.5.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Scenario name (file stem).
+    #[serde(skip)]
+    pub name: String,
+    /// One line on what happens.
+    pub description: String,
+    /// Release `x` of the ball, m.
+    pub ball_x: f64,
+    /// Suggested run length, s.
+    pub duration: f64,
+    /// Reflection straight up, if any.
+    pub reflect: Option<Reflect>,
+    /// Deviation of the catch point, if any.
+    pub deviate: Option<Deviate>,
+}
+
+/// The ball is sent straight up.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Reflect {
+    /// Time of the reflection, s.
+    pub at: f64,
+    /// Upward speed after it, m/s.
+    pub speed: f64,
+}
+
+/// The ball's catch point is shifted.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Deviate {
+    /// Time of the deviation, s.
+    pub at: f64,
+    /// Shift of the catch point, m.
+    pub shift: f64,
+}
+
+/// Planar two-link kinematics of the arm (shoulder at the origin).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Kinematics {
+    /// Link lengths, m.
+    pub l1: f64,
+    /// Second link, m.
+    pub l2: f64,
+    /// Height of the basket line, m.
+    pub basket_z: f64,
+}
+
+impl Kinematics {
+    /// Forward kinematics: end-effector `(x, z)` of joint angles `q` (rad; `q[0]`
+    /// from the `x` axis, `q[1]` relative to the first link).
+    pub fn fk(&self, q: [f64; 2]) -> (f64, f64) {
+        (
+            self.l1 * q[0].cos() + self.l2 * (q[0] + q[1]).cos(),
+            self.l1 * q[0].sin() + self.l2 * (q[0] + q[1]).sin(),
+        )
+    }
+
+    /// Elbow-up inverse kinematics of the basket-line point `(x, basket_z)`;
+    /// `None` when it is out of reach.
+    pub fn ik(&self, x: f64) -> Option<[f64; 2]> {
+        let z = self.basket_z;
+        let c = (x * x + z * z - self.l1 * self.l1 - self.l2 * self.l2) / (2.0 * self.l1 * self.l2);
+        if !c.is_finite() || !(-1.0..=1.0).contains(&c) {
+            return None;
+        }
+        // Elbow up: the elbow lies above the shoulder–hand line (q2 ≤ 0 for x > 0).
+        let q2 = -c.acos();
+        let q1 = z.atan2(x) - (self.l2 * q2.sin()).atan2(self.l1 + self.l2 * q2.cos());
+        Some([q1, q2])
+    }
+
+    /// The reachable stretch `[x_min, x_max]` of the basket line in front of the
+    /// shoulder.
+    pub fn reach(&self) -> (f64, f64) {
+        let z2 = self.basket_z * self.basket_z;
+        let r_min = (self.l1 - self.l2).abs();
+        let r_max = self.l1 + self.l2;
+        (
+            (r_min * r_min - z2).max(0.0).sqrt(),
+            (r_max * r_max - z2).max(0.0).sqrt(),
+        )
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum BallPhase {
+    /// In flight (possibly already missed, then falling to the floor).
+    Flying,
+    /// In the basket.
+    Caught,
+    /// Out of the world: on the floor after a miss, or out of view.
+    Gone,
+}
+
+/// The catching world (see the module doc).
+#[derive(Debug, Clone)]
+pub struct CatchingWorld {
+    params: WorldParams,
+    scenario: Scenario,
+    kin: Kinematics,
+    sensors: Vec<PortDecl>,
+    motors: Vec<PortDecl>,
+    t: f64,
+    // Ball.
+    bx: f64,
+    bz: f64,
+    bvx: f64,
+    bvz: f64,
+    phase: BallPhase,
+    missed: bool,
+    reflected: bool,
+    deviated: bool,
+    catchable: bool,
+    // Arm.
+    q: [f64; 2],
+    q_cmd: [f64; 2],
+    clamped: bool,
+    last_catch_point: f64,
+    events: Vec<WorldEvent>,
+    rng: ChaCha8Rng,
+}
+
+/// Directory of the world files: `./worlds` if it exists, else the crate's own.
+pub fn worlds_dir() -> PathBuf {
+    let local = PathBuf::from("worlds");
+    if local.join("catching.toml").is_file() {
+        local
+    } else {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("worlds")
+    }
+}
+
+/// Open the catching world from `worlds/catching.toml` and a scenario: a name
+/// under `worlds/catching/` (default `success`) or a path to a `.toml` file.
+pub fn open(scenario: Option<&str>, seed: u64) -> Result<CatchingWorld, WorldError> {
+    open_in(&worlds_dir(), scenario, seed)
+}
+
+/// [`open`] with the world files in `dir`.
+pub fn open_in(dir: &Path, scenario: Option<&str>, seed: u64) -> Result<CatchingWorld, WorldError> {
+    let world_path = dir.join("catching.toml");
+    let world_src = read(&world_path)?;
+    let name = scenario.unwrap_or("success");
+    let is_path = name.ends_with(".toml") || name.contains('/') || name.contains('\\');
+    let scen_path = if is_path {
+        PathBuf::from(name)
+    } else {
+        dir.join("catching").join(format!("{name}.toml"))
+    };
+    if !scen_path.is_file() {
+        let known = known_scenarios(dir);
+        return Err(WorldError::new(format!(
+            "unknown catching scenario '{name}' (no file {}); known scenarios: {}",
+            scen_path.display(),
+            if known.is_empty() {
+                "none".to_owned()
+            } else {
+                known.join(", ")
+            }
+        )));
+    }
+    let scen_src = read(&scen_path)?;
+    let stem = scen_path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| name.to_owned());
+    from_toml(&world_src, &scen_src, &stem, seed).map_err(|e| {
+        WorldError::new(format!(
+            "{} / {}: {}",
+            world_path.display(),
+            scen_path.display(),
+            e.message
+        ))
+    })
+}
+
+/// The scenario names under `dir/catching/`, sorted.
+pub fn known_scenarios(dir: &Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir.join("catching"))
+        .map(|rd| {
+            rd.filter_map(|e| e.ok())
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+                .filter_map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+                .collect()
+        })
+        .unwrap_or_default();
+    names.sort();
+    names
+}
+
+fn read(path: &Path) -> Result<String, WorldError> {
+    std::fs::read_to_string(path)
+        .map_err(|e| WorldError::new(format!("cannot read {}: {e}", path.display())))
+}
+
+/// Build the world from the texts of a world file and a scenario file.
+pub fn from_toml(
+    world_src: &str,
+    scenario_src: &str,
+    scenario_name: &str,
+    seed: u64,
+) -> Result<CatchingWorld, WorldError> {
+    let params: WorldParams =
+        toml::from_str(world_src).map_err(|e| WorldError::new(format!("world parameters: {e}")))?;
+    let mut scenario: Scenario = toml::from_str(scenario_src)
+        .map_err(|e| WorldError::new(format!("scenario '{scenario_name}': {e}")))?;
+    scenario.name = scenario_name.to_owned();
+    CatchingWorld::new(params, scenario, seed)
+}
+
+fn check(ok: bool, what: &str) -> Result<(), WorldError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(WorldError::new(what.to_owned()))
+    }
+}
+
+impl CatchingWorld {
+    /// Build a world at `t = 0` with the ball just released (event `launched`).
+    pub fn new(params: WorldParams, scenario: Scenario, seed: u64) -> Result<Self, WorldError> {
+        let p = &params;
+        let finite = [
+            p.world.g,
+            p.world.substep,
+            p.arm.links[0],
+            p.arm.links[1],
+            p.arm.basket_z,
+            p.arm.base_x,
+            p.arm.catch_tolerance,
+            p.arm.servo_tau,
+            p.vision.region[0],
+            p.vision.region[1],
+            p.vision.detection_latency,
+            p.vision.view_top,
+            p.vision.catch_point_noise,
+            p.vision.tim_noise,
+            p.ball.release_z,
+            p.ball.floor_z,
+            scenario.ball_x,
+            scenario.duration,
+        ];
+        check(
+            finite.iter().all(|v| v.is_finite()),
+            "every parameter must be a finite number",
+        )?;
+        check(p.world.g > 0.0, "world.g must be positive")?;
+        check(p.world.substep > 0.0, "world.substep must be positive")?;
+        check(
+            p.arm.links.iter().all(|&l| l > 0.0),
+            "arm.links must be positive",
+        )?;
+        check(
+            p.arm.catch_tolerance > 0.0,
+            "arm.catch_tolerance must be positive",
+        )?;
+        check(p.arm.servo_tau >= 0.0, "arm.servo_tau must not be negative")?;
+        check(
+            p.vision.region[0] < p.vision.region[1],
+            "vision.region must be [min, max] with min < max",
+        )?;
+        check(
+            p.vision.detection_latency >= 0.0,
+            "vision.detection_latency must not be negative",
+        )?;
+        check(
+            p.vision.catch_point_noise >= 0.0 && p.vision.tim_noise >= 0.0,
+            "vision noise must not be negative",
+        )?;
+        check(
+            p.ball.floor_z < p.arm.basket_z && p.arm.basket_z < p.ball.release_z,
+            "heights must satisfy ball.floor_z < arm.basket_z < ball.release_z",
+        )?;
+        check(
+            p.ball.release_z < p.vision.view_top,
+            "the ball must be released inside the view (ball.release_z < vision.view_top)",
+        )?;
+        check(
+            scenario.duration > 0.0,
+            "scenario duration must be positive",
+        )?;
+        if let Some(r) = scenario.reflect {
+            check(
+                r.at.is_finite() && r.speed.is_finite() && r.at >= 0.0 && r.speed > 0.0,
+                "reflect: 'at' must be ≥ 0 and 'speed' positive",
+            )?;
+        }
+        if let Some(d) = scenario.deviate {
+            check(
+                d.at.is_finite() && d.shift.is_finite() && d.at >= 0.0,
+                "deviate: 'at' must be ≥ 0 and 'shift' finite",
+            )?;
+        }
+        let kin = Kinematics {
+            l1: p.arm.links[0],
+            l2: p.arm.links[1],
+            basket_z: p.arm.basket_z,
+        };
+        let q = kin.ik(p.arm.base_x).ok_or_else(|| {
+            let (lo, hi) = kin.reach();
+            WorldError::new(format!(
+                "arm.base_x = {} m is out of reach (reachable: [{lo:.3}, {hi:.3}] m)",
+                p.arm.base_x
+            ))
+        })?;
+        let sensors = vec![
+            PortDecl::new(
+                "ball.catch_point",
+                "m",
+                "predicted x where the ball crosses the basket height",
+            ),
+            PortDecl::new(
+                "ball.tim",
+                "s",
+                "time-to-impact b_tim: time until the ball crosses the basket height (0: none)",
+            ),
+            PortDecl::new(
+                "ball.catchable",
+                "1",
+                "b_catchable: 1 while the ball falls into the catching region, else -1",
+            ),
+            PortDecl::new(
+                "arm.x",
+                "m",
+                "end-effector x from forward kinematics of the joint angles",
+            ),
+        ];
+        let motors = vec![PortDecl::new(
+            "arm.x_cmd",
+            "m",
+            "task-space basket x command, converted into joint angles by inverse kinematics",
+        )];
+        let mut w = Self {
+            kin,
+            sensors,
+            motors,
+            t: 0.0,
+            bx: scenario.ball_x,
+            bz: params.ball.release_z,
+            bvx: 0.0,
+            bvz: 0.0,
+            phase: BallPhase::Flying,
+            missed: false,
+            reflected: false,
+            deviated: false,
+            catchable: false,
+            q,
+            q_cmd: q,
+            clamped: false,
+            last_catch_point: params.arm.base_x,
+            events: Vec::new(),
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            params,
+            scenario,
+        };
+        w.event(
+            0.0,
+            "launched",
+            format!("x = {:.3} m, z = {:.3} m", w.bx, w.bz),
+        );
+        w.catchable = w.is_catchable();
+        Ok(w)
+    }
+
+    /// The scenario in use.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The world parameters in use.
+    pub fn params(&self) -> &WorldParams {
+        &self.params
+    }
+
+    /// The arm's kinematics.
+    pub fn kinematics(&self) -> Kinematics {
+        self.kin
+    }
+
+    /// Current joint angles, rad.
+    pub fn joints(&self) -> [f64; 2] {
+        self.q
+    }
+
+    /// Ball position `(x, z)`, m.
+    pub fn ball(&self) -> (f64, f64) {
+        (self.bx, self.bz)
+    }
+
+    fn event(&mut self, t: f64, name: &str, detail: String) {
+        self.events.push(WorldEvent {
+            t,
+            name: name.to_owned(),
+            detail,
+        });
+    }
+
+    /// Time until the ball crosses the basket height going down (`None` if it is
+    /// not in flight or already below).
+    fn time_to_impact(&self) -> Option<f64> {
+        if self.phase != BallPhase::Flying || self.missed {
+            return None;
+        }
+        let g = self.params.world.g;
+        let dz = self.bz - self.params.arm.basket_z;
+        // dz + vz t − ½ g t² = 0, the positive root.
+        let disc = self.bvz * self.bvz + 2.0 * g * dz;
+        if dz < 0.0 || disc < 0.0 {
+            return None;
+        }
+        Some((self.bvz + disc.sqrt()) / g)
+    }
+
+    fn tracked(&self) -> bool {
+        self.t >= self.params.vision.detection_latency
+            && self.phase == BallPhase::Flying
+            && !self.missed
+    }
+
+    /// Noise-free prediction `(catch point, time to impact)` while tracked.
+    fn prediction(&self) -> Option<(f64, f64)> {
+        if !self.tracked() {
+            return None;
+        }
+        self.time_to_impact()
+            .map(|tim| (self.bx + self.bvx * tim, tim))
+    }
+
+    fn is_catchable(&self) -> bool {
+        let [lo, hi] = self.params.vision.region;
+        self.bvz < 0.0
+            && self
+                .prediction()
+                .is_some_and(|(cp, _)| (lo..=hi).contains(&cp))
+    }
+
+    fn basket(&self) -> (f64, f64) {
+        self.kin.fk(self.q)
+    }
+
+    fn substep(&mut self, h: f64) {
+        let g = self.params.world.g;
+        // Arm: first-order joint servo toward the IK target.
+        let tau = self.params.arm.servo_tau;
+        let k = if tau > 0.0 {
+            1.0 - (-h / tau).exp()
+        } else {
+            1.0
+        };
+        for i in 0..2 {
+            self.q[i] += k * (self.q_cmd[i] - self.q[i]);
+        }
+        match self.phase {
+            BallPhase::Caught => {
+                let (x, z) = self.basket();
+                self.bx = x;
+                self.bz = z;
+            }
+            BallPhase::Gone => {}
+            BallPhase::Flying => self.fly(h, g),
+        }
+        self.t += h;
+    }
+
+    fn fly(&mut self, h: f64, g: f64) {
+        if let Some(r) = self.scenario.reflect
+            && !self.reflected
+            && self.t >= r.at - 1e-12
+        {
+            self.reflected = true;
+            self.bvx = 0.0;
+            self.bvz = r.speed;
+            let t = self.t;
+            self.event(
+                t,
+                "reflected",
+                format!("at z = {:.3} m, {:.2} m/s straight up", self.bz, r.speed),
+            );
+        }
+        if let Some(d) = self.scenario.deviate
+            && !self.deviated
+            && self.t >= d.at - 1e-12
+        {
+            self.deviated = true;
+            let mut to = f64::NAN;
+            if let Some(tim) = self.time_to_impact().filter(|&t| t > 0.0) {
+                self.bvx += d.shift / tim;
+                to = self.bx + self.bvx * tim;
+            }
+            let t = self.t;
+            self.event(
+                t,
+                "deviated",
+                format!("catch point shifted by {:+.3} m to {to:.3} m", d.shift),
+            );
+        }
+        let (x0, z0) = (self.bx, self.bz);
+        self.bx += self.bvx * h;
+        self.bz += self.bvz * h - 0.5 * g * h * h;
+        self.bvz -= g * h;
+        let bz_line = self.params.arm.basket_z;
+        if !self.missed && z0 > bz_line && self.bz <= bz_line {
+            // Crossing the basket height: interpolate where and when.
+            let f = (z0 - bz_line) / (z0 - self.bz);
+            let xc = x0 + f * (self.bx - x0);
+            let tc = self.t + f * h;
+            let (ax, _) = self.basket();
+            if (xc - ax).abs() <= self.params.arm.catch_tolerance {
+                self.phase = BallPhase::Caught;
+                self.bvx = 0.0;
+                self.bvz = 0.0;
+                let (x, z) = self.basket();
+                self.bx = x;
+                self.bz = z;
+                self.event(
+                    tc,
+                    "caught",
+                    format!("ball at x = {xc:.3} m, basket at {ax:.3} m"),
+                );
+            } else {
+                self.missed = true;
+                self.event(
+                    tc,
+                    "missed",
+                    format!("ball at x = {xc:.3} m, basket at {ax:.3} m"),
+                );
+            }
+        }
+        if self.phase == BallPhase::Flying {
+            if self.missed && self.bz <= self.params.ball.floor_z {
+                self.phase = BallPhase::Gone;
+            } else if !self.missed && self.bz > self.params.vision.view_top && self.bvz > 0.0 {
+                self.phase = BallPhase::Gone;
+                let t = self.t + h;
+                self.event(t, "lost", format!("left the view at z = {:.3} m", self.bz));
+            }
+        }
+    }
+}
+
+impl World for CatchingWorld {
+    fn name(&self) -> &str {
+        "catching"
+    }
+
+    fn sensors(&self) -> &[PortDecl] {
+        &self.sensors
+    }
+
+    fn motors(&self) -> &[PortDecl] {
+        &self.motors
+    }
+
+    fn sense(&mut self, out: &mut [f64]) {
+        let (arm_x, _) = self.basket();
+        let (cp, tim) = match self.prediction() {
+            Some((cp, tim)) => {
+                let v = &self.params.vision;
+                let (n_cp, n_tim) = (v.catch_point_noise, v.tim_noise);
+                let e_cp: f64 = StandardNormal.sample(&mut self.rng);
+                let e_tim: f64 = StandardNormal.sample(&mut self.rng);
+                let cp = cp + n_cp * e_cp;
+                self.last_catch_point = cp;
+                (cp, (tim + n_tim * e_tim).max(0.0))
+            }
+            None => (self.last_catch_point, 0.0),
+        };
+        let values = [
+            (S_CATCH_POINT, cp),
+            (S_TIM, tim),
+            (S_CATCHABLE, if self.catchable { 1.0 } else { -1.0 }),
+            (S_ARM_X, arm_x),
+        ];
+        for (i, v) in values {
+            if let Some(slot) = out.get_mut(i) {
+                *slot = v;
+            }
+        }
+    }
+
+    fn act(&mut self, motors: &[f64]) {
+        let Some(&cmd) = motors.first() else {
+            return;
+        };
+        if !cmd.is_finite() {
+            return;
+        }
+        let (lo, hi) = self.kin.reach();
+        let x = cmd.clamp(lo, hi);
+        let clamped = x != cmd;
+        if clamped && !self.clamped {
+            let t = self.t;
+            self.event(
+                t,
+                "unreachable",
+                format!("arm.x_cmd = {cmd:.3} m clamped to {x:.3} m (reach [{lo:.3}, {hi:.3}] m)"),
+            );
+        }
+        self.clamped = clamped;
+        if let Some(q) = self.kin.ik(x) {
+            self.q_cmd = q;
+        }
+    }
+
+    fn advance(&mut self, dt: f64) -> Result<(), WorldError> {
+        if !dt.is_finite() || dt <= 0.0 {
+            return Err(WorldError::new(format!(
+                "catching world: time step must be positive and finite, got {dt}"
+            )));
+        }
+        let n = (dt / self.params.world.substep).ceil().max(1.0);
+        if n > 1e7 {
+            return Err(WorldError::new(format!(
+                "catching world: time step {dt} s needs {n} sub-steps"
+            )));
+        }
+        let h = dt / n;
+        for _ in 0..n as u64 {
+            self.substep(h);
+            let now = self.is_catchable();
+            if now && !self.catchable {
+                let t = self.t;
+                let cp = self.prediction().map_or(f64::NAN, |p| p.0);
+                self.event(t, "detected", format!("catchable, catch point {cp:.3} m"));
+            }
+            self.catchable = now;
+        }
+        Ok(())
+    }
+
+    fn time(&self) -> f64 {
+        self.t
+    }
+
+    fn drain_events(&mut self, out: &mut Vec<WorldEvent>) {
+        out.append(&mut self.events);
+    }
+
+    fn truth(&self) -> Vec<(String, f64)> {
+        vec![
+            ("ball.x".to_owned(), self.bx),
+            ("ball.z".to_owned(), self.bz),
+            ("arm.q1".to_owned(), self.q[0]),
+            ("arm.q2".to_owned(), self.q[1]),
+        ]
+    }
+}
