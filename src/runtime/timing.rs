@@ -29,6 +29,14 @@
 //!   it peaks at 3.2 /s and still arrives within 10⁻³ of the target at `MT`
 //!   (tested in `tests/timing.rs`). `c_w` is a rate: scale it with `1 / MT` for
 //!   movements much shorter than a few seconds.
+//! - **Length scale.** With `λ = r²` (eq. 3.2) the radial stiffness of the cycle,
+//!   `2 r²`, depends on the length unit: the thesis's figures move by 2–3 units
+//!   (stiffness 2–4.5 /s), a catch in metres by 0.2 m (0.02 /s), so a target
+//!   moved during the catch no longer grows the amplitude and the basket ends
+//!   short (2 cm in the `deviate` scenario). `length_scale` evaluates eq. 3.2 in a
+//!   chosen unit ([`hopf_in`]): the cycle is unchanged, the stiffness becomes
+//!   `2 (r/L)²`. The default 1 is the thesis's form; `tests/catching_with_timing.rs`
+//!   uses 0.05 m for the catching movements.
 //! - **Sub-steps.** One plan step of `dt` is integrated as `substeps` Euler steps:
 //!   at `dt = 0.02 s` a fast catch (`ω ≈ 10 rad/s`) inflates the cycle radius by
 //!   about 2 % per single Euler step.
@@ -65,6 +73,11 @@ pub struct TimingParams {
     pub min_half_cycle: f64,
     /// Euler sub-steps per plan step.
     pub substeps: u32,
+    /// Length unit `L` in which eq. 3.2 is evaluated (1: the thesis's form).
+    /// `λ = r²` makes the oscillator's radial stiffness `2 r² / L²`: in metres a
+    /// 0.2 m catch (`r = 0.1`) recovers its amplitude at 0.02 /s, i.e. not at all
+    /// within the movement. Non-positive or non-finite values count as 1.
+    pub length_scale: f64,
 }
 
 impl Default for TimingParams {
@@ -79,6 +92,7 @@ impl Default for TimingParams {
             arrive: 1e-3,
             min_half_cycle: 0.05,
             substeps: 10,
+            length_scale: 1.0,
         }
     }
 }
@@ -160,6 +174,14 @@ pub fn hopf(x: f64, y: f64, x_init: f64, r: f64, omega: f64) -> (f64, f64) {
     )
 }
 
+/// Eq. 3.2 evaluated in length unit `len`: `len · H(x/len, y/len)` with the
+/// radius `r/len`, so the cycle is the same but its radial stiffness is
+/// `2 (r/len)²` (the thesis's form for `len = 1`).
+pub fn hopf_in(len: f64, x: f64, y: f64, x_init: f64, r: f64, omega: f64) -> (f64, f64) {
+    let (hx, hy) = hopf(x / len, y / len, x_init / len, r / len, omega);
+    (len * hx, len * hy)
+}
+
 /// Half-cycle time by the frequency rule, eq. 3.3: `T = 2 |r| b_tim / d`.
 /// `None` when it cannot be computed (`d` below `arrive`, `b_tim` not positive or
 /// not finite): the caller keeps the last value.
@@ -229,6 +251,11 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
     }
     let omega = if s.omega.is_finite() { s.omega } else { 0.0 };
 
+    let len = if p.length_scale.is_finite() && p.length_scale > 0.0 {
+        p.length_scale
+    } else {
+        1.0
+    };
     let mut c_hopf = if s.arrived { 0.0 } else { inp.c_hopf };
     let sd = p.noise * dt.sqrt() / p.tau;
     let mut gap = inp.target - s.x;
@@ -237,7 +264,7 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
         c_hopf = 0.0;
     }
     for k in 0..n {
-        let (hx, hy) = hopf(s.x, s.y, s.x_init, r, omega);
+        let (hx, hy) = hopf_in(len, s.x, s.y, s.x_init, r, omega);
         // Postural state, eq. 3.1.
         let mut dx = -inp.c_post * p.a * (s.x - inp.post) + c_hopf * hx;
         let mut dy = -inp.c_post * p.a * s.y + c_hopf * hy;
@@ -330,6 +357,37 @@ mod tests {
         let held = s.x;
         step(&p, &mut s, &inp, 0.02, [0.0; 2]);
         assert_eq!(s.x, held, "x must hold after arrival");
+    }
+
+    #[test]
+    fn length_scale_sets_the_radial_stiffness_only() {
+        // A 0.2 m movement (r = 0.1 m) started 30 % inside its cycle.
+        let deficit_after = |len: f64| {
+            let p = TimingParams {
+                rule: TimeRule::Fixed,
+                length_scale: len,
+                ..TimingParams::default()
+            };
+            let mut s = TimingState::at_rest(0.0);
+            s.x = 0.1 - 0.07;
+            let inp = moving(0.2, 1.0);
+            for _ in 0..15 {
+                step(&p, &mut s, &inp, 0.02, [0.0; 2]);
+            }
+            let rho = ((s.x - 0.1).powi(2) + s.y.powi(2)).sqrt();
+            1.0 - rho / 0.1
+        };
+        // Thesis form (L = 1 m): stiffness 2 r² = 0.02 /s, the deficit stays.
+        assert!(deficit_after(1.0) > 0.29, "{}", deficit_after(1.0));
+        // L = 0.05 m: stiffness 8 /s, the deficit shrinks sevenfold in 0.3 s.
+        assert!(deficit_after(0.05) < 0.06, "{}", deficit_after(0.05));
+        // Off the cycle the flow depends on L, on it (ρ = r) it does not.
+        let (a, b) = hopf_in(0.05, 0.03, -0.04, 0.0, 0.1, 3.0);
+        let (c, d) = hopf(0.03, -0.04, 0.0, 0.1, 3.0);
+        assert!((a - c).abs() > 1e-3 && (b - d).abs() > 1e-3);
+        let on = hopf_in(0.05, 0.1 + 0.1 * 0.6, -0.1 * 0.8, 0.0, 0.1, 3.0);
+        let on1 = hopf(0.1 + 0.1 * 0.6, -0.1 * 0.8, 0.0, 0.1, 3.0);
+        assert!((on.0 - on1.0).abs() < 1e-12 && (on.1 - on1.1).abs() < 1e-12);
     }
 
     #[test]
