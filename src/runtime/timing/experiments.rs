@@ -313,12 +313,6 @@ pub fn simulate(spec: &RunSpec) -> Trace {
     let mut prev_x = s.x;
     for k in 0..=steps {
         let t = k as f64 * DT;
-        let since = if tr.t_start.is_finite() {
-            t - tr.t_start
-        } else {
-            0.0
-        };
-        let target = spec.target.at(since);
         let c_hopf = if tr.t_end.is_finite() {
             1.0 - smoothstep((t - tr.t_end) / GATE_RAMP)
         } else {
@@ -327,11 +321,13 @@ pub fn simulate(spec: &RunSpec) -> Trace {
         if c_hopf > 0.5 && tr.t_start.is_nan() {
             tr.t_start = t;
         }
+        // Time since the movement started (0 before it).
         let since = if tr.t_start.is_finite() {
             t - tr.t_start
         } else {
             0.0
         };
+        let target = spec.target.at(since);
         if let Some((at, factor)) = spec.kick
             && !kicked
             && tr.t_start.is_finite()
