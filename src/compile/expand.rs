@@ -773,6 +773,9 @@ impl Expander {
                 .opt_num(cx, s.min_half_cycle.as_ref())
                 .unwrap_or(d.min_half_cycle),
             substeps: substeps.clamp(1.0, 1000.0) as u32,
+            length_scale: self
+                .opt_num(cx, s.length_scale.as_ref())
+                .unwrap_or(d.length_scale),
         };
         let c_post = self.sig(cx, &s.c_post);
         let c_hopf = self.sig(cx, &s.c_hopf);

@@ -428,6 +428,9 @@ pub struct TimingSpec {
     /// Euler sub-steps per plan step.
     #[schemars(with = "Option<Num>")]
     pub substeps: Option<Spanned<Num>>,
+    /// Length unit in which eq. 3.2's `λ = r²` is evaluated (default 1).
+    #[schemars(with = "Option<Num>")]
+    pub length_scale: Option<Spanned<Num>>,
     /// Postural gate c_post (usually the 'fix' intention node).
     #[schemars(with = "Sig")]
     pub c_post: Spanned<Sig>,

@@ -342,7 +342,8 @@ self = 4.0
 [field.f]
 tau = 0.1
 "#;
-        let (p, d) = parse_file(FileId(0), text);
+        let (p, mut d) = parse_file(FileId(0), text);
+        d.sort_by_key(|d| d.primary.as_ref().map(|l| l.span.start));
         assert_eq!(p.nodes.len(), 1);
         assert_eq!(p.nodes[0].name, "b");
         assert_eq!(d.len(), 2, "{d:#?}");

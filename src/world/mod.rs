@@ -114,8 +114,12 @@ pub fn ports_of(name: &str) -> Result<(String, Vec<PortDecl>, Vec<PortDecl>), Wo
         "null" => Err(WorldError::new(
             "the null world offers exactly the ports an architecture declares; there is nothing to check",
         )),
+        "catching" => {
+            let w = catching::open(None, 0)?;
+            Ok((name.to_string(), w.sensors().to_vec(), w.motors().to_vec()))
+        }
         other => Err(WorldError::new(format!(
-            "unknown world '{other}' (known: null)"
+            "unknown world '{other}' (known: null, catching)"
         ))),
     }
 }
