@@ -389,6 +389,16 @@ pub fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Dia
     )
 }
 
+/// "coupling 'a' → 'b'", naming the constraint a sugar coupling came from.
+fn describe(cp: &CoupleIr) -> String {
+    let ends = format!("coupling '{}' → '{}'", cp.from.name, cp.to.name);
+    if cp.role == "coupling" {
+        ends
+    } else {
+        format!("{ends} of {}", cp.role)
+    }
+}
+
 fn samples_of(d: &DimIr) -> usize {
     if d.samples.is_finite() && d.samples >= 2.0 && d.samples <= MAX_SAMPLES {
         d.samples as usize
@@ -796,10 +806,7 @@ impl Checker<'_> {
                 cp.weight_at
                     .error(
                         "dfc::sign-mismatch",
-                        format!(
-                            "{} '{}' → '{}' is {role} but its weight is {}",
-                            cp.role, cp.from.name, cp.to.name, cp.weight
-                        ),
+                        format!("{} is {role} but its weight is {}", describe(cp), cp.weight),
                         format!("needs {need}"),
                     )
                     .hint(format!(
@@ -849,7 +856,7 @@ impl Checker<'_> {
             if cp.weight.abs() <= bound {
                 self.diags.push(
                     cp.weight_at
-                        .error("dfc::weak-inhibition", format!("{} '{}' → '{}' cannot switch '{}' off", cp.role, cp.from.name, cp.to.name, node.name), "too weak")
+                        .error("dfc::weak-inhibition", format!("{} cannot switch '{}' off", describe(cp), node.name), "too weak")
                         .hint(format!(
                             "sec. 2.2.2 needs |c| > c_exc + c_in + I − |h|: {} > {} + {} + {} − {} = {} fails; make the weight below {}",
                             cp.weight.abs(), node.self_exc, strongest, constant, node.dynp.h.abs(), bound, -bound

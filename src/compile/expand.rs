@@ -9,7 +9,7 @@
 // `!(x > 0.0)` is deliberate throughout: it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
@@ -67,6 +67,9 @@ struct Ctx<'a> {
     dir: PathBuf,
     scope: String,
     env: &'a HashMap<String, Bound>,
+    /// Declared parameters whose binding was already reported as wrong (unbound or
+    /// of the wrong kind): their uses stay silent so one mistake is one diagnostic.
+    failed: &'a HashSet<String>,
     trace: Rc<[Label]>,
     defaults: Defaults,
     depth: usize,
@@ -195,11 +198,13 @@ impl Expander {
             );
         }
         let env = HashMap::new();
+        let failed = HashSet::new();
         let ctx = Ctx {
             file,
             dir,
             scope: String::new(),
             env: &env,
+            failed: &failed,
             trace: Rc::from(Vec::new()),
             defaults: Defaults::default(),
             depth: 0,
@@ -317,6 +322,9 @@ impl Expander {
         };
         if let Some(b) = cx.env.get(name) {
             return Some(b.clone());
+        }
+        if cx.failed.contains(name) {
+            return None;
         }
         let mut d = at.error(
             "dfc::unknown-param",
@@ -1241,6 +1249,7 @@ impl Expander {
         };
         // Bind parameters at the use site.
         let mut env: HashMap<String, Bound> = HashMap::new();
+        let mut failed: HashSet<String> = HashSet::new();
         for (key, value) in &u.spec.bind {
             let at = cx.origin(value.span());
             let Some(decl) = m.params.get(key) else {
@@ -1258,8 +1267,13 @@ impl Expander {
                 continue;
             };
             let kind = *decl.get_ref().kind.get_ref();
-            if let Some(b) = self.bind_value(cx, key, kind, value, &at) {
-                env.insert(key.clone(), b);
+            match self.bind_value(cx, key, kind, value, &at) {
+                Some(b) => {
+                    env.insert(key.clone(), b);
+                }
+                None => {
+                    failed.insert(key.clone());
+                }
             }
         }
         let mcx_scope = cx.qualify(&u.name);
@@ -1276,16 +1290,23 @@ impl Expander {
                         dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
                         scope: mcx_scope.clone(),
                         env: &HashMap::new(),
+                        failed: &HashSet::new(),
                         trace: trace.clone(),
                         defaults: cx.defaults,
                         depth: cx.depth + 1,
                     };
                     let at = inner.origin(def.span());
-                    if let Some(b) = self.bind_value(&inner, key, kind, def, &at) {
-                        env.insert(key.clone(), b);
+                    match self.bind_value(&inner, key, kind, def, &at) {
+                        Some(b) => {
+                            env.insert(key.clone(), b);
+                        }
+                        None => {
+                            failed.insert(key.clone());
+                        }
                     }
                 }
                 None => {
+                    failed.insert(key.clone());
                     self.diags.push(
                         use_at
                             .error(
@@ -1305,6 +1326,7 @@ impl Expander {
             dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
             scope: mcx_scope,
             env: &env,
+            failed: &failed,
             trace,
             defaults: cx.defaults,
             depth: cx.depth + 1,
@@ -1360,7 +1382,15 @@ impl Expander {
             self.diags.push(
                 at.error(
                     "dfc::param-kind",
-                    format!("parameter '{key}' takes a {}, not {found}", kind.name()),
+                    format!(
+                        "parameter '{key}' takes {} {}, not {found}",
+                        if kind == ParamKind::Element {
+                            "an"
+                        } else {
+                            "a"
+                        },
+                        kind.name()
+                    ),
                     "wrong kind",
                 )
                 .hint(match kind {

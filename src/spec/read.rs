@@ -322,6 +322,22 @@ fn serde_diag(file: FileId, span: Range<usize>, message: &str) -> Diagnostic {
         .at(file, span, "not a signal")
         .hint("write a number or the name of a sensor, node, readout, select or timing variable");
     }
+    if let Some(rest) = msg.strip_prefix("invalid type: ")
+        && let Some((found, expected)) = rest.rsplit_once(", expected ")
+    {
+        // serde names Rust types; say what to write instead.
+        let expected = match expected {
+            "f64" | "f32" => "a number",
+            "a boolean" | "bool" => "true or false",
+            "a string" | "String" => "a quoted string",
+            other => other,
+        };
+        return Diagnostic::error(
+            "dfc::type-mismatch",
+            format!("expected {expected}, found {found}"),
+        )
+        .at(file, span, format!("needs {expected}"));
+    }
     Diagnostic::error("dfc::type-mismatch", msg.to_string()).at(file, span, "here")
 }
 
@@ -342,7 +358,9 @@ self = 4.0
 [field.f]
 tau = 0.1
 "#;
-        let (p, d) = parse_file(FileId(0), text);
+        let (p, mut d) = parse_file(FileId(0), text);
+        // Sections come out in the spanned tree's key order, not the file's.
+        d.sort_by_key(|d| d.primary.as_ref().map(|l| l.span.start));
         assert_eq!(p.nodes.len(), 1);
         assert_eq!(p.nodes[0].name, "b");
         assert_eq!(d.len(), 2, "{d:#?}");
@@ -351,6 +369,16 @@ tau = 0.1
         assert_eq!(d[1].code, "dfc::missing-key");
         let span = d[0].primary.as_ref().unwrap().span.clone();
         assert_eq!(&text[span], "tua");
+    }
+
+    #[test]
+    fn wrong_types_say_what_to_write() {
+        let (_, d) = parse_file(FileId(0), "[architecture]\nname = \"t\"\ndt = \"fast\"\n");
+        assert_eq!(d.len(), 1, "{d:#?}");
+        assert_eq!(d[0].code, "dfc::type-mismatch");
+        assert_eq!(d[0].message, "expected a number, found string \"fast\"");
+        let (_, d) = parse_file(FileId(0), "[architecture]\nname = 3\ndt = 0.02\n");
+        assert_eq!(d[0].message, "expected a quoted string, found integer `3`");
     }
 
     #[test]

@@ -1,0 +1,328 @@
+//! The bad-architecture corpus (tests/bad/, manifest tests/bad/expected.toml): every
+//! case yields exactly its one diagnostic, at the expected line, with the expected
+//! severity; every code the compiler can emit has a case; module mistakes are
+//! reported once per use site; and every shipped architecture checks clean.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+use dfc::compile::diag::FileId;
+use dfc::compile::{Diagnostics, Severity, WorldPorts, check_file, check_source};
+use dfc::world::PortDecl;
+use serde::Deserialize;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Manifest {
+    case: Vec<Case>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Case {
+    file: String,
+    code: String,
+    line: Option<usize>,
+    severity: String,
+    #[serde(rename = "in")]
+    primary_in: Option<String>,
+    #[serde(default)]
+    trace: Vec<usize>,
+    hint: Option<String>,
+    #[serde(default)]
+    world: bool,
+}
+
+fn bad_dir() -> PathBuf {
+    Path::new(ROOT).join("tests/bad")
+}
+
+fn manifest() -> Manifest {
+    let text = std::fs::read_to_string(bad_dir().join("expected.toml")).expect("manifest");
+    toml::from_str(&text).expect("manifest parses")
+}
+
+/// The only world the corpus knows: what `world = true` cases are checked against.
+struct TestWorld {
+    sensors: Vec<PortDecl>,
+    motors: Vec<PortDecl>,
+}
+
+impl TestWorld {
+    fn new() -> Self {
+        Self {
+            sensors: vec![
+                PortDecl::new("ball.tim", "s", "time to impact"),
+                PortDecl::new("arm.x", "m", "end-effector position"),
+            ],
+            motors: vec![PortDecl::new("arm.x_cmd", "m", "end-effector command")],
+        }
+    }
+    fn ports(&self) -> WorldPorts<'_> {
+        WorldPorts {
+            name: "test",
+            sensors: &self.sensors,
+            motors: &self.motors,
+        }
+    }
+}
+
+fn run_case(c: &Case, world: &TestWorld) -> Diagnostics {
+    let path = bad_dir().join(&c.file);
+    let ports = c.world.then(|| world.ports());
+    if c.world {
+        let text = std::fs::read_to_string(&path).expect("world cases are text");
+        check_source(&path, text, ports).1
+    } else {
+        check_file(&path, ports).1
+    }
+}
+
+/// Check one case; `Err` says what is wrong with it.
+fn verify(c: &Case, world: &TestWorld) -> Result<(), String> {
+    let diags = run_case(c, world);
+    let rendered = diags.render();
+    let [d] = diags.items.as_slice() else {
+        return Err(format!(
+            "expected exactly one diagnostic, got {}:\n{rendered}",
+            diags.items.len()
+        ));
+    };
+    if d.code != c.code {
+        return Err(format!("expected {}, got:\n{rendered}", c.code));
+    }
+    let severity = match d.severity {
+        Severity::Error => "error",
+        Severity::Warning => "warning",
+    };
+    if severity != c.severity {
+        return Err(format!("expected a {}, got:\n{rendered}", c.severity));
+    }
+    if let Some(h) = &c.hint
+        && !d.hint.as_deref().unwrap_or("").contains(h.as_str())
+    {
+        return Err(format!("hint should contain {h:?}:\n{rendered}"));
+    }
+    match (&d.primary, c.line) {
+        (None, None) => {}
+        (None, Some(_)) => return Err(format!("no primary label:\n{rendered}")),
+        (Some(_), None) => return Err(format!("unexpected primary label:\n{rendered}")),
+        (Some(p), Some(line)) => {
+            let path = diags.sources.path(p.file);
+            let want = bad_dir().join(c.primary_in.as_deref().unwrap_or(&c.file));
+            if Path::new(path) != want {
+                return Err(format!("primary label in {path}, not {}", want.display()));
+            }
+            let text = diags.sources.text(p.file);
+            if p.span.start > p.span.end || p.span.end > text.len() {
+                return Err(format!("span {:?} outside the file", p.span));
+            }
+            let (l, col) = diags.sources.line_col(p.file, p.span.start);
+            if l != line {
+                return Err(format!("expected line {line}, got {l}:\n{rendered}"));
+            }
+            let place = format!("{path}:{l}:{col}");
+            if !rendered.contains(&place) {
+                return Err(format!("rendered text lacks {place}:\n{rendered}"));
+            }
+        }
+    }
+    let trace: Vec<usize> = d
+        .trace
+        .iter()
+        .map(|t| diags.sources.line_col(t.file, t.span.start).0)
+        .collect();
+    if trace != c.trace {
+        return Err(format!(
+            "expected trace lines {:?}, got {trace:?}:\n{rendered}",
+            c.trace
+        ));
+    }
+    // The outermost frame is the `use` in the case file itself.
+    if let Some(outer) = d.trace.last() {
+        let p = diags.sources.path(outer.file);
+        if Path::new(p) != bad_dir().join(&c.file) {
+            return Err(format!("outermost trace frame in {p}, not the case file"));
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn every_case_yields_exactly_its_diagnostic() {
+    let m = manifest();
+    assert!(m.case.len() >= 36, "only {} cases", m.case.len());
+    let world = TestWorld::new();
+    let failures: Vec<String> = m
+        .case
+        .iter()
+        .filter_map(|c| verify(c, &world).err().map(|e| format!("{}: {e}", c.file)))
+        .collect();
+    assert!(
+        failures.is_empty(),
+        "{} of {} cases fail:\n\n{}",
+        failures.len(),
+        m.case.len(),
+        failures.join("\n")
+    );
+}
+
+#[test]
+fn every_case_file_is_in_the_manifest() {
+    let listed: BTreeSet<String> = manifest().case.into_iter().map(|c| c.file).collect();
+    for e in std::fs::read_dir(bad_dir()).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().into_owned();
+        if name.ends_with(".toml") && name != "expected.toml" {
+            assert!(listed.contains(&name), "{name} has no manifest entry");
+        }
+    }
+    assert!(
+        !bad_dir().join("does_not_exist.toml").exists(),
+        "the dfc::io case relies on this file being absent"
+    );
+}
+
+/// Every `"dfc::..."` string in the compiler's source.
+fn emitted_codes() -> BTreeSet<String> {
+    let mut codes = BTreeSet::new();
+    let mut dirs = vec![
+        Path::new(ROOT).join("src/compile"),
+        Path::new(ROOT).join("src/spec"),
+    ];
+    while let Some(dir) = dirs.pop() {
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                dirs.push(p);
+                continue;
+            }
+            if p.extension().is_none_or(|x| x != "rs") {
+                continue;
+            }
+            let text = std::fs::read_to_string(&p).unwrap();
+            for (i, _) in text.match_indices("\"dfc::") {
+                let rest = &text[i + 1..];
+                let end = rest.find('"').unwrap();
+                codes.insert(rest[..end].to_string());
+            }
+        }
+    }
+    codes
+}
+
+#[test]
+fn every_code_has_a_case() {
+    let emitted = emitted_codes();
+    assert!(emitted.len() > 30, "found only {emitted:?}");
+    let covered: BTreeSet<String> = manifest().case.into_iter().map(|c| c.code).collect();
+    let missing: Vec<&String> = emitted.difference(&covered).collect();
+    assert!(missing.is_empty(), "codes without a case: {missing:?}");
+    let unknown: Vec<&String> = covered.difference(&emitted).collect();
+    assert!(
+        unknown.is_empty(),
+        "cases expect codes never emitted: {unknown:?}"
+    );
+}
+
+/// An entry file using `module` twice, as `first` and `second`.
+fn used_twice(module: &str) -> String {
+    format!(
+        r#"[architecture]
+name = "twice"
+dt = 0.02
+
+[use.first]
+module = "modules/{module}"
+
+[use.second]
+module = "modules/{module}"
+"#
+    )
+}
+
+fn assert_once_per_use(module: &str, code: &str, line_in_module: usize) {
+    let entry = bad_dir().join("used_twice.toml");
+    let (compiled, diags) = check_source(&entry, used_twice(module), None);
+    assert!(compiled.is_none());
+    let rendered = diags.render();
+    assert_eq!(diags.items.len(), 2, "{rendered}");
+    let mut use_lines = Vec::new();
+    for d in &diags.items {
+        assert_eq!(d.code, code, "{rendered}");
+        let p = d.primary.as_ref().expect("placed");
+        assert!(diags.sources.path(p.file).ends_with(module));
+        assert_eq!(
+            diags.sources.line_col(p.file, p.span.start).0,
+            line_in_module
+        );
+        let [frame] = d.trace.as_slice() else {
+            panic!("one frame expected:\n{rendered}");
+        };
+        assert_eq!(diags.sources.path(frame.file), entry.display().to_string());
+        use_lines.push(diags.sources.line_col(frame.file, frame.span.start).0);
+    }
+    use_lines.sort();
+    assert_eq!(use_lines, [5, 8], "{rendered}");
+    assert!(rendered.contains("while expanding `first`"), "{rendered}");
+    assert!(rendered.contains("while expanding `second`"), "{rendered}");
+}
+
+#[test]
+fn a_module_mistake_is_reported_once_per_use_site() {
+    assert_once_per_use("bad_key.toml", "dfc::unknown-key", 8);
+}
+
+#[test]
+fn a_module_syntax_error_is_reported_once_per_use_site() {
+    assert_once_per_use("syntax.toml", "dfc::toml-syntax", 5);
+}
+
+fn toml_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            toml_files(&p, out);
+        } else if p.extension().is_some_and(|x| x == "toml") {
+            out.push(p);
+        }
+    }
+}
+
+#[test]
+fn every_shipped_architecture_checks_clean() {
+    let mut files = Vec::new();
+    toml_files(&Path::new(ROOT).join("architectures"), &mut files);
+    files.sort();
+    let mut modules = BTreeSet::new();
+    let mut used = BTreeSet::new();
+    let mut architectures = 0;
+    for f in &files {
+        let text = std::fs::read_to_string(f).unwrap();
+        let (parsed, diags) = dfc::spec::parse_file(FileId(0), &text);
+        assert!(diags.is_empty(), "{}: {diags:#?}", f.display());
+        if parsed.module.is_some() {
+            modules.insert(f.canonicalize().unwrap());
+            continue;
+        }
+        architectures += 1;
+        let (compiled, diags) = check_file(f, None);
+        assert!(
+            diags.items.is_empty(),
+            "{} does not check clean:\n{}",
+            f.display(),
+            diags.render()
+        );
+        assert!(compiled.is_some(), "{}", f.display());
+        for (_, p, _) in diags.sources.iter() {
+            used.insert(Path::new(p).canonicalize().unwrap());
+        }
+    }
+    assert!(architectures >= 1, "no architecture in architectures/");
+    let unused: Vec<_> = modules.difference(&used).collect();
+    assert!(
+        unused.is_empty(),
+        "module files no architecture compiles: {unused:?}"
+    );
+}
