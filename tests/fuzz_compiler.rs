@@ -1,0 +1,422 @@
+//! The compiler never panics: on arbitrary bytes and text, and on structured
+//! mutations of the shipped architectures (written beside copies of
+//! architectures/lib so module resolution still works), `check_file` returns
+//! normally, and every diagnostic points inside its file.
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use dfc::compile::{Diagnostics, check_file, check_source};
+use proptest::prelude::*;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+/// A fresh scratch directory for one test function (tests run in parallel).
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dfc-fuzz-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Every span of every diagnostic lies within its file, and rendering works.
+fn assert_well_placed(d: &Diagnostics) -> Result<(), TestCaseError> {
+    for item in &d.items {
+        let labels = item.primary.iter().chain(&item.related).chain(&item.trace);
+        for l in labels {
+            let len = d.sources.text(l.file).len();
+            prop_assert!(
+                l.span.start <= l.span.end && l.span.end <= len,
+                "{}: span {:?} outside {} ({len} bytes)",
+                item.code,
+                l.span,
+                d.sources.path(l.file)
+            );
+        }
+        prop_assert!(!item.code.is_empty() && item.code.starts_with("dfc::"));
+    }
+    let _ = d.render();
+    let _ = d.to_json();
+    Ok(())
+}
+
+proptest! {
+    #[test]
+    fn arbitrary_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..2048)) {
+        let dir = scratch_once("bytes");
+        let path = dir.join("input.toml");
+        std::fs::write(&path, &bytes).unwrap();
+        let (_, d) = check_file(&path, None);
+        assert_well_placed(&d)?;
+    }
+
+    #[test]
+    fn arbitrary_text_never_panics(text in any::<String>()) {
+        let path = Path::new(ROOT).join("architectures/fuzz_input.toml");
+        let (_, d) = check_source(&path, text, None);
+        assert_well_placed(&d)?;
+    }
+
+    #[test]
+    fn toml_shaped_text_never_panics(
+        lines in prop::collection::vec(toml_line(), 0..40)
+    ) {
+        let path = Path::new(ROOT).join("architectures/fuzz_input.toml");
+        let (_, d) = check_source(&path, lines.join("\n"), None);
+        assert_well_placed(&d)?;
+    }
+
+    #[test]
+    fn mutated_architectures_never_panic(
+        target in 0usize..64,
+        mutations in prop::collection::vec(mutation(), 1..5),
+    ) {
+        let dir = scratch_once("mutants");
+        let files = shipped();
+        let entries: Vec<&PathBuf> = files
+            .iter()
+            .filter(|(_, t)| !is_module(t))
+            .map(|(p, _)| p)
+            .collect();
+        let entry = entries[target % entries.len()];
+        // Mutate either the entry file or one of the modules (it may use); every
+        // other file is a pristine copy.
+        let victim = (target / entries.len()) % files.len();
+        let mut mutated = Vec::new();
+        for (i, (rel, text)) in files.iter().enumerate() {
+            let mut bytes = text.clone().into_bytes();
+            if i == victim {
+                for m in &mutations {
+                    bytes = m.apply(&bytes);
+                }
+                mutated = bytes.clone();
+            }
+            let p = dir.join(rel);
+            std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+            std::fs::write(&p, &bytes).unwrap();
+        }
+        let (_, d) = check_file(&dir.join(entry), None);
+        assert_well_placed(&d)?;
+        // The mutation is seen: the victim file on disk is what was compiled.
+        prop_assert_eq!(std::fs::read(dir.join(&files[victim].0)).unwrap(), mutated);
+    }
+}
+
+/// One scratch directory per test function and process, created on first use.
+fn scratch_once(name: &'static str) -> PathBuf {
+    use std::collections::HashMap;
+    use std::sync::{Mutex, OnceLock};
+    static DIRS: OnceLock<Mutex<HashMap<&'static str, PathBuf>>> = OnceLock::new();
+    let mut m = DIRS.get_or_init(Default::default).lock().unwrap();
+    m.entry(name).or_insert_with(|| scratch(name)).clone()
+}
+
+/// Whether a file is a module file rather than an architecture.
+fn is_module(text: &str) -> bool {
+    let (parsed, _) = dfc::spec::parse_file(dfc::compile::diag::FileId(0), text);
+    parsed.module.is_some()
+}
+
+/// Every file under architectures/, as (relative path, text), sorted.
+fn shipped() -> &'static [(PathBuf, String)] {
+    use std::sync::OnceLock;
+    static FILES: OnceLock<Vec<(PathBuf, String)>> = OnceLock::new();
+    FILES.get_or_init(|| {
+        let root = Path::new(ROOT).join("architectures");
+        let mut out = Vec::new();
+        let mut dirs = vec![root.clone()];
+        while let Some(d) = dirs.pop() {
+            for e in std::fs::read_dir(&d).unwrap() {
+                let p = e.unwrap().path();
+                if p.is_dir() {
+                    dirs.push(p);
+                } else if p.extension().is_some_and(|x| x == "toml") {
+                    let rel = p.strip_prefix(&root).unwrap().to_path_buf();
+                    out.push((rel, std::fs::read_to_string(&p).unwrap()));
+                }
+            }
+        }
+        out.sort();
+        assert!(!out.is_empty());
+        out
+    })
+}
+
+/// Lines that look like TOML of the architecture language, to get past the parser.
+fn toml_line() -> impl Strategy<Value = String> {
+    let key = prop::sample::select(vec![
+        "name",
+        "dt",
+        "tau",
+        "h",
+        "beta",
+        "self",
+        "input",
+        "init",
+        "over",
+        "range",
+        "samples",
+        "from",
+        "to",
+        "weight",
+        "sign",
+        "silences",
+        "module",
+        "bind",
+        "kernel",
+        "inputs",
+        "field",
+        "cases",
+        "default",
+        "unit",
+        "hold",
+        "between",
+        "by",
+        "inhibits",
+        "released_by",
+        "c_post",
+        "c_hopf",
+        "target",
+        "current",
+        "post",
+        "half_cycle",
+        "rule",
+        "substeps",
+        "kind",
+    ]);
+    let value = prop::sample::select(vec![
+        "0.02",
+        "-5.0",
+        "nan",
+        "inf",
+        "-inf",
+        "1e9",
+        "1e308",
+        "0",
+        "-1",
+        "2",
+        "\"a\"",
+        "\"x\"",
+        "\"$p\"",
+        "\"lib/eb.toml\"",
+        "[0.0, 1.0]",
+        "[1.0]",
+        "[]",
+        "true",
+        "\"excitatory\"",
+        "{ c_exc = 5.0, sigma = 2.0 }",
+        "[{ constant = 1.0 }]",
+        "[{ gauss = \"a\", amplitude = 3.0, sigma = 0.0 }]",
+        "{ p = \"a\" }",
+        "[{ when = \"s\", value = \"s\" }]",
+        "\"number\"",
+        "\"fixed\"",
+    ]);
+    let header = prop::sample::select(vec![
+        "[architecture]",
+        "[module]",
+        "[module.params]",
+        "[defaults]",
+        "[dimension.x]",
+        "[node.a]",
+        "[node.b]",
+        "[field.f]",
+        "[[couple]]",
+        "[readout.r]",
+        "[timing.t]",
+        "[select.s]",
+        "[sensor.s]",
+        "[motor.m]",
+        "[use.u]",
+        "[precondition.p]",
+        "[suppression.q]",
+        "[competition.c]",
+        "[nodes.z]",
+    ]);
+    prop_oneof![
+        header.prop_map(str::to_string),
+        (key, value).prop_map(|(k, v)| format!("{k} = {v}")),
+    ]
+}
+
+/// A structured edit of a file; the numbers pick where, modulo what is there.
+#[derive(Debug, Clone)]
+enum Mutation {
+    DeleteLine(usize),
+    DuplicateLine(usize),
+    ReplaceNumber(usize, &'static str),
+    SwapStrings(usize, usize),
+    Truncate(usize),
+}
+
+fn mutation() -> impl Strategy<Value = Mutation> {
+    let replacement = prop::sample::select(vec![
+        "nan",
+        "inf",
+        "-inf",
+        "+inf",
+        "1e308",
+        "-1e308",
+        "1e9",
+        "4294967296",
+        "-1.0",
+        "-6",
+        "0",
+        "0.0",
+        "1e-320",
+        "\"str\"",
+        "\"$p\"",
+        "true",
+        "[]",
+        "{}",
+    ]);
+    // Truncation mostly yields a syntax error, so it is drawn less often.
+    prop_oneof![
+        2 => any::<usize>().prop_map(Mutation::DeleteLine),
+        2 => any::<usize>().prop_map(Mutation::DuplicateLine),
+        4 => (any::<usize>(), replacement).prop_map(|(i, r)| Mutation::ReplaceNumber(i, r)),
+        3 => (any::<usize>(), any::<usize>()).prop_map(|(a, b)| Mutation::SwapStrings(a, b)),
+        1 => any::<usize>().prop_map(Mutation::Truncate),
+    ]
+}
+
+impl Mutation {
+    fn apply(&self, bytes: &[u8]) -> Vec<u8> {
+        match *self {
+            Mutation::DeleteLine(i) | Mutation::DuplicateLine(i) => {
+                let lines: Vec<&[u8]> = bytes.split(|&b| b == b'\n').collect();
+                let k = i % lines.len();
+                let mut out: Vec<&[u8]> = Vec::new();
+                for (j, l) in lines.iter().enumerate() {
+                    if j != k || matches!(self, Mutation::DuplicateLine(_)) {
+                        out.push(l);
+                    }
+                    if j == k && matches!(self, Mutation::DuplicateLine(_)) {
+                        out.push(l);
+                    }
+                }
+                out.join(&b'\n')
+            }
+            Mutation::ReplaceNumber(i, r) => {
+                let nums = numbers(bytes);
+                if nums.is_empty() {
+                    return bytes.to_vec();
+                }
+                let at = nums[i % nums.len()].clone();
+                [&bytes[..at.start], r.as_bytes(), &bytes[at.end..]].concat()
+            }
+            Mutation::SwapStrings(a, b) => {
+                let s = strings(bytes);
+                if s.len() < 2 {
+                    return bytes.to_vec();
+                }
+                let (x, y) = (s[a % s.len()].clone(), s[b % s.len()].clone());
+                let (x, y) = if x.start <= y.start { (x, y) } else { (y, x) };
+                if x == y || x.end > y.start {
+                    return bytes.to_vec();
+                }
+                [
+                    &bytes[..x.start],
+                    &bytes[y.clone()],
+                    &bytes[x.end..y.start],
+                    &bytes[x],
+                    &bytes[y.end..],
+                ]
+                .concat()
+            }
+            Mutation::Truncate(i) => bytes[..i % (bytes.len() + 1)].to_vec(),
+        }
+    }
+}
+
+/// Byte ranges of numeric literals (a digit run with '.', 'e', sign and '_').
+fn numbers(b: &[u8]) -> Vec<Range<usize>> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < b.len() {
+        let starts = b[i].is_ascii_digit()
+            && (i == 0 || !(b[i - 1].is_ascii_alphanumeric() || b[i - 1] == b'_'));
+        if !starts {
+            i += 1;
+            continue;
+        }
+        let s = if i > 0 && (b[i - 1] == b'-' || b[i - 1] == b'+') {
+            i - 1
+        } else {
+            i
+        };
+        let mut e = i;
+        while e < b.len()
+            && (b[e].is_ascii_digit()
+                || matches!(b[e], b'.' | b'e' | b'E' | b'_')
+                || (matches!(b[e], b'-' | b'+') && matches!(b[e - 1], b'e' | b'E')))
+        {
+            e += 1;
+        }
+        out.push(s..e);
+        i = e;
+    }
+    out
+}
+
+/// Byte ranges of basic strings, quotes included, within one line.
+fn strings(b: &[u8]) -> Vec<Range<usize>> {
+    let mut out = Vec::new();
+    let mut open = None;
+    for (i, &c) in b.iter().enumerate() {
+        match (c, open) {
+            (b'\n', _) => open = None,
+            (b'"', None) => open = Some(i),
+            (b'"', Some(s)) => {
+                out.push(s..i + 1);
+                open = None;
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+#[test]
+fn mutations_do_what_they_say() {
+    let text = b"a = 1.5\nb = \"x\"\nc = \"y\" # -2e3\n";
+    assert_eq!(numbers(text), vec![4..7, 26..30]);
+    assert_eq!(strings(text), vec![12..15, 20..23]);
+    assert_eq!(
+        Mutation::ReplaceNumber(1, "nan").apply(text),
+        b"a = 1.5\nb = \"x\"\nc = \"y\" # nan\n"
+    );
+    assert_eq!(
+        Mutation::SwapStrings(0, 1).apply(text),
+        b"a = 1.5\nb = \"y\"\nc = \"x\" # -2e3\n"
+    );
+    assert_eq!(
+        Mutation::DeleteLine(1).apply(text),
+        b"a = 1.5\nc = \"y\" # -2e3\n"
+    );
+    assert_eq!(
+        Mutation::DuplicateLine(0).apply(text),
+        b"a = 1.5\na = 1.5\nb = \"x\"\nc = \"y\" # -2e3\n"
+    );
+    assert_eq!(Mutation::Truncate(3).apply(text), b"a =");
+}
+
+#[test]
+fn the_unmutated_copies_check_clean() {
+    let dir = scratch("pristine");
+    for (rel, text) in shipped() {
+        let p = dir.join(rel);
+        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+        std::fs::write(&p, text).unwrap();
+    }
+    let mut entries = 0;
+    for (rel, text) in shipped() {
+        if is_module(text) {
+            continue;
+        }
+        entries += 1;
+        let (compiled, d) = check_file(&dir.join(rel), None);
+        assert!(compiled.is_some() && d.items.is_empty(), "{}", d.render());
+    }
+    assert!(entries >= 1);
+}
