@@ -6,7 +6,8 @@
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use dfc::compile::{Diagnostics, check_file, check_source};
+use dfc::compile::{Compiled, Diagnostics, check_file, check_source};
+use dfc::plan::{Dynamics, InputPlan, Plan, Signal};
 use proptest::prelude::*;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
@@ -17,6 +18,141 @@ fn scratch(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
+}
+
+/// What "every number in range" (the `Checked` proof) promises of a plan: the
+/// runtime can integrate it without dividing by zero or starting from NaN.
+fn plan_in_range(p: &Plan) -> Result<(), String> {
+    let fin = |what: &str, v: f64| {
+        if v.is_finite() {
+            Ok(())
+        } else {
+            Err(format!("{what} = {v}"))
+        }
+    };
+    let pos = |what: &str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(format!("{what} = {v}, not positive"))
+        }
+    };
+    let dynamics = |name: &str, d: &Dynamics, u0: f64| -> Result<(), String> {
+        pos(&format!("{name}: tau"), d.tau)?;
+        fin(&format!("{name}: bias"), d.bias)?;
+        pos(&format!("{name}: beta"), d.sigmoid.beta)?;
+        fin(&format!("{name}: x0"), d.sigmoid.x0)?;
+        fin(&format!("{name}: noise"), d.noise)?;
+        fin(&format!("{name}: u0"), u0)
+    };
+    // A constant signal; NaN is the "no reading" value, allowed for time_to_impact.
+    let sig = |what: &str, s: &Signal, nan_ok: bool| match s {
+        Signal::Const(v) if !(v.is_finite() || (nan_ok && v.is_nan())) => {
+            Err(format!("{what} = {v}"))
+        }
+        _ => Ok(()),
+    };
+    pos("dt", p.dt)?;
+    for n in &p.nodes {
+        dynamics(&n.name, &n.dyn_, n.u0)?;
+    }
+    for f in &p.fields {
+        dynamics(&f.name, &f.dyn_, f.u0)?;
+        pos(&format!("{}: step", f.name), f.dim.step())?;
+        if let Some(k) = &f.kernel {
+            fin(&format!("{}: c_inh", f.name), k.global)?;
+            for t in &k.taps {
+                fin(&format!("{}: kernel tap", f.name), *t)?;
+            }
+        }
+    }
+    for i in p.node_inputs.iter().chain(&p.field_inputs) {
+        match &i.input {
+            InputPlan::Boost {
+                signal,
+                weight,
+                sigmoid,
+            } => {
+                sig("boost", signal, false)?;
+                fin("boost weight", *weight)?;
+                if let Some(s) = sigmoid {
+                    pos("boost beta", s.beta)?;
+                }
+            }
+            InputPlan::Gauss {
+                center,
+                amplitude,
+                sigma,
+                gain,
+                ..
+            } => {
+                sig("gauss centre", center, false)?;
+                fin("gauss amplitude", *amplitude)?;
+                pos("gauss sigma (samples)", *sigma)?;
+                if let Some(g) = gain {
+                    sig("gauss gain", g, false)?;
+                }
+            }
+            InputPlan::Near {
+                a,
+                b,
+                within,
+                weight,
+            } => {
+                sig("near", a, false)?;
+                sig("near to", b, false)?;
+                pos("near within", *within)?;
+                fin("near weight", *weight)?;
+            }
+        }
+    }
+    let c = &p.couplings;
+    for w in c.node_node.iter().chain(&c.node_field).chain(&c.field_node) {
+        fin("coupling weight", w.weight)?;
+    }
+    for w in &c.field_field {
+        fin("coupling weight", w.weight)?;
+    }
+    for r in &p.readouts {
+        pos(&format!("{}: tau", r.name), r.tau)?;
+        fin(&format!("{}: init", r.name), r.init)?;
+    }
+    for t in &p.timings {
+        pos(&format!("{}: tau", t.name), t.params.tau)?;
+        fin(&format!("{}: x0", t.name), t.x0)?;
+        sig("time_to_impact", &t.time_to_impact, true)?;
+        for (what, s) in [
+            ("c_post", &t.c_post),
+            ("c_hopf", &t.c_hopf),
+            ("c_up", &t.c_up),
+            ("target", &t.target),
+            ("current", &t.current),
+            ("post", &t.post),
+            ("half_cycle", &t.half_cycle),
+            ("rule_gate", &t.rule_gate),
+        ] {
+            sig(what, s, false)?;
+        }
+    }
+    for s in &p.sensors {
+        fin(&format!("{}: init", s.name), s.init)?;
+    }
+    Ok(())
+}
+
+/// A successful compilation's plan is in range; a failed one has an error.
+fn assert_sound(c: &Option<Compiled>, d: &Diagnostics) -> Result<(), TestCaseError> {
+    assert_well_placed(d)?;
+    match c {
+        Some(c) => {
+            prop_assert!(!d.has_errors());
+            if let Err(e) = plan_in_range(&c.plan) {
+                return Err(TestCaseError::fail(format!("plan out of range: {e}")));
+            }
+        }
+        None => prop_assert!(d.has_errors(), "no plan and no error:\n{}", d.render()),
+    }
+    Ok(())
 }
 
 /// Every span of every diagnostic lies within its file, and rendering works.
@@ -46,15 +182,15 @@ proptest! {
         let dir = scratch_once("bytes");
         let path = dir.join("input.toml");
         std::fs::write(&path, &bytes).unwrap();
-        let (_, d) = check_file(&path, None);
-        assert_well_placed(&d)?;
+        let (c, d) = check_file(&path, None);
+        assert_sound(&c, &d)?;
     }
 
     #[test]
     fn arbitrary_text_never_panics(text in any::<String>()) {
         let path = Path::new(ROOT).join("architectures/fuzz_input.toml");
-        let (_, d) = check_source(&path, text, None);
-        assert_well_placed(&d)?;
+        let (c, d) = check_source(&path, text, None);
+        assert_sound(&c, &d)?;
     }
 
     #[test]
@@ -62,8 +198,8 @@ proptest! {
         lines in prop::collection::vec(toml_line(), 0..40)
     ) {
         let path = Path::new(ROOT).join("architectures/fuzz_input.toml");
-        let (_, d) = check_source(&path, lines.join("\n"), None);
-        assert_well_placed(&d)?;
+        let (c, d) = check_source(&path, lines.join("\n"), None);
+        assert_sound(&c, &d)?;
     }
 
     #[test]
@@ -95,8 +231,8 @@ proptest! {
             std::fs::create_dir_all(p.parent().unwrap()).unwrap();
             std::fs::write(&p, &bytes).unwrap();
         }
-        let (_, d) = check_file(&dir.join(entry), None);
-        assert_well_placed(&d)?;
+        let (c, d) = check_file(&dir.join(entry), None);
+        assert_sound(&c, &d)?;
         // The mutation is seen: the victim file on disk is what was compiled.
         prop_assert_eq!(std::fs::read(dir.join(&files[victim].0)).unwrap(), mutated);
     }
@@ -419,4 +555,153 @@ fn the_unmutated_copies_check_clean() {
         assert!(compiled.is_some() && d.items.is_empty(), "{}", d.render());
     }
     assert!(entries >= 1);
+}
+
+/// Every number of a small architecture that touches each element kind, set in
+/// turn to each extreme a TOML float can hold: either the compiler rejects it, or
+/// the plan is in range. `<v>` marks a slot and its sensible value.
+#[test]
+fn extreme_numbers_are_rejected_or_harmless() {
+    const TEMPLATE: &str = r#"
+[architecture]
+name = "extreme"
+dt = <0.02>
+
+[defaults]
+sensor_hold = <5>
+
+[dimension.x]
+range = [<0.0>, <1.0>]
+samples = <11>
+
+[dimension.y]
+range = [<0.0>, <1.0>]
+samples = 11
+
+[sensor.s]
+init = <0.5>
+hold = <5>
+
+[node.a]
+tau = <0.022>
+h = <-5.0>
+beta = <5.0>
+x0 = <0.0>
+noise = <0.0>
+self = <4.0>
+input = <6.0>
+init = <-5.0>
+inputs = [{ boost = "s", weight = <3.0>, sigmoid = { beta = <5.0>, x0 = <0.0> } }, { near = "s", to = <0.5>, within = <0.01>, weight = <3.0> }]
+
+[field.f]
+over = "x"
+tau = <0.022>
+h = <-5.0>
+init = <-5.0>
+kernel = { c_exc = <5.0>, c_inh = <0.2>, sigma = <2.0>, truncate = <5.0> }
+inputs = [{ gauss = <0.5>, amplitude = <3.0>, sigma = <2.0> }, { gauss = "s", amplitude = 3.0, width = <0.1>, gain = <1.0> }, { constant = <6.0> }]
+
+[field.g]
+over = "y"
+kernel = { c_exc = 5.0, width = <0.1>, half_width = <4>, normalize = true }
+inputs = [{ constant = 6.0 }]
+
+[[couple]]
+from = "f"
+to = "g"
+weight = <1.0>
+
+[[couple]]
+from = "f"
+to = "a"
+weight = <1.0>
+sign = "excitatory"
+
+[readout.r]
+field = "f"
+tau = <1.0>
+init = <0.5>
+
+[timing.t]
+rule = "coupling"
+tau = <1.0>
+a = <3.0>
+noise = <0.0>
+coupling = <1.0>
+arrive = <0.01>
+min_half_cycle = <0.1>
+substeps = <1>
+c_post = <1.0>
+c_hopf = "a"
+target = "r"
+current = "s"
+post = <0.5>
+half_cycle = <0.8>
+init = <0.5>
+
+[select.c]
+cases = [{ when = "a", value = <0.5> }]
+default = <0.5>
+
+[motor.m]
+from = "c"
+"#;
+    const EXTREMES: [&str; 12] = [
+        "5e-324",
+        "1e-320",
+        "1e-200",
+        "1e-30",
+        "1e30",
+        "1e200",
+        "1e308",
+        "-1e308",
+        "0.0",
+        "-0.0",
+        "-1e-320",
+        "1.7976931348623157e308",
+    ];
+    // Literal text between slots, and each slot's sensible value.
+    let mut text = Vec::new();
+    let mut sane = Vec::new();
+    for (k, part) in TEMPLATE.split('<').enumerate() {
+        if k == 0 {
+            text.push(part);
+            continue;
+        }
+        let (v, rest) = part.split_once('>').unwrap();
+        sane.push(v);
+        text.push(rest);
+    }
+    let fill = |values: &[&str]| {
+        let mut out = text[0].to_string();
+        for (v, t) in values.iter().zip(&text[1..]) {
+            out.push_str(v);
+            out.push_str(t);
+        }
+        out
+    };
+    let path = Path::new(ROOT).join("architectures/extreme.toml");
+    let (c, d) = check_source(&path, fill(&sane), None);
+    assert!(
+        c.is_some() && !d.has_errors(),
+        "the sane template must compile:\n{}",
+        d.render()
+    );
+    let mut failures = Vec::new();
+    for slot in 0..sane.len() {
+        for x in EXTREMES {
+            let mut values = sane.clone();
+            values[slot] = x;
+            let (c, d) = check_source(&path, fill(&values), None);
+            if let Err(e) = assert_sound(&c, &d) {
+                failures.push(format!("slot {slot} ({}) = {x}: {e}", sane[slot]));
+            }
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} failures:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }

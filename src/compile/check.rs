@@ -10,7 +10,7 @@ use std::collections::HashMap;
 
 use petgraph::graph::{DiGraph, NodeIndex};
 
-use super::diag::{Diagnostic, did_you_mean};
+use super::diag::{Diagnostic, did_you_mean, show};
 use super::ir::*;
 use crate::plan::{Signal, TimingVar};
 use crate::world::PortDecl;
@@ -244,13 +244,20 @@ pub fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Dia
     let dt = ir.dt;
     for n in &ir.nodes {
         c.dynamics(&n.dynp, dt, &n.at, &n.name);
+        c.bias(n.dynp.h, &n.inputs, &n.at, &n.name);
         for i in &n.inputs {
             c.input(i, &mut graph, &n.name, None, &ir);
         }
     }
     for (k, f) in ir.fields.iter().enumerate() {
         c.dynamics(&f.dynp, dt, &f.at, &f.name);
-        let dim = ir.dims.get(field_dims[k] as usize);
+        c.bias(f.dynp.h, &f.inputs, &f.at, &f.name);
+        // An unusable dimension is reported once, by `dimension`; widths in its
+        // unit are not checked against it.
+        let dim = ir
+            .dims
+            .get(field_dims[k] as usize)
+            .filter(|d| usable_dim(d));
         if let (Some(kernel), Some(dim)) = (&f.kernel, dim) {
             c.kernel(kernel, dim);
         }
@@ -399,6 +406,27 @@ fn describe(cp: &CoupleIr) -> String {
     }
 }
 
+/// Metric distance between neighbouring samples of `d`.
+fn step_of(d: &DimIr) -> f64 {
+    (d.max - d.min) / (d.samples - 1.0)
+}
+
+/// Whether `d` passes every check of `Checker::dimension`.
+fn usable_dim(d: &DimIr) -> bool {
+    d.samples.fract() == 0.0
+        && d.samples >= 2.0
+        && d.samples <= MAX_SAMPLES
+        && d.min < d.max
+        && step_of(d).is_normal()
+}
+
+/// A width in samples with which `exp(−d²/2σ²)` can be computed: positive, and
+/// with a square that neither overflows nor underflows (a σ² of 0 makes the
+/// centre 0/0 = NaN).
+fn usable_width(sigma: f64) -> bool {
+    sigma > 0.0 && (sigma * sigma).is_normal()
+}
+
 fn samples_of(d: &DimIr) -> usize {
     if d.samples.is_finite() && d.samples >= 2.0 && d.samples <= MAX_SAMPLES {
         d.samples as usize
@@ -502,7 +530,10 @@ impl Checker<'_> {
                 d.samples_at
                     .error(
                         "dfc::bad-dimension",
-                        format!("samples must be a whole number ≥ 2, not {}", d.samples),
+                        format!(
+                            "samples must be a whole number ≥ 2, not {}",
+                            show(d.samples)
+                        ),
                         "here",
                     )
                     .hint("e.g. samples = 81"),
@@ -514,7 +545,7 @@ impl Checker<'_> {
                         "dfc::absurd-size",
                         format!(
                             "{} samples is absurd for one dimension; the limit is {MAX_SAMPLES}",
-                            d.samples
+                            show(d.samples)
                         ),
                         "here",
                     )
@@ -526,10 +557,30 @@ impl Checker<'_> {
                 "dfc::bad-dimension",
                 format!(
                     "range [{}, {}] is empty: min must be below max",
-                    d.min, d.max
+                    show(d.min),
+                    show(d.max)
                 ),
                 "here",
             ));
+        } else if d.samples.fract() == 0.0
+            && (2.0..=MAX_SAMPLES).contains(&d.samples)
+            && !step_of(d).is_normal()
+        {
+            self.diags.push(
+                d.range_at
+                    .error(
+                        "dfc::bad-dimension",
+                        format!(
+                            "range [{}, {}] over {} samples gives a sample spacing of {}, which is not a usable number",
+                            show(d.min),
+                            show(d.max),
+                            d.samples,
+                            show(step_of(d))
+                        ),
+                        "here",
+                    )
+                    .hint("give the range in a unit in which its ends are of ordinary magnitude"),
+            );
         }
     }
 
@@ -581,32 +632,33 @@ impl Checker<'_> {
         }
     }
 
-    fn kernel(&mut self, k: &KernelIr, dim: &DimIr) {
-        let sigma = match k.width {
-            Width::Samples(s) => s,
-            Width::Units(w) => w / ((dim.max - dim.min) / (dim.samples - 1.0)),
-        };
-        if !(sigma > 0.0 && sigma.is_finite()) {
-            self.diags.push(k.at.error(
-                "dfc::bad-kernel",
-                format!("kernel width must be positive, not {sigma}"),
-                "this kernel",
-            ));
-        }
-        let half = match k.truncate {
-            Truncate::Widths(t) => t * sigma,
-            Truncate::Samples(h) => h,
-        };
-        if !(half >= 0.0) || half > MAX_SAMPLES {
+    /// The resting level plus the constant inputs (the plan's `bias`) must be a
+    /// number: each is finite, but their sum can overflow.
+    fn bias(&mut self, h: f64, inputs: &[InputIr], at: &Origin, name: &str) {
+        // Summed as lowering sums it.
+        let constants: f64 = inputs
+            .iter()
+            .map(|i| match i.kind {
+                InputKind::Constant(c) => c,
+                _ => 0.0,
+            })
+            .sum();
+        let bias = h + constants;
+        if !bias.is_finite() {
             self.diags.push(
-                k.at.error(
-                    "dfc::bad-kernel",
-                    format!("kernel half-width of {half} samples is out of range"),
-                    "this kernel",
+                at.error(
+                    "dfc::non-finite",
+                    format!(
+                        "the resting level plus the constant inputs of '{name}' overflow to {bias}"
+                    ),
+                    "this element",
                 )
-                .hint("truncate must be positive and the kernel no wider than the field"),
+                .hint("activation levels are of order 1-10 (Table A.3: h = -5)"),
             );
         }
+    }
+
+    fn kernel(&mut self, k: &KernelIr, dim: &DimIr) {
         if k.c_inh < 0.0 {
             self.diags.push(
                 k.at.warning(
@@ -618,6 +670,41 @@ impl Checker<'_> {
                     "this kernel",
                 )
                 .hint("c_inh is subtracted (eq. 2.8); give it as a positive number"),
+            );
+        }
+        let sigma = match k.width {
+            Width::Samples(s) => s,
+            Width::Units(w) => w / step_of(dim),
+        };
+        if !usable_width(sigma) {
+            self.diags.push(
+                k.at.error(
+                    "dfc::bad-kernel",
+                    format!(
+                        "kernel width must be a positive number of samples, not {}",
+                        show(sigma)
+                    ),
+                    "this kernel",
+                )
+                .hint("Table A.4 uses sigma = 5.0 (samples)"),
+            );
+            return;
+        }
+        let half = match k.truncate {
+            Truncate::Widths(t) => t * sigma,
+            Truncate::Samples(h) => h,
+        };
+        if !(half >= 0.0) || half > MAX_SAMPLES {
+            self.diags.push(
+                k.at.error(
+                    "dfc::bad-kernel",
+                    format!(
+                        "kernel half-width of {} samples is out of range",
+                        show(half)
+                    ),
+                    "this kernel",
+                )
+                .hint("truncate must be positive and the kernel no wider than the field"),
             );
         }
     }
@@ -698,15 +785,25 @@ impl Checker<'_> {
                 if let Some(g) = gain {
                     self.signal(g, graph, reader);
                 }
-                let w = match width {
-                    Width::Samples(s) | Width::Units(s) => *s,
+                // In samples where the dimension is known (as lowering will use it).
+                let w = match (width, dim) {
+                    (Width::Units(u), Some(d)) => *u / step_of(d),
+                    (Width::Samples(s) | Width::Units(s), _) => *s,
                 };
-                if !(w > 0.0) {
-                    self.diags.push(i.at.error(
-                        "dfc::bad-input",
-                        format!("a Gaussian's width must be positive, not {w}"),
-                        "this input",
-                    ));
+                if !usable_width(w) {
+                    self.diags.push(
+                        i.at.error(
+                            "dfc::bad-input",
+                            format!(
+                                "a Gaussian's width must be a positive number of samples, not {}",
+                                show(w)
+                            ),
+                            "this input",
+                        )
+                        .hint(
+                            "e.g. sigma = 2.0 (samples) or width = 0.02 (in the dimension's unit)",
+                        ),
+                    );
                 }
                 if let (Some(d), SigIr::Lit(c)) = (dim, center)
                     && (*c < d.min || *c > d.max)

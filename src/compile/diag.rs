@@ -311,6 +311,17 @@ fn snippet(src: &Sources, l: &Label, mark: char, out: &mut String) {
     );
 }
 
+/// A number for a message: as written for ordinary magnitudes, in exponent form
+/// for huge or tiny ones (`1e-200`, not two hundred zeros).
+pub fn show(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && a.is_finite() && !(1e-6..1e15).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// The closest candidate to `name` by edit distance, if close enough to suggest.
 pub fn did_you_mean<'a>(
     name: &str,
@@ -351,6 +362,16 @@ mod tests {
         assert_eq!(s.line_col(f, 0), (1, 1));
         assert_eq!(s.line_col(f, 4), (2, 2));
         assert_eq!(s.line_col(f, 8), (3, 1));
+    }
+
+    #[test]
+    fn numbers_in_messages() {
+        assert_eq!(show(0.02), "0.02");
+        assert_eq!(show(-6.0), "-6");
+        assert_eq!(show(1e-200), "1e-200");
+        assert_eq!(show(-1e308), "-1e308");
+        assert_eq!(show(f64::INFINITY), "inf");
+        assert_eq!(show(0.0), "0");
     }
 
     #[test]
