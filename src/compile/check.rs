@@ -281,7 +281,11 @@ pub fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Dia
         c.sign(cp);
     }
     c.silencing(&ir, &couple_ends, &field_dims);
-    c.never_active(&ir, &couple_ends, &field_dims);
+    // The bound on each element's input is only meaningful once every coupling
+    // and dimension resolved: an unresolved one would make its target look dead.
+    if !c.diags.iter().any(Diagnostic::is_error) {
+        c.never_active(&ir, &couple_ends, &field_dims);
+    }
 
     let mut readout_fields = Vec::new();
     for r in &ir.readouts {
