@@ -127,6 +127,17 @@ fn verify(c: &Case, world: &TestWorld) -> Result<(), String> {
             if !rendered.contains(&place) {
                 return Err(format!("rendered text lacks {place}:\n{rendered}"));
             }
+            // The machine-readable form says the same.
+            let json = diags.to_json();
+            let j = &json["diagnostics"][0];
+            if j["code"] != c.code.as_str()
+                || j["line"] != line
+                || j["column"] != col
+                || j["file"] != path
+                || j["severity"] != c.severity.as_str()
+            {
+                return Err(format!("JSON disagrees: {j}"));
+            }
         }
     }
     let trace: Vec<usize> = d
