@@ -337,3 +337,15 @@ fn every_shipped_architecture_checks_clean() {
         "module files no architecture compiles: {unused:?}"
     );
 }
+
+#[test]
+fn silencing_counts_the_strongest_excitatory_input_not_the_sum() {
+    // The corpus case with -4.5 fails (4 + 6 - 5 = 5); -5.5 passes, though the
+    // excitatory inputs sum to 9 (4 + 9 - 5 = 8 would reject it).
+    let path = bad_dir().join("weak_inhibition_against_input.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains("weight = -4.5"));
+    let (compiled, diags) = check_source(&path, text.replace("-4.5", "-5.5"), None);
+    assert!(diags.items.is_empty(), "{}", diags.render());
+    assert!(compiled.is_some());
+}

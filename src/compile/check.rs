@@ -154,7 +154,12 @@ struct Checker<'w> {
     syms: HashMap<String, Sym>,
     origins: HashMap<String, Origin>,
     world: Option<WorldPorts<'w>>,
+    /// Did-you-mean searches done for unknown elements.
+    suggested: usize,
 }
+
+/// Unknown elements that get a did-you-mean search; later ones get none.
+const MAX_SUGGESTIONS: usize = 100;
 
 /// Resolve and validate `ir`. Returns the proof for lowering when there is no error;
 /// diagnostics (warnings included) either way.
@@ -164,6 +169,7 @@ pub fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Dia
         syms: HashMap::new(),
         origins: HashMap::new(),
         world,
+        suggested: 0,
     };
     c.declare_all(&ir);
     let mut graph = Graph::default();
@@ -508,18 +514,24 @@ impl Checker<'_> {
             format!("{}.", r.scope)
         };
         let written = r.name.strip_prefix(&prefix).unwrap_or(&r.name).to_string();
-        let local: Vec<String> = self
+        let local = self
             .syms
             .keys()
-            .filter(|k| k.starts_with(&prefix))
-            .map(|k| k[prefix.len()..].to_string())
-            .collect();
+            .filter_map(|k| k.strip_prefix(prefix.as_str()));
         let mut d = r.at.error(
             "dfc::unknown-element",
             format!("unknown element '{written}'"),
             "not defined",
         );
-        d = match did_you_mean(&written, local.iter().map(String::as_str)) {
+        // Each suggestion scans every name: past a budget (a file this broken is
+        // not a few typos) stop suggesting, so that checking stays linear.
+        self.suggested += 1;
+        let guess = if self.suggested <= MAX_SUGGESTIONS {
+            did_you_mean(&written, local)
+        } else {
+            None
+        };
+        d = match guess {
             Some(s) => d.hint(format!("did you mean '{s}'?")),
             None if !r.scope.is_empty() => d.hint("inside a module only its own elements and its parameters are visible; pass outside names in as parameters"),
             None => d.hint("define it, or check the spelling"),
@@ -923,6 +935,19 @@ impl Checker<'_> {
     /// below threshold against its self-excitation, its constant inputs and its
     /// strongest other excitatory coupling.
     fn silencing(&mut self, ir: &Ir, ends: &[(End, End)], _dims: &[u32]) {
+        // The strongest excitatory coupling into each node from another node,
+        // computed once (per silencing coupling it made the check quadratic). The
+        // silencing coupling itself is never among them: its weight is ≤ 0.
+        let mut strongest_in = vec![0.0f64; ir.nodes.len()];
+        for (c, &e) in ir.couples.iter().zip(ends) {
+            if let (End::Node(s), End::Node(t)) = e
+                && c.weight > 0.0
+                && s != t
+                && let Some(m) = strongest_in.get_mut(t as usize)
+            {
+                *m = m.max(c.weight);
+            }
+        }
         for (k, cp) in ir.couples.iter().enumerate() {
             let (End::Node(src), End::Node(t)) = ends[k] else {
                 continue;
@@ -931,6 +956,7 @@ impl Checker<'_> {
                 continue;
             }
             let node = &ir.nodes[t as usize];
+            // A fold from +0 (an empty f64 `sum` is −0, shown as "-0" in the hint).
             let constant: f64 = node
                 .inputs
                 .iter()
@@ -941,18 +967,8 @@ impl Checker<'_> {
                         0.0
                     }
                 })
-                .sum();
-            let strongest = ir
-                .couples
-                .iter()
-                .enumerate()
-                .filter(|&(j, c)| {
-                    j != k
-                        && c.weight > 0.0
-                        && matches!(ends[j], (End::Node(s), End::Node(tt)) if tt == t && s != t)
-                })
-                .map(|(_, c)| c.weight)
-                .fold(0.0, f64::max);
+                .fold(0.0, |a, b| a + b);
+            let strongest = strongest_in[t as usize];
             let bound = node.self_exc + constant + strongest - node.dynp.h.abs();
             if cp.weight.abs() <= bound {
                 self.diags.push(
@@ -1139,5 +1155,36 @@ impl Checker<'_> {
                 Vec::new()
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::fmt::Write as _;
+    use std::path::Path;
+
+    #[test]
+    fn suggestions_stop_after_a_budget() {
+        let mut text = String::from("[architecture]\nname = \"t\"\ndt = 0.02\n");
+        for i in 0..150 {
+            let _ = write!(
+                text,
+                "[node.n{i}]\nself = 4.0\ninput = 6.0\n[[couple]]\nfrom = \"m{i}\"\nto = \"n{i}\"\nweight = 1.0\n"
+            );
+        }
+        let (c, d) = crate::compile::check_source(Path::new("t.toml"), text, None);
+        assert!(c.is_none());
+        assert_eq!(d.items.len(), 150);
+        assert!(d.items.iter().all(|d| d.code == "dfc::unknown-element"));
+        let guessed = d
+            .items
+            .iter()
+            .filter(|d| {
+                d.hint
+                    .as_deref()
+                    .is_some_and(|h| h.starts_with("did you mean"))
+            })
+            .count();
+        assert_eq!(guessed, super::MAX_SUGGESTIONS);
     }
 }

@@ -15,12 +15,19 @@ pub struct FileId(pub u32);
 #[derive(Debug, Clone, Default)]
 pub struct Sources {
     files: Vec<(String, String)>,
+    /// Byte offset of the start of each line, per file (for fast line lookup: a
+    /// broken file can have thousands of diagnostics).
+    line_starts: Vec<Vec<usize>>,
 }
 
 impl Sources {
     /// Add a file; returns its id.
     pub fn add(&mut self, path: String, text: String) -> FileId {
+        let starts = std::iter::once(0)
+            .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+            .collect();
         self.files.push((path, text));
+        self.line_starts.push(starts);
         FileId(self.files.len() as u32 - 1)
     }
     /// Path of a file as given.
@@ -42,10 +49,19 @@ impl Sources {
     pub fn line_col(&self, id: FileId, at: usize) -> (usize, usize) {
         let text = self.text(id);
         let at = floor_char_boundary(text, at.min(text.len()));
-        let before = &text[..at];
-        let line = before.matches('\n').count() + 1;
-        let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+        let starts = &self.line_starts[id.0 as usize];
+        // The last line starting at or before `at`.
+        let line = starts.partition_point(|&s| s <= at);
+        let line_start = starts[line - 1];
         (line, text[line_start..at].chars().count() + 1)
+    }
+    /// Text of 1-based line `line`, without its line break.
+    pub fn line_text(&self, id: FileId, line: usize) -> Option<&str> {
+        let text = self.text(id);
+        let starts = &self.line_starts[id.0 as usize];
+        let start = *starts.get(line.checked_sub(1)?)?;
+        let end = starts.get(line).map_or(text.len(), |&e| e - 1);
+        Some(text[start..end].trim_end_matches('\r'))
     }
 }
 
@@ -281,11 +297,9 @@ fn render_one(src: &Sources, d: &Diagnostic, out: &mut String) {
 fn snippet(src: &Sources, l: &Label, mark: char, out: &mut String) {
     let (line, col) = src.line_col(l.file, l.span.start);
     let _ = writeln!(out, "  --> {}:{line}:{col}", src.path(l.file));
-    let text = src.text(l.file);
-    let Some(line_text) = text.lines().nth(line - 1) else {
+    let Some(line_text) = src.line_text(l.file, line) else {
         return;
     };
-    let line_text = line_text.trim_end_matches('\r');
     // Keep snippets readable for binary or minified input.
     let shown: String = line_text
         .chars()
@@ -323,32 +337,53 @@ pub fn show(v: f64) -> String {
 }
 
 /// The closest candidate to `name` by edit distance, if close enough to suggest.
+/// Ties go to the alphabetically first candidate.
 pub fn did_you_mean<'a>(
     name: &str,
     candidates: impl IntoIterator<Item = &'a str>,
 ) -> Option<&'a str> {
-    let limit = (name.chars().count() / 3).max(1) + 1;
+    let a: Vec<char> = name.chars().collect();
+    let limit = (a.len() / 3).max(1) + 1;
+    let mut rows = (Vec::new(), Vec::new());
     candidates
         .into_iter()
-        .map(|c| (levenshtein(name, c), c))
-        .filter(|&(d, _)| d <= limit)
+        .filter_map(|c| levenshtein_within(&a, c, limit, &mut rows).map(|d| (d, c)))
         .min()
         .map(|(_, c)| c)
 }
 
-fn levenshtein(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    let mut cur = vec![0; b.len() + 1];
-    for (i, ca) in a.chars().enumerate() {
+/// Edit distance of `a` and `b` if it is at most `limit`. Bounded so that a file
+/// with thousands of misspelt names stays fast: candidates whose lengths differ by
+/// more than `limit` are skipped, and a comparison stops once every entry of a
+/// row exceeds `limit` (the distance can only grow from there).
+fn levenshtein_within(
+    a: &[char],
+    b: &str,
+    limit: usize,
+    (prev, cur): &mut (Vec<usize>, Vec<usize>),
+) -> Option<usize> {
+    let n = b.chars().count();
+    if a.len().abs_diff(n) > limit {
+        return None;
+    }
+    prev.clear();
+    prev.extend(0..=n);
+    cur.clear();
+    cur.resize(n + 1, 0);
+    for (i, &ca) in a.iter().enumerate() {
         cur[0] = i + 1;
-        for (j, &cb) in b.iter().enumerate() {
+        let mut best = cur[0];
+        for (j, cb) in b.chars().enumerate() {
             let sub = prev[j] + usize::from(ca != cb);
             cur[j + 1] = sub.min(prev[j + 1] + 1).min(cur[j] + 1);
+            best = best.min(cur[j + 1]);
         }
-        std::mem::swap(&mut prev, &mut cur);
+        if best > limit {
+            return None;
+        }
+        std::mem::swap(prev, cur);
     }
-    prev[b.len()]
+    Some(prev[n]).filter(|&d| d <= limit)
 }
 
 #[cfg(test)]
@@ -362,6 +397,22 @@ mod tests {
         assert_eq!(s.line_col(f, 0), (1, 1));
         assert_eq!(s.line_col(f, 4), (2, 2));
         assert_eq!(s.line_col(f, 8), (3, 1));
+        assert_eq!(s.line_col(f, 9), (3, 2));
+        assert_eq!(s.line_col(f, 99), (3, 2));
+        // Inside the two bytes of 'é': the character's start.
+        assert_eq!(s.line_col(f, 6), (2, 3));
+        assert_eq!(s.line_text(f, 2), Some("cdé"));
+        assert_eq!(s.line_text(f, 3), Some("f"));
+        assert_eq!(s.line_text(f, 4), None);
+        assert_eq!(s.line_text(f, 0), None);
+        let g = s.add("b.toml".into(), "x\r\n\ny\n".into());
+        assert_eq!(s.line_col(g, 3), (2, 1));
+        assert_eq!(s.line_col(g, 7), (4, 1));
+        assert_eq!(s.line_text(g, 1), Some("x"));
+        assert_eq!(s.line_text(g, 4), Some(""));
+        let e = s.add("e.toml".into(), String::new());
+        assert_eq!(s.line_col(e, 0), (1, 1));
+        assert_eq!(s.line_text(e, 1), Some(""));
     }
 
     #[test]
@@ -381,5 +432,58 @@ mod tests {
             Some("mtc.int")
         );
         assert_eq!(did_you_mean("zzz", ["mtc.int"]), None);
+        assert_eq!(did_you_mean("tau", ["tua", "h"]), Some("tua"));
+        assert_eq!(did_you_mean("nodes", SECTIONS_FOR_TEST), Some("node"));
+        // Ties go to the first in order; a far-off length is never suggested.
+        assert_eq!(did_you_mean("ab", ["bb", "aa"]), Some("aa"));
+        assert_eq!(did_you_mean("a", ["abcdef"]), None);
+    }
+
+    const SECTIONS_FOR_TEST: [&str; 3] = ["node", "field", "couple"];
+
+    #[test]
+    fn bounded_distance_matches_the_full_one() {
+        fn full(a: &str, b: &str) -> usize {
+            let b: Vec<char> = b.chars().collect();
+            let mut prev: Vec<usize> = (0..=b.len()).collect();
+            for (i, ca) in a.chars().enumerate() {
+                let mut cur = vec![i + 1; b.len() + 1];
+                for (j, &cb) in b.iter().enumerate() {
+                    cur[j + 1] = (prev[j] + usize::from(ca != cb))
+                        .min(prev[j + 1] + 1)
+                        .min(cur[j] + 1);
+                }
+                prev = cur;
+            }
+            prev[b.len()]
+        }
+        let words = [
+            "",
+            "a",
+            "ab",
+            "ba",
+            "abc",
+            "mtc.int",
+            "mtb.int",
+            "mm.up.int",
+            "tua",
+            "tau",
+            "éa",
+        ];
+        let mut rows = (Vec::new(), Vec::new());
+        for x in words {
+            for y in words {
+                let a: Vec<char> = x.chars().collect();
+                for limit in 0..5 {
+                    let d = full(x, y);
+                    let want = (d <= limit).then_some(d);
+                    assert_eq!(
+                        levenshtein_within(&a, y, limit, &mut rows),
+                        want,
+                        "{x} {y} {limit}"
+                    );
+                }
+            }
+        }
     }
 }
