@@ -18,6 +18,9 @@ pub struct Sources {
     /// Byte offset of the start of each line, per file (for fast line lookup: a
     /// broken file can have thousands of diagnostics).
     line_starts: Vec<Vec<usize>>,
+    /// Whether each file is ASCII (then columns are byte offsets: a minified
+    /// file can put thousands of diagnostics on one long line).
+    ascii: Vec<bool>,
 }
 
 impl Sources {
@@ -26,6 +29,7 @@ impl Sources {
         let starts = std::iter::once(0)
             .chain(text.match_indices('\n').map(|(i, _)| i + 1))
             .collect();
+        self.ascii.push(text.is_ascii());
         self.files.push((path, text));
         self.line_starts.push(starts);
         FileId(self.files.len() as u32 - 1)
@@ -53,7 +57,12 @@ impl Sources {
         // The last line starting at or before `at`.
         let line = starts.partition_point(|&s| s <= at);
         let line_start = starts[line - 1];
-        (line, text[line_start..at].chars().count() + 1)
+        let col = if self.ascii[id.0 as usize] {
+            at - line_start
+        } else {
+            text[line_start..at].chars().count()
+        };
+        (line, col + 1)
     }
     /// Text of 1-based line `line`, without its line break.
     pub fn line_text(&self, id: FileId, line: usize) -> Option<&str> {
@@ -406,6 +415,7 @@ mod tests {
         assert_eq!(s.line_text(f, 4), None);
         assert_eq!(s.line_text(f, 0), None);
         let g = s.add("b.toml".into(), "x\r\n\ny\n".into());
+        assert_eq!(s.line_col(g, 1), (1, 2));
         assert_eq!(s.line_col(g, 3), (2, 1));
         assert_eq!(s.line_col(g, 7), (4, 1));
         assert_eq!(s.line_text(g, 1), Some("x"));
