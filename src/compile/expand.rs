@@ -9,7 +9,7 @@
 // `!(x > 0.0)` is deliberate throughout: it also rejects NaN.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::rc::Rc;
@@ -59,8 +59,6 @@ enum Bound {
     Num(f64),
     /// A full name (qualified at the use site).
     Name(String),
-    /// Binding failed and was reported; uses stay silent instead of cascading.
-    Poisoned,
 }
 
 /// One file being expanded under one scope.
@@ -69,6 +67,9 @@ struct Ctx<'a> {
     dir: PathBuf,
     scope: String,
     env: &'a HashMap<String, Bound>,
+    /// Declared parameters whose binding was already reported as wrong (unbound or
+    /// of the wrong kind): their uses stay silent so one mistake is one diagnostic.
+    failed: &'a HashSet<String>,
     trace: Rc<[Label]>,
     defaults: Defaults,
     depth: usize,
@@ -197,11 +198,13 @@ impl Expander {
             );
         }
         let env = HashMap::new();
+        let failed = HashSet::new();
         let ctx = Ctx {
             file,
             dir,
             scope: String::new(),
             env: &env,
+            failed: &failed,
             trace: Rc::from(Vec::new()),
             defaults: Defaults::default(),
             depth: 0,
@@ -277,7 +280,6 @@ impl Expander {
             Num::Param(s) => {
                 match self.param(cx, s, &at)? {
                     Bound::Num(v) => v,
-                    Bound::Poisoned => return None,
                     Bound::Name(name) => {
                         self.diags.push(
                         at.error("dfc::param-kind", format!("'{s}' is bound to the name '{name}', but a number is needed here"), "needs a number")
@@ -318,10 +320,11 @@ impl Expander {
             );
             return None;
         };
-        match cx.env.get(name) {
-            Some(Bound::Poisoned) => return None,
-            Some(b) => return Some(b.clone()),
-            None => {}
+        if let Some(b) = cx.env.get(name) {
+            return Some(b.clone());
+        }
+        if cx.failed.contains(name) {
+            return None;
         }
         let mut d = at.error(
             "dfc::unknown-param",
@@ -345,7 +348,6 @@ impl Expander {
         let name = if written.starts_with('$') {
             match self.param(cx, written, &at)? {
                 Bound::Name(n) => n,
-                Bound::Poisoned => return None,
                 Bound::Num(v) => {
                     self.diags.push(
                         at.error(
@@ -398,7 +400,6 @@ impl Expander {
             Sig::Name(n) => {
                 if n.starts_with('$') {
                     return match self.param(cx, n, &at)? {
-                        Bound::Poisoned => None,
                         Bound::Num(v) => Some(SigIr::Lit(v)),
                         Bound::Name(name) => Some(SigIr::Ref(Ref {
                             name,
@@ -1251,6 +1252,7 @@ impl Expander {
         };
         // Bind parameters at the use site.
         let mut env: HashMap<String, Bound> = HashMap::new();
+        let mut failed: HashSet<String> = HashSet::new();
         for (key, value) in &u.spec.bind {
             let at = cx.origin(value.span());
             let Some(decl) = m.params.get(key) else {
@@ -1268,10 +1270,14 @@ impl Expander {
                 continue;
             };
             let kind = *decl.get_ref().kind.get_ref();
-            let b = self
-                .bind_value(cx, key, kind, value, &at)
-                .unwrap_or(Bound::Poisoned);
-            env.insert(key.clone(), b);
+            match self.bind_value(cx, key, kind, value, &at) {
+                Some(b) => {
+                    env.insert(key.clone(), b);
+                }
+                None => {
+                    failed.insert(key.clone());
+                }
+            }
         }
         let mcx_scope = cx.qualify(&u.name);
         for (key, decl) in &m.params {
@@ -1287,17 +1293,23 @@ impl Expander {
                         dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
                         scope: mcx_scope.clone(),
                         env: &HashMap::new(),
+                        failed: &HashSet::new(),
                         trace: trace.clone(),
                         defaults: cx.defaults,
                         depth: cx.depth + 1,
                     };
                     let at = inner.origin(def.span());
-                    let b = self
-                        .bind_value(&inner, key, kind, def, &at)
-                        .unwrap_or(Bound::Poisoned);
-                    env.insert(key.clone(), b);
+                    match self.bind_value(&inner, key, kind, def, &at) {
+                        Some(b) => {
+                            env.insert(key.clone(), b);
+                        }
+                        None => {
+                            failed.insert(key.clone());
+                        }
+                    }
                 }
                 None => {
+                    failed.insert(key.clone());
                     self.diags.push(
                         use_at
                             .error(
@@ -1317,6 +1329,7 @@ impl Expander {
             dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
             scope: mcx_scope,
             env: &env,
+            failed: &failed,
             trace,
             defaults: cx.defaults,
             depth: cx.depth + 1,
@@ -1368,12 +1381,19 @@ impl Expander {
             let found = match &b {
                 Bound::Num(v) => format!("the number {v}"),
                 Bound::Name(n) => format!("the name '{n}'"),
-                Bound::Poisoned => return None,
             };
             self.diags.push(
                 at.error(
                     "dfc::param-kind",
-                    format!("parameter '{key}' takes a {}, not {found}", kind.name()),
+                    format!(
+                        "parameter '{key}' takes {} {}, not {found}",
+                        if kind == ParamKind::Element {
+                            "an"
+                        } else {
+                            "a"
+                        },
+                        kind.name()
+                    ),
                     "wrong kind",
                 )
                 .hint(match kind {
