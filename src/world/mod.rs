@@ -13,6 +13,8 @@
 
 use std::fmt;
 
+pub mod plane;
+
 /// One named scalar port of a world, with the unit of its values (SI; `"1"` for
 /// dimensionless).
 #[derive(Debug, Clone, PartialEq)]

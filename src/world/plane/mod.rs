@@ -1,0 +1,657 @@
+//! The inclined-plane world of the hitting task (thesis sec. 4.1–4.2.4, appendix
+//! A.1–A.2): rapier physics, a pinhole camera, two Kalman filters, the hitting-point
+//! prediction and the stroke rule.
+//!
+//! Frames and conventions (the thesis draws them but does not number them):
+//! - **Plane frame Σ_P**: x along the hitting line with the origin at its centre, y up
+//!   the slope with the hitting line at y = 0, so `y − r_b` in (4.12) is the distance
+//!   to the line; the base line lies at `y = −base_line`, the bottom edge (where the
+//!   ball is lost) at `y = −bottom`. The hitting region is the line minus
+//!   `safety_margin` at each end.
+//! - **Racket**: the motor ports command its centre `(x_eef, y_eef)` in Σ_P and the
+//!   azimuth `phi_eef` of its face normal (90° faces straight up the slope); the
+//!   arm's inverse kinematics (eqs. 4.13–4.19) belong to the robot, not to this
+//!   world. Commands are clamped to the hitting region in x and to
+//!   `[−bottom, 0]` in y, and followed at most at `max_speed` / `max_turn_rate_deg`;
+//!   a NaN command keeps the previous one.
+//! - **Rates**: `advance(dt)` runs `dt · rate_hz` physics sub-steps (rounded on the
+//!   absolute step count, so no drift), grabs a camera frame each `1/frame_rate_hz`,
+//!   and runs the filters on every frame. Sensor values are the filter estimate carried
+//!   forward by the motion model to the time of `sense`, so a 50 Hz plan sees smooth
+//!   values from a 30 Hz camera.
+//! - **Reset**: after a hit and when the ball leaves the plane the filters return to
+//!   `x̂₀ = 0, P₀ = L·I`; the prediction is published again once `min_frames`
+//!   measurements have come in (a freshly started filter has no velocity yet, and a
+//!   prediction from it would be a false `b_reachable = 1`). The hit is known from the
+//!   physics; a camera-only system would detect the reversal of `v_y`.
+//!
+//! Sensor ports (see [`port`] for the indices): `ball.x_hp` (m), `ball.b_reachable`
+//! (±1), `ball.b_tim` (s), `ball.x`, `ball.y` (m), `ball.vx`, `ball.vy` (m/s),
+//! `ball.tracked` (±1), `racket.x`, `racket.y` (m), `racket.phi` (rad),
+//! `stroke.phi_des` (rad), `stroke.t_thr` (s). Ball estimates are NaN while the ball
+//! is not tracked; the perceptual parameters then hold their reset values.
+//! Motor ports: `racket.x_eef`, `racket.y_eef` (m), `racket.phi_eef` (rad).
+
+pub mod camera;
+pub mod config;
+pub mod kalman;
+pub mod physics;
+pub mod predict;
+pub mod scripted;
+pub mod stroke;
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+
+use crate::world::{PortDecl, World, WorldError, WorldEvent};
+
+use camera::Camera;
+pub use config::PlaneConfig;
+use kalman::AxisFilter;
+use physics::{Physics, RacketPose, Surface};
+use predict::{HitGeometry, Prediction};
+
+/// Indices of the sensor and motor ports.
+pub mod port {
+    /// Hitting point x, m.
+    pub const X_HP: usize = 0;
+    /// Reachability ±1.
+    pub const B_REACHABLE: usize = 1;
+    /// Time-to-impact, s.
+    pub const B_TIM: usize = 2;
+    /// Ball x estimate, m.
+    pub const BALL_X: usize = 3;
+    /// Ball y estimate, m.
+    pub const BALL_Y: usize = 4;
+    /// Ball vx estimate, m/s.
+    pub const BALL_VX: usize = 5;
+    /// Ball vy estimate, m/s.
+    pub const BALL_VY: usize = 6;
+    /// Ball tracked ±1.
+    pub const TRACKED: usize = 7;
+    /// Racket x, m.
+    pub const RACKET_X: usize = 8;
+    /// Racket y, m.
+    pub const RACKET_Y: usize = 9;
+    /// Racket normal azimuth, rad.
+    pub const RACKET_PHI: usize = 10;
+    /// Desired racket orientation, rad.
+    pub const PHI_DES: usize = 11;
+    /// Swing time threshold, s.
+    pub const T_THR: usize = 12;
+    /// Number of sensor ports.
+    pub const N_SENSORS: usize = 13;
+    /// Motor: racket x, m.
+    pub const X_EEF: usize = 0;
+    /// Motor: racket y, m.
+    pub const Y_EEF: usize = 1;
+    /// Motor: racket normal azimuth, rad.
+    pub const PHI_EEF: usize = 2;
+}
+
+/// Where the default world file is: `worlds/plane.toml` under the working directory,
+/// else under the crate's source directory.
+pub fn default_world_file() -> PathBuf {
+    let local = PathBuf::from("worlds/plane.toml");
+    if local.exists() {
+        local
+    } else {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("worlds/plane.toml")
+    }
+}
+
+/// Open the plane world from `worlds/plane.toml` and an optional scenario (a name in
+/// `worlds/plane/` or a path), seeded.
+pub fn open(scenario: Option<&str>, seed: u64) -> Result<PlaneWorld, WorldError> {
+    let cfg = PlaneConfig::load(&default_world_file(), scenario)?;
+    PlaneWorld::new(cfg, seed)
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum BallState {
+    Waiting { launch_at: f64 },
+    InPlay,
+    Gone,
+}
+
+/// The inclined-plane world.
+pub struct PlaneWorld {
+    cfg: PlaneConfig,
+    physics: Physics,
+    camera: Camera,
+    h: f64,
+    steps: u64,
+    t: f64,
+    launch_rng: ChaCha8Rng,
+    noise_rng: ChaCha8Rng,
+    pixel_noise: Normal<f64>,
+    fx: AxisFilter,
+    fy: AxisFilter,
+    filter_t: f64,
+    frames_since_reset: u32,
+    last_meas_t: f64,
+    last_meas: [f64; 2],
+    next_frame: u64,
+    racket: RacketPose,
+    cmd: RacketPose,
+    ball: BallState,
+    geom: HitGeometry,
+    a_y: f64,
+    last_contact: Option<(Surface, f64)>,
+    hits: u64,
+    events: Vec<WorldEvent>,
+    sensors: Vec<PortDecl>,
+    motors: Vec<PortDecl>,
+}
+
+impl PlaneWorld {
+    /// Build a world from a checked configuration.
+    pub fn new(cfg: PlaneConfig, seed: u64) -> Result<Self, WorldError> {
+        cfg.validate(Path::new("<plane config>"))?;
+        let g = &cfg.plane;
+        let alpha = g.inclination_deg.to_radians();
+        let a_y = predict::rolling_acceleration(
+            cfg.physics.gravity,
+            alpha,
+            cfg.ball.mass,
+            cfg.ball.radius,
+        );
+        let h = 1.0 / cfg.physics.rate_hz;
+        let camera = Camera::new(&cfg.camera, alpha);
+        let hw = g.width / 2.0;
+        for (x, y) in [
+            (-hw, -g.bottom),
+            (hw, -g.bottom),
+            (-hw, g.length),
+            (hw, g.length),
+        ] {
+            let seen = camera
+                .project(Vector3::new(x, y, cfg.ball.radius))
+                .is_some_and(|(u, v)| camera.in_image(u, v));
+            if !seen {
+                return Err(WorldError::new(format!(
+                    "the camera does not see the plane corner ({x}, {y}) m: check \
+                     [camera] position/tilt_deg/focal_px against [plane]"
+                )));
+            }
+        }
+        let pixel_noise = Normal::new(0.0, cfg.camera.pixel_noise_px)
+            .map_err(|e| WorldError::new(format!("camera.pixel_noise_px: {e}")))?;
+        let k = &cfg.kalman;
+        let racket = RacketPose {
+            x: cfg.racket.start_x,
+            y: -g.base_line,
+            phi: cfg.racket.start_phi_deg.to_radians(),
+        };
+        let geom = HitGeometry {
+            radius: cfg.ball.radius,
+            line: (-hw, hw),
+            region: (-hw + g.safety_margin, hw - g.safety_margin),
+            heading_length: cfg.predict.heading_length,
+            a_y: -a_y,
+        };
+        let mut noise_rng = ChaCha8Rng::seed_from_u64(seed);
+        noise_rng.set_stream(1);
+        let d = |n: &str, u: &str, doc: &str| PortDecl::new(n, u, doc);
+        let sensors = vec![
+            d(
+                "ball.x_hp",
+                "m",
+                "predicted hitting point along the hitting line (4.10); 0 when none",
+            ),
+            d(
+                "ball.b_reachable",
+                "1",
+                "+1 when x_hp is inside the hitting region, else -1 (4.11)",
+            ),
+            d(
+                "ball.b_tim",
+                "s",
+                "time-to-impact at the hitting line (4.12); -1 when none",
+            ),
+            d(
+                "ball.x",
+                "m",
+                "Kalman estimate of the ball x (plane frame); NaN when not tracked",
+            ),
+            d(
+                "ball.y",
+                "m",
+                "Kalman estimate of the ball y (plane frame); NaN when not tracked",
+            ),
+            d(
+                "ball.vx",
+                "m/s",
+                "Kalman estimate of the ball x velocity; NaN when not tracked",
+            ),
+            d(
+                "ball.vy",
+                "m/s",
+                "Kalman estimate of the ball y velocity; NaN when not tracked",
+            ),
+            d(
+                "ball.tracked",
+                "1",
+                "+1 while the filters track the ball, else -1",
+            ),
+            d("racket.x", "m", "racket centre x (plane frame)"),
+            d("racket.y", "m", "racket centre y (plane frame)"),
+            d(
+                "racket.phi",
+                "rad",
+                "azimuth of the racket normal (pi/2: facing up the slope)",
+            ),
+            d(
+                "stroke.phi_des",
+                "rad",
+                "racket orientation sending the ball to the aim point (4.20); phi_init when none",
+            ),
+            d(
+                "stroke.t_thr",
+                "s",
+                "swing time from phi_init to phi_des (4.24), the hit threshold",
+            ),
+        ];
+        let motors = vec![
+            d("racket.x_eef", "m", "commanded racket centre x"),
+            d("racket.y_eef", "m", "commanded racket centre y"),
+            d(
+                "racket.phi_eef",
+                "rad",
+                "commanded azimuth of the racket normal",
+            ),
+        ];
+        debug_assert_eq!(sensors.len(), port::N_SENSORS);
+        Ok(Self {
+            physics: Physics::new(&cfg, a_y, h),
+            camera,
+            h,
+            steps: 0,
+            t: 0.0,
+            launch_rng: ChaCha8Rng::seed_from_u64(seed),
+            noise_rng,
+            pixel_noise,
+            fx: AxisFilter::new(k.sigma_a_x, k.sigma_z_x, k.p0_x),
+            fy: AxisFilter::new(k.sigma_a_y, k.sigma_z_y, k.p0_y),
+            filter_t: 0.0,
+            frames_since_reset: 0,
+            last_meas_t: f64::NEG_INFINITY,
+            last_meas: [f64::NAN; 2],
+            next_frame: 0,
+            racket,
+            cmd: racket,
+            ball: BallState::Waiting {
+                launch_at: cfg.launch.delay,
+            },
+            geom,
+            a_y,
+            last_contact: None,
+            hits: 0,
+            events: Vec::new(),
+            sensors,
+            motors,
+            cfg,
+        })
+    }
+
+    /// The configuration the world runs.
+    pub fn config(&self) -> &PlaneConfig {
+        &self.cfg
+    }
+
+    /// Rolling acceleration down the slope (4.5), m/s² (positive).
+    pub fn rolling_acceleration(&self) -> f64 {
+        self.a_y
+    }
+
+    /// Number of hits so far.
+    pub fn hits(&self) -> u64 {
+        self.hits
+    }
+
+    /// Whether the ball is on the plane.
+    pub fn ball_in_play(&self) -> bool {
+        self.ball == BallState::InPlay
+    }
+
+    /// The camera model.
+    pub fn camera(&self) -> &Camera {
+        &self.camera
+    }
+
+    /// True ball centre and velocity (plane frame); NaN when not in play.
+    pub fn ball_truth(&self) -> ([f64; 2], [f64; 2]) {
+        if self.ball_in_play() {
+            self.physics.ball()
+        } else {
+            ([f64::NAN; 2], [f64::NAN; 2])
+        }
+    }
+
+    /// The current racket pose.
+    pub fn racket(&self) -> RacketPose {
+        self.racket
+    }
+
+    /// The hitting geometry (line, region, signed acceleration).
+    pub fn hit_geometry(&self) -> HitGeometry {
+        self.geom
+    }
+
+    /// Put the ball on the plane now, overriding the launch schedule.
+    pub fn launch_now(&mut self, x: f64, y: f64, speed: f64, angle: f64) {
+        self.launch_at(x, y, speed, angle);
+    }
+
+    fn tracked(&self) -> bool {
+        self.ball_in_play()
+            && self.frames_since_reset >= self.cfg.kalman.min_frames
+            && self.t - self.last_meas_t <= self.cfg.kalman.lost_after
+    }
+
+    /// The filter estimate carried to the current time: `(x, y, vx, vy)`.
+    fn estimate(&self) -> Option<[f64; 4]> {
+        if !self.tracked() {
+            return None;
+        }
+        let tau = self.t - self.filter_t;
+        let (x, vx) = self.fx.ahead(tau, 0.0);
+        let (y, vy) = self.fy.ahead(tau, -self.a_y);
+        Some([x, y, vx, vy])
+    }
+
+    /// The perceptual parameters now.
+    pub fn prediction(&self) -> Prediction {
+        match self.estimate() {
+            Some([x, y, vx, vy]) => predict::predict(&self.geom, x, y, vx, vy),
+            None => Prediction::NONE,
+        }
+    }
+
+    fn emit(&mut self, name: &str, detail: String) {
+        self.events.push(WorldEvent {
+            t: self.t,
+            name: name.to_owned(),
+            detail,
+        });
+    }
+
+    fn launch_at(&mut self, x: f64, y: f64, speed: f64, angle: f64) {
+        self.physics
+            .place_ball([x, y], [speed * angle.cos(), speed * angle.sin()]);
+        self.ball = BallState::InPlay;
+        self.reset_filters();
+        self.emit(
+            "launched",
+            format!(
+                "x={x:.3} y={y:.3} speed={speed:.3} angle_deg={:.1}",
+                angle.to_degrees()
+            ),
+        );
+    }
+
+    fn launch(&mut self) {
+        let l = self.cfg.launch.clone();
+        let mut draw = |d: config::Draw| {
+            let (lo, hi) = d.bounds();
+            if hi > lo {
+                self.launch_rng.random_range(lo..=hi)
+            } else {
+                lo
+            }
+        };
+        let speed = draw(l.speed);
+        let angle = draw(l.angle_deg).to_radians();
+        let x = draw(l.x);
+        self.launch_at(x, l.y, speed, angle);
+    }
+
+    fn reset_filters(&mut self) {
+        self.fx.reset();
+        self.fy.reset();
+        self.frames_since_reset = 0;
+        self.filter_t = self.t;
+    }
+
+    fn move_racket(&mut self) {
+        let r = &self.cfg.racket;
+        let (dx, dy) = (self.cmd.x - self.racket.x, self.cmd.y - self.racket.y);
+        let d = dx.hypot(dy);
+        let max = r.max_speed * self.h;
+        let f = if d > max { max / d } else { 1.0 };
+        self.racket.x += dx * f;
+        self.racket.y += dy * f;
+        let dphi = self.cmd.phi - self.racket.phi;
+        let max_phi = r.max_turn_rate_deg.to_radians() * self.h;
+        self.racket.phi += dphi.clamp(-max_phi, max_phi);
+    }
+
+    fn camera_frame(&mut self) {
+        let (p, _) = self.physics.ball();
+        let r_b = self.cfg.ball.radius;
+        let Some((u, v)) = self.camera.project(Vector3::new(p[0], p[1], r_b)) else {
+            return;
+        };
+        let u = u + self.pixel_noise.sample(&mut self.noise_rng);
+        let v = v + self.pixel_noise.sample(&mut self.noise_rng);
+        if !self.camera.in_image(u, v) {
+            return;
+        }
+        let Some(q) = self.camera.back_project(u, v, r_b) else {
+            return;
+        };
+        let dt = self.t - self.filter_t;
+        if dt > 0.0 {
+            self.fx.predict(dt, 0.0);
+            self.fy.predict(dt, -self.a_y); // u_{k,y} = −a_y (4.2, 4.5)
+        }
+        self.fx.update(q.x);
+        self.fy.update(q.y);
+        self.filter_t = self.t;
+        self.frames_since_reset = self.frames_since_reset.saturating_add(1);
+        self.last_meas_t = self.t;
+        self.last_meas = [q.x, q.y];
+    }
+
+    fn substep(&mut self) {
+        if let BallState::Waiting { launch_at } = self.ball
+            && self.t >= launch_at - 1e-9
+        {
+            self.launch();
+        }
+        self.move_racket();
+        let (_, v0) = self.physics.ball();
+        self.physics.step(self.racket);
+        self.steps += 1;
+        self.t = self.steps as f64 * self.h;
+        if self.ball_in_play() {
+            let (p, v1) = self.physics.ball();
+            self.detect_contact(p, v0, v1);
+            if p[1] < -self.cfg.plane.bottom {
+                self.lose_ball(p);
+            }
+        }
+        let period = 1.0 / self.cfg.camera.frame_rate_hz;
+        if self.t >= self.next_frame as f64 * period - 1e-9 {
+            self.next_frame = (self.t / period + 1e-9).floor() as u64 + 1;
+            if self.ball_in_play() {
+                self.camera_frame();
+            }
+        }
+    }
+
+    fn detect_contact(&mut self, p: [f64; 2], v0: [f64; 2], v1: [f64; 2]) {
+        let dvx = v1[0] - v0[0];
+        let dvy = v1[1] - v0[1] + self.a_y * self.h;
+        if dvx.hypot(dvy) < 0.02 {
+            return;
+        }
+        let (surface, gap) = self.physics.nearest_surface(p, self.racket);
+        if gap > 0.01 {
+            return;
+        }
+        if let Some((s, t)) = self.last_contact
+            && s == surface
+            && self.t - t < 0.05
+        {
+            return;
+        }
+        self.last_contact = Some((surface, self.t));
+        let at = format!("x={:.3} y={:.3}", p[0], p[1]);
+        match surface {
+            Surface::Racket => {
+                let n = [self.racket.phi.cos(), self.racket.phi.sin()];
+                let before = v0[0] * n[0] + v0[1] * n[1];
+                let after = v1[0] * n[0] + v1[1] * n[1];
+                if before < 0.0 && after > 0.0 {
+                    self.hits += 1;
+                    self.emit(
+                        "hit",
+                        format!(
+                            "{at} v_in=({:.3},{:.3}) v_out=({:.3},{:.3}) phi_deg={:.1}",
+                            v0[0],
+                            v0[1],
+                            v1[0],
+                            v1[1],
+                            self.racket.phi.to_degrees()
+                        ),
+                    );
+                    self.reset_filters();
+                }
+            }
+            Surface::LeftBorder => self.emit("reflected", format!("left border {at}")),
+            Surface::RightBorder => self.emit("reflected", format!("right border {at}")),
+            Surface::TopBorder => self.emit("reflected", format!("top border {at}")),
+            Surface::Obstacle(i, config::ObstacleKind::Reflect) => {
+                self.emit("reflected", format!("obstacle {i} {at}"));
+            }
+            Surface::Obstacle(i, config::ObstacleKind::Deviate) => {
+                self.emit("deviated", format!("obstacle {i} {at}"));
+            }
+        }
+    }
+
+    fn lose_ball(&mut self, p: [f64; 2]) {
+        self.emit("lost", format!("x={:.3}", p[0]));
+        self.physics.remove_ball();
+        self.reset_filters();
+        self.last_meas_t = f64::NEG_INFINITY;
+        self.ball = if self.cfg.launch.relaunch {
+            BallState::Waiting {
+                launch_at: self.t + self.cfg.launch.delay,
+            }
+        } else {
+            BallState::Gone
+        };
+    }
+}
+
+impl World for PlaneWorld {
+    fn name(&self) -> &str {
+        "plane"
+    }
+
+    fn sensors(&self) -> &[PortDecl] {
+        &self.sensors
+    }
+
+    fn motors(&self) -> &[PortDecl] {
+        &self.motors
+    }
+
+    fn sense(&mut self, out: &mut [f64]) {
+        let est = self.estimate();
+        let pred = match est {
+            Some([x, y, vx, vy]) => predict::predict(&self.geom, x, y, vx, vy),
+            None => Prediction::NONE,
+        };
+        let s = &self.cfg.stroke;
+        let phi_init = s.phi_init_deg.to_radians();
+        let phi_des = if pred.has_hit_point() {
+            stroke::aim_orientation(pred.v_in, [pred.x_hp, self.geom.radius], s.aim)
+                .unwrap_or(phi_init)
+        } else {
+            phi_init
+        };
+        let t_thr = stroke::swing_time(phi_des, phi_init, s.zeta_deg.to_radians(), s.t_hit_prime);
+        let [bx, by, bvx, bvy] = est.unwrap_or([f64::NAN; 4]);
+        let vals = [
+            pred.x_hp,
+            pred.b_reachable,
+            pred.b_tim,
+            bx,
+            by,
+            bvx,
+            bvy,
+            if est.is_some() { 1.0 } else { -1.0 },
+            self.racket.x,
+            self.racket.y,
+            self.racket.phi,
+            phi_des,
+            t_thr,
+        ];
+        for (o, v) in out.iter_mut().zip(vals) {
+            *o = v;
+        }
+    }
+
+    fn act(&mut self, motors: &[f64]) {
+        let g = &self.cfg.plane;
+        let lim = g.width / 2.0 - g.safety_margin;
+        let get = |i: usize, old: f64| {
+            motors
+                .get(i)
+                .copied()
+                .filter(|v| v.is_finite())
+                .unwrap_or(old)
+        };
+        self.cmd = RacketPose {
+            x: get(port::X_EEF, self.cmd.x).clamp(-lim, lim),
+            y: get(port::Y_EEF, self.cmd.y).clamp(-g.bottom, 0.0),
+            phi: get(port::PHI_EEF, self.cmd.phi),
+        };
+    }
+
+    fn advance(&mut self, dt: f64) -> Result<(), WorldError> {
+        if !(dt.is_finite() && dt > 0.0 && dt <= 10.0) {
+            return Err(WorldError::new(format!(
+                "plane world: advance(dt) needs 0 < dt <= 10 s, got {dt}"
+            )));
+        }
+        let target = ((self.t + dt) / self.h).round() as u64;
+        while self.steps < target {
+            self.substep();
+        }
+        Ok(())
+    }
+
+    fn time(&self) -> f64 {
+        self.t
+    }
+
+    fn drain_events(&mut self, out: &mut Vec<WorldEvent>) {
+        out.append(&mut self.events);
+    }
+
+    fn truth(&self) -> Vec<(String, f64)> {
+        let (p, v) = self.ball_truth();
+        let crossing = predict::time_to_impact(p[1], v[1], -self.a_y, self.cfg.ball.radius);
+        let x_cross = crossing.map_or(f64::NAN, |t| p[0] + v[0] * t);
+        vec![
+            ("truth.ball.x".into(), p[0]),
+            ("truth.ball.y".into(), p[1]),
+            ("truth.ball.vx".into(), v[0]),
+            ("truth.ball.vy".into(), v[1]),
+            ("truth.ball.x_cross".into(), x_cross),
+            ("truth.ball.t_cross".into(), crossing.unwrap_or(f64::NAN)),
+            ("vision.x_meas".into(), self.last_meas[0]),
+            ("vision.y_meas".into(), self.last_meas[1]),
+            ("vision.t_meas".into(), self.last_meas_t),
+            ("truth.hits".into(), self.hits as f64),
+        ]
+    }
+}
