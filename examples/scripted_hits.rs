@@ -23,6 +23,9 @@ struct Args {
     /// Longest simulated time, s.
     #[arg(long, default_value_t = 120.0)]
     seconds: f64,
+    /// Physics sub-step rate, Hz (overrides the world file).
+    #[arg(long)]
+    rate_hz: Option<f64>,
     /// Plan step, s.
     #[arg(long, default_value_t = 0.02)]
     dt: f64,
@@ -35,6 +38,9 @@ fn main() -> ExitCode {
             .map_err(|e| e.to_string())?;
         if let Some(a) = args.inclination {
             cfg.plane.inclination_deg = a;
+        }
+        if let Some(r) = args.rate_hz {
+            cfg.physics.rate_hz = r;
         }
         cfg.launch.relaunch = false;
         let mut world = PlaneWorld::new(cfg, args.seed).map_err(|e| e.to_string())?;

@@ -419,3 +419,52 @@ fn ports_are_declared_with_units() {
     assert_eq!(w.sensors()[port::B_TIM].unit, "s");
     assert_eq!(w.motors()[port::PHI_EEF].unit, "rad");
 }
+
+/// Free rolling against the analytic solution and the energy kept through border
+/// bounces, for several physics rates (the numbers of docs/plane.md); the shipped
+/// rate must stay within 1 mm and lose under 1 % of speed per bounce.
+#[test]
+fn physics_rate_accuracy() {
+    for rate in [150.0, 300.0, 600.0, 1200.0] {
+        let mut cfg = PlaneConfig::load(&default_world_file(), None).unwrap();
+        cfg.physics.rate_hz = rate;
+        cfg.launch.delay = 100.0; // no scheduled launch
+        let mut w = PlaneWorld::new(cfg, 1).unwrap();
+        let a = w.rolling_acceleration();
+        let (x0, y0, v, ang) = (0.0, 0.05, 0.7, 100f64.to_radians());
+        w.launch_now(x0, y0, v, ang);
+        let t0 = w.time();
+        let mut worst: f64 = 0.0;
+        while w.time() - t0 < 1.5 - 1e-9 {
+            w.advance(DT).unwrap();
+            let t = w.time() - t0;
+            let (p, _) = w.ball_truth();
+            let ex = x0 + v * ang.cos() * t;
+            let ey = y0 + v * ang.sin() * t - 0.5 * a * t * t;
+            worst = worst.max((p[0] - ex).hypot(p[1] - ey));
+        }
+        // Bounce between the side borders: horizontal launch high on the plane.
+        w.launch_now(0.0, 1.1, 2.0, 0.0);
+        let mut ev = Vec::new();
+        w.drain_events(&mut ev);
+        let t1 = w.time();
+        while w.time() - t1 < 1.6 {
+            w.advance(DT).unwrap();
+        }
+        w.drain_events(&mut ev);
+        let bounces = ev.iter().filter(|e| e.name == "reflected").count();
+        let (_, vel) = w.ball_truth();
+        let kept = vel[0].abs() / 2.0;
+        let loss = (1.0 - kept.powf(1.0 / bounces as f64)) * 100.0;
+        eprintln!(
+            "{rate:6.0} Hz: worst trajectory error over 1.5 s {:.3} mm; {bounces} bounces, \
+             {loss:.3} % of |vx| lost per bounce",
+            worst * 1e3
+        );
+        assert!(bounces >= 3, "{bounces} bounces");
+        if rate == 600.0 {
+            assert!(worst < 1e-3, "trajectory error {worst} m");
+            assert!(loss < 1.0, "loss per bounce {loss} %");
+        }
+    }
+}
