@@ -4,6 +4,7 @@
 //!
 //! `cargo run --release --example scripted_hits -- --inclination 5 --seed 1`
 
+use std::io::Write;
 use std::process::ExitCode;
 
 use clap::Parser;
@@ -47,21 +48,26 @@ fn main() -> ExitCode {
         let play =
             scripted::play(&mut world, args.dt, args.seconds, true).map_err(|e| e.to_string())?;
         let mut n = 0;
+        let mut out = std::io::stdout().lock();
         for e in &play.events {
-            match e.name.as_str() {
+            // A closed stdout (`| head`) ends the listing, not the program.
+            let written = match e.name.as_str() {
                 "hit" => {
                     n += 1;
-                    println!("hit {n:3} t={:7.3} s {}", e.t, e.detail);
+                    writeln!(out, "hit {n:3} t={:7.3} s {}", e.t, e.detail)
                 }
-                "launched" | "lost" => println!("{:>7} t={:7.3} s {}", e.name, e.t, e.detail),
-                _ => {}
+                "launched" | "lost" => writeln!(out, "{:>7} t={:7.3} s {}", e.name, e.t, e.detail),
+                _ => Ok(()),
+            };
+            if written.is_err() {
+                break;
             }
         }
-        Ok(n)
+        Ok(play.hits().count())
     };
     match run() {
         Ok(n) => {
-            println!("hits: {n}");
+            let _ = writeln!(std::io::stdout(), "hits: {n}");
             ExitCode::SUCCESS
         }
         Err(e) => {
