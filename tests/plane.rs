@@ -289,6 +289,12 @@ fn nan_motor_commands_and_bad_dt_are_handled() {
     assert!(w.advance(f64::NAN).is_err());
     assert!(w.advance(-0.02).is_err());
     assert!(w.advance(0.0).is_err());
+    // Steps shorter than a physics sub-step add up.
+    let t0 = w.time();
+    for _ in 0..40 {
+        w.advance(0.0005).unwrap();
+    }
+    assert!((w.time() - t0 - 0.02).abs() < 1e-9, "{}", w.time() - t0);
     // Commands beyond the hitting region are clamped to it.
     w.act(&[5.0, 5.0, 1.6]);
     w.advance(2.0).unwrap();

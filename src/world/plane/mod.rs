@@ -126,6 +126,9 @@ pub struct PlaneWorld {
     h: f64,
     steps: u64,
     t: f64,
+    /// Sum of the `dt`s asked for; sub-steps run up to the nearest boundary, so many
+    /// small steps add up instead of each rounding to nothing.
+    t_req: f64,
     launch_rng: ChaCha8Rng,
     noise_rng: ChaCha8Rng,
     pixel_noise: Normal<f64>,
@@ -272,6 +275,7 @@ impl PlaneWorld {
             h,
             steps: 0,
             t: 0.0,
+            t_req: 0.0,
             launch_rng: ChaCha8Rng::seed_from_u64(seed),
             noise_rng,
             pixel_noise,
@@ -622,7 +626,8 @@ impl World for PlaneWorld {
                 "plane world: advance(dt) needs 0 < dt <= 10 s, got {dt}"
             )));
         }
-        let target = ((self.t + dt) / self.h).round() as u64;
+        self.t_req += dt;
+        let target = (self.t_req / self.h).round() as u64;
         while self.steps < target {
             self.substep();
         }
