@@ -287,9 +287,15 @@ pub struct KernelSpec {
     /// Truncate at this many samples each side (instead of `truncate`).
     #[schemars(with = "Option<Num>")]
     pub half_width: Option<Spanned<Num>>,
-    /// Scale the local part to sum to 1 before multiplying by c_exc.
-    #[serde(default)]
+    /// Scale the local part to sum to 1 before multiplying by c_exc (default
+    /// true, as in the cosivina and cedar frameworks the thesis's values come from:
+    /// unnormalised, `c_exc = 5, σ = 5` would excite a peak by Σ taps ≈ 63).
+    #[serde(default = "yes")]
     pub normalize: bool,
+}
+
+fn yes() -> bool {
+    true
 }
 
 /// `[field.NAME]`: a dynamic neural field (eq. 2.6).
