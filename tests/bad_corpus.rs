@@ -340,12 +340,26 @@ fn every_shipped_architecture_checks_clean() {
 
 #[test]
 fn silencing_counts_the_strongest_excitatory_input_not_the_sum() {
-    // The corpus case with -4.5 fails (4 + 6 - 5 = 5); -5.5 passes, though the
-    // excitatory inputs sum to 9 (4 + 9 - 5 = 8 would reject it).
-    let path = bad_dir().join("weak_inhibition_against_input.toml");
-    let text = std::fs::read_to_string(&path).unwrap();
-    assert!(text.contains("weight = -4.5"));
-    let (compiled, diags) = check_source(&path, text.replace("-4.5", "-5.5"), None);
-    assert!(diags.items.is_empty(), "{}", diags.render());
-    assert!(compiled.is_some());
+    // 'a' is excited by 'x' (6) and 'y' (3), which need not be on together: the
+    // inhibition must beat 4 + 6 − 5 = 5, not 4 + 9 − 5 = 8. A task node (constant
+    // input above |h|) is on all the time, so its excitation adds.
+    let arch = |inhibition: f64, tonic_y: bool| {
+        format!(
+            "[architecture]\nname = \"s\"\ndt = 0.02\n[node.x]\n[node.y]\n{}[node.a]\nself = 4.0\n\
+             [[couple]]\nfrom = \"x\"\nto = \"a\"\nweight = 6.0\n\
+             [[couple]]\nfrom = \"y\"\nto = \"a\"\nweight = 3.0\n\
+             [[couple]]\nfrom = \"x\"\nto = \"a\"\nweight = {inhibition}\nsilences = true\n",
+            if tonic_y { "input = 6.0\n" } else { "" }
+        )
+    };
+    let path = bad_dir().join("inline.toml");
+    let errors = |text: String| check_source(&path, text, None).1.error_count();
+    assert_eq!(errors(arch(-5.5, false)), 0);
+    assert_eq!(errors(arch(-4.5, false)), 1);
+    assert_eq!(
+        errors(arch(-7.5, true)),
+        1,
+        "a tonic 'y' is always on: 4 + 6 + 3 − 5 = 8"
+    );
+    assert_eq!(errors(arch(-8.5, true)), 0);
 }

@@ -938,14 +938,28 @@ impl Checker<'_> {
         // The strongest excitatory coupling into each node from another node,
         // computed once (per silencing coupling it made the check quadratic). The
         // silencing coupling itself is never among them: its weight is ≤ 0.
+        // Nodes whose constant input alone exceeds |h| (task nodes) are on all the
+        // time: their excitation adds to the strongest of the others, which may or
+        // may not be on together and so count once.
+        let tonic: Vec<bool> = ir
+            .nodes
+            .iter()
+            .map(|n| constant_input(n) > n.dynp.h.abs())
+            .collect();
         let mut strongest_in = vec![0.0f64; ir.nodes.len()];
+        let mut tonic_in = vec![0.0f64; ir.nodes.len()];
         for (c, &e) in ir.couples.iter().zip(ends) {
             if let (End::Node(s), End::Node(t)) = e
                 && c.weight > 0.0
                 && s != t
-                && let Some(m) = strongest_in.get_mut(t as usize)
+                && (t as usize) < ir.nodes.len()
             {
-                *m = m.max(c.weight);
+                if tonic.get(s as usize).copied().unwrap_or(false) {
+                    tonic_in[t as usize] += c.weight;
+                } else {
+                    let m = &mut strongest_in[t as usize];
+                    *m = m.max(c.weight);
+                }
             }
         }
         for (k, cp) in ir.couples.iter().enumerate() {
@@ -956,27 +970,17 @@ impl Checker<'_> {
                 continue;
             }
             let node = &ir.nodes[t as usize];
-            // A fold from +0 (an empty f64 `sum` is −0, shown as "-0" in the hint).
-            let constant: f64 = node
-                .inputs
-                .iter()
-                .map(|i| {
-                    if let InputKind::Constant(c) = i.kind {
-                        c
-                    } else {
-                        0.0
-                    }
-                })
-                .fold(0.0, |a, b| a + b);
+            let constant = constant_input(node);
             let strongest = strongest_in[t as usize];
-            let bound = node.self_exc + constant + strongest - node.dynp.h.abs();
+            let tonic = tonic_in[t as usize];
+            let bound = node.self_exc + constant + strongest + tonic - node.dynp.h.abs();
             if cp.weight.abs() <= bound {
                 self.diags.push(
                     cp.weight_at
                         .error("dfc::weak-inhibition", format!("{} cannot switch '{}' off", describe(cp), node.name), "too weak")
                         .hint(format!(
-                            "sec. 2.2.2 needs |c| > c_exc + c_in + I − |h|: {} > {} + {} + {} − {} = {} fails; make the weight below {}",
-                            cp.weight.abs(), node.self_exc, strongest, constant, node.dynp.h.abs(), bound, -bound
+                            "sec. 2.2.2 needs |c| > c_exc + c_in + c_task + I − |h|: {} > {} + {} + {} + {} − {} = {} fails; make the weight below {}",
+                            cp.weight.abs(), node.self_exc, strongest, tonic, constant, node.dynp.h.abs(), bound, -bound
                         )),
                 );
             }
@@ -1187,4 +1191,19 @@ mod tests {
             .count();
         assert_eq!(guessed, super::MAX_SUGGESTIONS);
     }
+}
+
+/// Sum of a node's constant inputs (from +0: an empty f64 `sum` is −0, which a hint
+/// would show as "-0").
+fn constant_input(node: &NodeIr) -> f64 {
+    node.inputs
+        .iter()
+        .map(|i| {
+            if let InputKind::Constant(c) = i.kind {
+                c
+            } else {
+                0.0
+            }
+        })
+        .fold(0.0, |a, b| a + b)
 }
