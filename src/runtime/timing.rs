@@ -139,6 +139,10 @@ pub struct TimingState {
     pub oscillating: bool,
     /// Whether the target was reached during this oscillation (guard latched).
     pub arrived: bool,
+    /// Whether `x` has been at least `arrive` away from the target during this
+    /// oscillation: only then can it arrive. At the start of a movement the target
+    /// readout may still hold the last target, which `x` sits on.
+    pub departed: bool,
 }
 
 impl TimingState {
@@ -153,6 +157,7 @@ impl TimingState {
             phase: 0.0,
             oscillating: false,
             arrived: false,
+            departed: false,
         }
     }
 
@@ -213,6 +218,7 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
     if osc && !s.oscillating {
         s.phase = 0.0;
         s.arrived = false;
+        s.departed = false;
     }
     if !osc {
         s.arrived = false;
@@ -259,7 +265,10 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
     let mut c_hopf = if s.arrived { 0.0 } else { inp.c_hopf };
     let sd = p.noise * dt.sqrt() / p.tau;
     let mut gap = inp.target - s.x;
-    if osc && gap.abs() < p.arrive {
+    if osc && gap.abs() >= p.arrive {
+        s.departed = true;
+    }
+    if osc && s.departed && gap.abs() < p.arrive {
         s.arrived = true;
         c_hopf = 0.0;
     }
@@ -290,7 +299,7 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
         // as reaching it: under eq. 3.3 the oscillator may turn by more than a
         // radian in one plan step near the end of a movement.
         let now = inp.target - s.x;
-        if osc && !s.arrived && (now.abs() < p.arrive || now * gap < 0.0) {
+        if osc && !s.arrived && s.departed && (now.abs() < p.arrive || now * gap < 0.0) {
             s.arrived = true;
             c_hopf = 0.0;
         }
@@ -388,6 +397,28 @@ mod tests {
         let on = hopf_in(0.05, 0.1 + 0.1 * 0.6, -0.1 * 0.8, 0.0, 0.1, 3.0);
         let on1 = hopf(0.1 + 0.1 * 0.6, -0.1 * 0.8, 0.0, 0.1, 3.0);
         assert!((on.0 - on1.0).abs() < 1e-12 && (on.1 - on1.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_stale_target_at_the_start_does_not_count_as_arrival() {
+        // The movement starts while the target readout still holds x; the new
+        // target arrives a few steps later and must still be reached.
+        let p = TimingParams {
+            rule: TimeRule::Fixed,
+            ..TimingParams::default()
+        };
+        let mut s = TimingState::at_rest(0.25);
+        let mut inp = moving(0.25, 0.3);
+        for _ in 0..3 {
+            step(&p, &mut s, &inp, 0.02, [0.0; 2]);
+        }
+        assert!(!s.arrived);
+        inp.target = 0.45;
+        for _ in 0..40 {
+            step(&p, &mut s, &inp, 0.02, [0.0; 2]);
+        }
+        assert!(s.arrived, "x = {}", s.x);
+        assert!((s.x - 0.45).abs() < 5e-3, "x = {}", s.x);
     }
 
     #[test]
