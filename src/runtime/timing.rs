@@ -16,7 +16,10 @@
 //!   ("arrived", `x` holds) until `c_hopf` drops below ½. It is checked on every
 //!   sub-step, not once per plan step: near the end of a movement eq. 3.3 can make
 //!   `ω` large enough (up to `π / min_half_cycle`) to step over the target between
-//!   two plan steps, which left Fig. 3.5's decelerated run 0.009 short (now 0.0002); `T_hcycle` is never computed from `d < arrive`, so the
+//!   two plan steps, which left Fig. 3.5's decelerated run 0.009 short (now 0.0002).
+//!   Arrival counts only once the oscillator has turned a quarter cycle: when a
+//!   movement starts, the target readout may still hold the last target, on which
+//!   the effector sits. `T_hcycle` is never computed from `d < arrive`, so the
 //!   rule never divides by zero. A non-positive or non-finite `b_tim` keeps the last
 //!   frequency; `T_hcycle` is bounded below by `min_half_cycle`.
 //! - **Analytic solution (3.4, 3.5)** is taken relative to `x_init`,
@@ -139,9 +142,10 @@ pub struct TimingState {
     pub oscillating: bool,
     /// Whether the target was reached during this oscillation (guard latched).
     pub arrived: bool,
-    /// Whether `x` has been at least `arrive` away from the target during this
-    /// oscillation: only then can it arrive. At the start of a movement the target
-    /// readout may still hold the last target, which `x` sits on.
+    /// Whether the oscillator has turned a quarter cycle (half the movement) since
+    /// the oscillation started: only then can it arrive. At the start of a movement
+    /// the target readout may still hold the last target, which `x` sits on or
+    /// crosses.
     pub departed: bool,
 }
 
@@ -265,7 +269,7 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
     let mut c_hopf = if s.arrived { 0.0 } else { inp.c_hopf };
     let sd = p.noise * dt.sqrt() / p.tau;
     let mut gap = inp.target - s.x;
-    if osc && gap.abs() >= p.arrive {
+    if osc && s.phase >= std::f64::consts::FRAC_PI_2 {
         s.departed = true;
     }
     if osc && s.departed && gap.abs() < p.arrive {
@@ -292,6 +296,7 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
         }
         if osc {
             s.phase += h * omega / p.tau;
+            s.departed |= s.phase >= std::f64::consts::FRAC_PI_2;
         }
         // Initial-state update, eq. 3.8.
         s.x_init += -h * inp.c_up * p.a * (s.x_init - inp.current);
