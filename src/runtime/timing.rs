@@ -361,6 +361,7 @@ mod tests {
         let phi = std::f64::consts::PI - 0.5;
         s.x = 1.0 - phi.cos();
         s.y = -phi.sin();
+        s.phase = phi;
         s.oscillating = true;
         let inp = moving(2.0, 0.05);
         step(&p, &mut s, &inp, 0.02, [0.0; 2]);
