@@ -9,6 +9,7 @@ pub mod plan;
 pub mod plot;
 pub mod runtime;
 pub mod spec;
+pub mod trace;
 pub mod world;
 
 pub use compile::{Diagnostics, check_file, compile};

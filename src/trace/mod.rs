@@ -1,0 +1,405 @@
+//! Traces: what a run records, and reading it back.
+//!
+//! A trace is an [MCAP](https://mcap.dev) file with one channel (topic) per recorded
+//! element — node, field, port, timing variable, readout, world value — plus an
+//! `events` channel for the world's events and metadata records saying how to
+//! reproduce the run (architecture texts and their FNV-1a hash, dfc version, seed,
+//! dt, world, scenario, command line).
+//!
+//! Encodings ([`Encoding`]):
+//! - **JSON** (default): each channel has a JSON Schema and JSON messages, so
+//!   Foxglove opens the file as it is. A scalar message is `{"t": 0.34, "value": 1.2}`,
+//!   a field (vector) message `{"t": 0.34, "values": [..], "min": 0.0, "max": 1.0}`
+//!   (`min`/`max` the metric range of the dimension, samples evenly spaced). A
+//!   non-finite value is written as `null` and read back as NaN.
+//! - **Binary**: message encoding `dfc.f32le`, no schema: the time as an `f64`
+//!   little-endian, then each value as an `f32` little-endian (so values keep ~7
+//!   significant digits; compare with a matching `--rtol`). About half the JSON size
+//!   after compression; Foxglove cannot decode it.
+//!
+//! Chunks are zstd-compressed. The recorder finishes a chunk (and flushes the file)
+//! every [`Options::flush_every`] recorded steps, so a run stopped by an error or
+//! Ctrl-C leaves every finished chunk readable; [`Trace::open`] reads a file that was
+//! cut short (no summary or footer) up to the last complete record and reports it
+//! through [`Trace::truncated`].
+
+use std::collections::BTreeMap;
+
+mod glob;
+// pub mod diff;
+// pub mod events;
+// pub mod golden;
+// pub mod layout;
+mod read;
+mod record;
+
+pub use glob::Selector;
+pub use read::{ChannelData, Trace, TruncationInfo};
+pub use record::Recorder;
+
+use crate::plan::{Plan, TimingVar};
+
+/// Topic of the events channel.
+pub const EVENTS_TOPIC: &str = "events";
+/// Message encoding of the compact binary encoding.
+pub const BINARY_ENCODING: &str = "dfc.f32le";
+
+/// What a channel carries.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ChannelKind {
+    /// One number per step.
+    Scalar,
+    /// A field: `len` samples per step over the metric range `min..=max`.
+    Vector {
+        /// Number of samples.
+        len: usize,
+        /// Metric value of sample 0.
+        min: f64,
+        /// Metric value of the last sample.
+        max: f64,
+    },
+}
+
+impl ChannelKind {
+    /// Number of values per step.
+    pub fn len(&self) -> usize {
+        match self {
+            ChannelKind::Scalar => 1,
+            ChannelKind::Vector { len, .. } => *len,
+        }
+    }
+
+    /// Whether a step carries no value (a zero-length vector).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Metric position of sample `i` (0 for a scalar).
+    pub fn position(&self, i: usize) -> f64 {
+        match *self {
+            ChannelKind::Scalar => 0.0,
+            ChannelKind::Vector { len, min, max } => {
+                if len < 2 {
+                    min
+                } else {
+                    min + (max - min) * i as f64 / (len - 1) as f64
+                }
+            }
+        }
+    }
+}
+
+/// Which kind of element a channel records (decides events and plot layout).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Group {
+    /// A dynamical node's activation `u`.
+    Node,
+    /// A dynamic neural field's activation `u(x)`.
+    Field,
+    /// A sensor or motor port.
+    Port,
+    /// A timing-system variable.
+    Timing,
+    /// A peak-position readout.
+    Readout,
+    /// A world value (ground truth, diagnostics).
+    World,
+}
+
+impl Group {
+    /// Name stored in the channel metadata.
+    pub fn name(self) -> &'static str {
+        match self {
+            Group::Node => "node",
+            Group::Field => "field",
+            Group::Port => "port",
+            Group::Timing => "timing",
+            Group::Readout => "readout",
+            Group::World => "world",
+        }
+    }
+
+    /// Inverse of [`Group::name`].
+    pub fn from_name(s: &str) -> Option<Group> {
+        Some(match s {
+            "node" => Group::Node,
+            "field" => Group::Field,
+            "port" => Group::Port,
+            "timing" => Group::Timing,
+            "readout" => Group::Readout,
+            "world" => Group::World,
+            _ => return None,
+        })
+    }
+}
+
+/// One recorded channel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelSpec {
+    /// Element name, e.g. `mtc.int`, `perc.field`, `ball.catch_point`, `timer.x`.
+    pub name: String,
+    /// Scalar or vector.
+    pub kind: ChannelKind,
+    /// Unit of the values (`"1"` for activations).
+    pub unit: String,
+    /// What the channel records.
+    pub group: Group,
+}
+
+impl ChannelSpec {
+    /// A scalar channel.
+    pub fn scalar(name: impl Into<String>, unit: impl Into<String>, group: Group) -> Self {
+        Self {
+            name: name.into(),
+            kind: ChannelKind::Scalar,
+            unit: unit.into(),
+            group,
+        }
+    }
+
+    /// A field channel of `len` samples over `min..=max`.
+    pub fn vector(name: impl Into<String>, len: usize, min: f64, max: f64) -> Self {
+        Self {
+            name: name.into(),
+            kind: ChannelKind::Vector { len, min, max },
+            unit: "1".into(),
+            group: Group::Field,
+        }
+    }
+
+    /// The channels of a plan, in this order (the order of the indices the
+    /// recorder's value callback receives):
+    /// 1. each node's activation `u` (`plan.nodes`),
+    /// 2. each field's activation (`plan.fields`, one vector channel each),
+    /// 3. each readout (`plan.readouts`),
+    /// 4. each timing system's variables, [`TimingVar::ALL`] order, named
+    ///    `NAME.x`, `NAME.y`, `NAME.x_init`, `NAME.x_target`, `NAME.x_post`,
+    ///    `NAME.half_cycle`,
+    /// 5. each sensor port (`plan.sensors`), then each motor port (`plan.motors`).
+    pub fn for_plan(plan: &Plan) -> Vec<ChannelSpec> {
+        let mut v = Vec::new();
+        for n in &plan.nodes {
+            v.push(ChannelSpec::scalar(&n.name, "1", Group::Node));
+        }
+        for f in &plan.fields {
+            v.push(ChannelSpec::vector(
+                &f.name,
+                f.dim.samples,
+                f.dim.min,
+                f.dim.max,
+            ));
+        }
+        for r in &plan.readouts {
+            let unit = plan
+                .fields
+                .get(r.field as usize)
+                .map(|f| f.dim.unit.clone())
+                .unwrap_or_default();
+            v.push(ChannelSpec::scalar(&r.name, unit, Group::Readout));
+        }
+        for t in &plan.timings {
+            for var in TimingVar::ALL {
+                let unit = if var == TimingVar::HalfCycle { "s" } else { "" };
+                v.push(ChannelSpec::scalar(
+                    format!("{}.{}", t.name, var.name()),
+                    unit,
+                    Group::Timing,
+                ));
+            }
+        }
+        for s in &plan.sensors {
+            v.push(ChannelSpec::scalar(&s.name, &s.unit, Group::Port));
+        }
+        for m in &plan.motors {
+            v.push(ChannelSpec::scalar(&m.name, &m.unit, Group::Port));
+        }
+        v
+    }
+}
+
+/// How a trace says how to reproduce itself.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Metadata {
+    /// dfc version that wrote the trace.
+    pub dfc_version: String,
+    /// Architecture name.
+    pub architecture: String,
+    /// Source files (path, text), entry file first.
+    pub sources: Vec<(String, String)>,
+    /// FNV-1a hash of the sources ([`Plan::source_hash`]).
+    pub source_hash: u64,
+    /// Noise seed.
+    pub seed: Option<u64>,
+    /// Integration step, s.
+    pub dt: f64,
+    /// World name.
+    pub world: String,
+    /// Scenario name (or empty).
+    pub scenario: String,
+    /// Command line, one argument per element.
+    pub command_line: Vec<String>,
+}
+
+impl Metadata {
+    /// Metadata of a run of `plan`: version, sources, hash and dt filled in; world,
+    /// scenario, seed and command line left for the caller.
+    pub fn for_plan(plan: &Plan) -> Self {
+        Self {
+            dfc_version: env!("CARGO_PKG_VERSION").to_string(),
+            architecture: plan.name.clone(),
+            sources: plan
+                .sources
+                .iter()
+                .map(|s| (s.path.clone(), s.text.clone()))
+                .collect(),
+            source_hash: plan.source_hash(),
+            seed: None,
+            dt: plan.dt,
+            world: String::new(),
+            scenario: String::new(),
+            command_line: std::env::args().collect(),
+        }
+    }
+
+    /// The `dfc` MCAP metadata record (everything but the source texts).
+    fn to_record(&self) -> BTreeMap<String, String> {
+        let mut m = BTreeMap::new();
+        m.insert("dfc_version".into(), self.dfc_version.clone());
+        m.insert("architecture".into(), self.architecture.clone());
+        m.insert("source_hash".into(), format!("{:016x}", self.source_hash));
+        let paths: Vec<&str> = self.sources.iter().map(|(p, _)| p.as_str()).collect();
+        m.insert(
+            "sources".into(),
+            serde_json::to_string(&paths).unwrap_or_default(),
+        );
+        if let Some(seed) = self.seed {
+            m.insert("seed".into(), seed.to_string());
+        }
+        m.insert("dt".into(), format!("{:?}", self.dt));
+        m.insert("world".into(), self.world.clone());
+        m.insert("scenario".into(), self.scenario.clone());
+        m.insert(
+            "command_line".into(),
+            serde_json::to_string(&self.command_line).unwrap_or_default(),
+        );
+        m
+    }
+
+    fn from_records(main: &BTreeMap<String, String>, texts: &BTreeMap<String, String>) -> Self {
+        let get = |k: &str| main.get(k).cloned().unwrap_or_default();
+        let paths: Vec<String> = serde_json::from_str(&get("sources")).unwrap_or_default();
+        Self {
+            dfc_version: get("dfc_version"),
+            architecture: get("architecture"),
+            sources: paths
+                .into_iter()
+                .map(|p| {
+                    let text = texts.get(&p).cloned().unwrap_or_default();
+                    (p, text)
+                })
+                .collect(),
+            source_hash: u64::from_str_radix(&get("source_hash"), 16).unwrap_or(0),
+            seed: main.get("seed").and_then(|s| s.parse().ok()),
+            dt: get("dt").parse().unwrap_or(f64::NAN),
+            world: get("world"),
+            scenario: get("scenario"),
+            command_line: serde_json::from_str(&get("command_line")).unwrap_or_default(),
+        }
+    }
+}
+
+/// Name of the main metadata record.
+const META_RECORD: &str = "dfc";
+/// Name of the metadata record holding the source texts (path → text).
+const SOURCES_RECORD: &str = "dfc.sources";
+
+/// Message encoding of the recorded channels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Encoding {
+    /// JSON Schema + JSON messages (Foxglove-readable).
+    #[default]
+    Json,
+    /// `f64` time + `f32` values, little-endian ([`BINARY_ENCODING`]).
+    Binary,
+}
+
+/// Recording options.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Options {
+    /// Record only channels whose name matches one of these globs (`*`, `?`);
+    /// everything when empty.
+    pub select: Vec<String>,
+    /// Message encoding.
+    pub encoding: Encoding,
+    /// Record every k-th call of [`Recorder::record`] (1: every step).
+    pub every: u32,
+    /// Finish the current chunk and flush the file every this many recorded steps
+    /// (what a crash can lose at most).
+    pub flush_every: u32,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Self {
+            select: Vec::new(),
+            encoding: Encoding::Json,
+            every: 1,
+            flush_every: 50,
+        }
+    }
+}
+
+/// One event of a trace: a world's event as recorded, or one derived from the
+/// channels by [`events::extract`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Event {
+    /// Time, s.
+    pub t: f64,
+    /// `world` for world events, else the element's name.
+    pub source: String,
+    /// `on`, `off`, `peak`, `peak-moved`, `peak-lost` or the world's event name.
+    pub name: String,
+    /// Peak position for field events (metric).
+    pub at: Option<f64>,
+    /// Free-form detail.
+    pub detail: String,
+}
+
+/// Trace errors: I/O, a malformed file, misuse of the recorder.
+#[derive(Debug, thiserror::Error)]
+pub enum TraceError {
+    /// File could not be opened, read or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// File.
+        path: String,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// The MCAP layer failed.
+    #[error("{path}: {message}")]
+    Mcap {
+        /// File.
+        path: String,
+        /// What went wrong.
+        message: String,
+    },
+    /// Not a dfc trace, or a malformed one.
+    #[error("{path}: {message}")]
+    Format {
+        /// File.
+        path: String,
+        /// What went wrong.
+        message: String,
+    },
+    /// A value callback returned the wrong number of values.
+    #[error("channel {channel}: expected {expected} values, got {got}")]
+    Length {
+        /// Channel name.
+        channel: String,
+        /// Declared length.
+        expected: usize,
+        /// Delivered length.
+        got: usize,
+    },
+}

@@ -1,0 +1,324 @@
+//! Reading traces back, including files cut short.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+
+use mcap::records::Record;
+use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+use serde::Deserialize;
+
+use super::{
+    BINARY_ENCODING, ChannelKind, ChannelSpec, EVENTS_TOPIC, Event, Group, META_RECORD, Metadata,
+    SOURCES_RECORD, TraceError,
+};
+
+/// The samples of one channel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelData {
+    /// What the channel is.
+    pub spec: ChannelSpec,
+    /// Sample times, s.
+    pub times: Vec<f64>,
+    /// Values, `spec.kind.len()` per sample, back to back.
+    pub values: Vec<f64>,
+}
+
+impl ChannelData {
+    /// An empty channel.
+    pub fn new(spec: ChannelSpec) -> Self {
+        Self {
+            spec,
+            times: Vec::new(),
+            values: Vec::new(),
+        }
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.times.len()
+    }
+
+    /// Whether there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.times.is_empty()
+    }
+
+    /// Values of sample `i`.
+    pub fn sample(&self, i: usize) -> &[f64] {
+        let n = self.spec.kind.len();
+        &self.values[i * n..(i + 1) * n]
+    }
+
+    /// Append one sample.
+    pub fn push(&mut self, t: f64, values: &[f64]) {
+        self.times.push(t);
+        self.values.extend_from_slice(values);
+    }
+
+    /// `(t, value)` points of a scalar channel (the first value of each sample).
+    pub fn points(&self) -> Vec<(f64, f64)> {
+        (0..self.len())
+            .map(|i| (self.times[i], self.sample(i)[0]))
+            .collect()
+    }
+}
+
+/// How much of a file cut short could be read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TruncationInfo {
+    /// Channel messages read.
+    pub messages: usize,
+    /// Time of the last message read, s (NaN when none).
+    pub last_time: f64,
+    /// Size of the file, bytes.
+    pub file_bytes: u64,
+    /// Why reading stopped, from the MCAP layer.
+    pub reason: String,
+}
+
+impl std::fmt::Display for TruncationInfo {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.messages == 0 {
+            write!(
+                f,
+                "trace cut short ({}); no messages could be read",
+                self.reason
+            )
+        } else {
+            write!(
+                f,
+                "trace cut short ({}); read {} messages up to t = {:.3} s",
+                self.reason, self.messages, self.last_time
+            )
+        }
+    }
+}
+
+/// A trace read into memory.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Trace {
+    /// How to reproduce the run.
+    pub metadata: Metadata,
+    /// Channels in recording order.
+    pub channels: Vec<ChannelData>,
+    /// Recorded events (the world's), in file order.
+    pub events: Vec<Event>,
+    truncated: Option<TruncationInfo>,
+}
+
+#[derive(Deserialize)]
+struct JsonSample {
+    t: f64,
+    #[serde(default)]
+    value: Option<f64>,
+    #[serde(default)]
+    values: Option<Vec<Option<f64>>>,
+}
+
+#[derive(Deserialize)]
+struct JsonEvent {
+    t: f64,
+    source: String,
+    event: String,
+    #[serde(default)]
+    detail: String,
+}
+
+enum Slot {
+    Data { index: usize, binary: bool },
+    Events,
+}
+
+fn spec_from_channel(topic: &str, meta: &BTreeMap<String, String>) -> Option<ChannelSpec> {
+    let group = Group::from_name(meta.get("group")?)?;
+    let kind = match meta.get("kind")?.as_str() {
+        "scalar" => ChannelKind::Scalar,
+        "vector" => ChannelKind::Vector {
+            len: meta.get("len")?.parse().ok()?,
+            min: meta.get("min")?.parse().ok()?,
+            max: meta.get("max")?.parse().ok()?,
+        },
+        _ => return None,
+    };
+    Some(ChannelSpec {
+        name: topic.to_string(),
+        kind,
+        unit: meta.get("unit").cloned().unwrap_or_default(),
+        group,
+    })
+}
+
+impl Trace {
+    /// Read a trace. A file cut short (a run stopped by a crash, or a partial copy)
+    /// is read up to its last complete record; see [`Trace::truncated`].
+    pub fn open(path: &Path) -> Result<Trace, TraceError> {
+        let p = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|e| TraceError::Io {
+            path: p.clone(),
+            source: e,
+        })?;
+        Self::from_bytes(&bytes, &p)
+    }
+
+    /// Read a trace from memory (`name` is used in errors).
+    pub fn from_bytes(bytes: &[u8], name: &str) -> Result<Trace, TraceError> {
+        let magic_len = mcap::MAGIC.len().min(bytes.len());
+        if bytes[..magic_len] != mcap::MAGIC[..magic_len] {
+            return Err(TraceError::Format {
+                path: name.to_string(),
+                message: "not an MCAP file".into(),
+            });
+        }
+        let mut trace = Trace::default();
+        let mut slots: HashMap<u16, Slot> = HashMap::new();
+        let mut main_meta = BTreeMap::new();
+        let mut texts = BTreeMap::new();
+        let mut messages = 0usize;
+        let mut last_time = f64::NAN;
+        let mut scratch: Vec<f64> = Vec::new();
+
+        let mut reader = LinearReader::new_with_options(
+            LinearReaderOptions::default()
+                .with_skip_end_magic(false)
+                .with_validate_chunk_crcs(false),
+        );
+        let mut pos = 0usize;
+        let mut stop: Option<String> = None;
+        let format = |m: String| TraceError::Format {
+            path: name.to_string(),
+            message: m,
+        };
+        while let Some(ev) = reader.next_event() {
+            let ev = match ev {
+                Ok(ev) => ev,
+                Err(e) => {
+                    stop = Some(e.to_string());
+                    break;
+                }
+            };
+            match ev {
+                LinearReadEvent::ReadRequest(n) => {
+                    let k = n.min(bytes.len() - pos);
+                    reader.insert(k).copy_from_slice(&bytes[pos..pos + k]);
+                    reader.notify_read(k);
+                    pos += k;
+                }
+                LinearReadEvent::Record { opcode, data } => {
+                    let rec = match mcap::parse_record(opcode, data) {
+                        Ok(r) => r,
+                        Err(e) => {
+                            stop = Some(e.to_string());
+                            break;
+                        }
+                    };
+                    match rec {
+                        Record::Metadata(m) if m.name == META_RECORD => main_meta = m.metadata,
+                        Record::Metadata(m) if m.name == SOURCES_RECORD => texts = m.metadata,
+                        Record::Channel(c) => {
+                            if slots.contains_key(&c.id) {
+                                continue;
+                            }
+                            if c.topic == EVENTS_TOPIC {
+                                slots.insert(c.id, Slot::Events);
+                            } else if let Some(spec) = spec_from_channel(&c.topic, &c.metadata) {
+                                slots.insert(
+                                    c.id,
+                                    Slot::Data {
+                                        index: trace.channels.len(),
+                                        binary: c.message_encoding == BINARY_ENCODING,
+                                    },
+                                );
+                                trace.channels.push(ChannelData::new(spec));
+                            }
+                        }
+                        Record::Message { header, data } => {
+                            let Some(slot) = slots.get(&header.channel_id) else {
+                                continue;
+                            };
+                            match *slot {
+                                Slot::Events => {
+                                    let e: JsonEvent = serde_json::from_slice(&data)
+                                        .map_err(|e| format(format!("bad event message: {e}")))?;
+                                    trace.events.push(super::Event {
+                                        t: e.t,
+                                        source: e.source,
+                                        name: e.event,
+                                        at: None,
+                                        detail: e.detail,
+                                    });
+                                }
+                                Slot::Data { index, binary } => {
+                                    let ch = &mut trace.channels[index];
+                                    let n = ch.spec.kind.len();
+                                    scratch.clear();
+                                    let t = if binary {
+                                        if data.len() != 8 + 4 * n {
+                                            return Err(format(format!(
+                                                "{}: binary message of {} bytes, expected {}",
+                                                ch.spec.name,
+                                                data.len(),
+                                                8 + 4 * n
+                                            )));
+                                        }
+                                        let mut t8 = [0u8; 8];
+                                        t8.copy_from_slice(&data[..8]);
+                                        for c in data[8..].chunks_exact(4) {
+                                            let v = f32::from_le_bytes([c[0], c[1], c[2], c[3]]);
+                                            scratch.push(f64::from(v));
+                                        }
+                                        f64::from_le_bytes(t8)
+                                    } else {
+                                        let s: JsonSample =
+                                            serde_json::from_slice(&data).map_err(|e| {
+                                                format(format!(
+                                                    "{}: bad message: {e}",
+                                                    ch.spec.name
+                                                ))
+                                            })?;
+                                        match (&s.value, &s.values) {
+                                            (_, Some(vs)) => scratch
+                                                .extend(vs.iter().map(|v| v.unwrap_or(f64::NAN))),
+                                            (v, None) => scratch.push(v.unwrap_or(f64::NAN)),
+                                        }
+                                        s.t
+                                    };
+                                    if scratch.len() != n {
+                                        return Err(format(format!(
+                                            "{}: message with {} values, expected {n}",
+                                            ch.spec.name,
+                                            scratch.len()
+                                        )));
+                                    }
+                                    ch.push(t, &scratch);
+                                    messages += 1;
+                                    last_time = t;
+                                }
+                            }
+                        }
+                        _ => {}
+                    }
+                }
+            }
+        }
+        trace.metadata = Metadata::from_records(&main_meta, &texts);
+        if let Some(reason) = stop {
+            trace.truncated = Some(TruncationInfo {
+                messages,
+                last_time,
+                file_bytes: bytes.len() as u64,
+                reason,
+            });
+        }
+        Ok(trace)
+    }
+
+    /// `Some` when the file was cut short: how much could be read.
+    pub fn truncated(&self) -> Option<&TruncationInfo> {
+        self.truncated.as_ref()
+    }
+
+    /// The channel called `name`.
+    pub fn channel(&self, name: &str) -> Option<&ChannelData> {
+        self.channels.iter().find(|c| c.spec.name == name)
+    }
+}

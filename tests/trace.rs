@@ -1,0 +1,259 @@
+//! Trace recording and reading: round trips, encodings, selection, files cut short.
+
+use std::path::PathBuf;
+
+use dfc::trace::{ChannelSpec, Encoding, Group, Metadata, Options, Recorder, Trace};
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dfc-trace-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn meta() -> Metadata {
+    Metadata {
+        dfc_version: "0.1.0".into(),
+        architecture: "catch".into(),
+        sources: vec![
+            ("arch/catch.toml".into(), "[node.a]\ntau = 0.1\n".into()),
+            ("arch/mod.toml".into(), "# module\n".into()),
+        ],
+        source_hash: 0xdead_beef_0123_4567,
+        seed: Some(42),
+        dt: 0.02,
+        world: "catching".into(),
+        scenario: "reflect".into(),
+        command_line: vec!["dfc".into(), "run".into(), "arch/catch.toml".into()],
+    }
+}
+
+fn specs() -> Vec<ChannelSpec> {
+    vec![
+        ChannelSpec::scalar("mtc.int", "1", Group::Node),
+        ChannelSpec::scalar("mtc.cos", "1", Group::Node),
+        ChannelSpec::vector("perc.field", 5, -1.0, 1.0),
+        ChannelSpec::scalar("ball.x", "m", Group::Port),
+    ]
+}
+
+/// Record `steps` steps of a deterministic signal; returns the values written.
+fn write(path: &std::path::Path, options: Options, steps: usize) -> Vec<[f64; 8]> {
+    let mut rec = Recorder::create(path, &meta(), specs(), options).unwrap();
+    let mut all = Vec::new();
+    for k in 0..steps {
+        let t = k as f64 * 0.02;
+        let s: [f64; 8] = [
+            (t * 3.0).sin(),
+            -1.0 + t,
+            0.1 * k as f64,
+            -0.5,
+            f64::NAN,
+            2.0,
+            1e-3 * k as f64,
+            1.0 / (1.0 + t),
+        ];
+        rec.record(t, |i| match i {
+            0 => &s[0..1],
+            1 => &s[1..2],
+            2 => &s[2..7],
+            _ => &s[7..8],
+        })
+        .unwrap();
+        if k == 10 {
+            rec.event(t, "world", "launched", "v = 3 m/s").unwrap();
+        }
+        all.push(s);
+    }
+    rec.finish().unwrap();
+    all
+}
+
+#[test]
+fn json_round_trip_keeps_values_metadata_and_events() {
+    let p = tmp("rt.mcap");
+    let written = write(&p, Options::default(), 100);
+    let tr = Trace::open(&p).unwrap();
+    assert!(tr.truncated().is_none());
+    assert_eq!(tr.metadata, meta());
+    let names: Vec<&str> = tr.channels.iter().map(|c| c.spec.name.as_str()).collect();
+    assert_eq!(names, ["mtc.int", "mtc.cos", "perc.field", "ball.x"]);
+    assert_eq!(tr.channels[2].spec, specs()[2]);
+    assert_eq!(tr.channels[3].spec.unit, "m");
+    for c in &tr.channels {
+        assert_eq!(c.len(), 100);
+    }
+    let f = tr.channel("perc.field").unwrap();
+    for (k, s) in written.iter().enumerate() {
+        assert_eq!(tr.channels[0].sample(k), &s[0..1]);
+        assert_eq!(f.times[k], k as f64 * 0.02);
+        let v = f.sample(k);
+        assert_eq!(v[0], s[2]);
+        assert!(v[2].is_nan(), "NaN is written as null and read back as NaN");
+        assert_eq!(v[4], s[6]);
+    }
+    assert_eq!(tr.events.len(), 1);
+    assert_eq!(tr.events[0].name, "launched");
+    assert_eq!(tr.events[0].source, "world");
+    assert_eq!(tr.events[0].detail, "v = 3 m/s");
+    assert!((tr.events[0].t - 0.2).abs() < 1e-12);
+}
+
+#[test]
+fn json_messages_are_what_foxglove_reads() {
+    let p = tmp("fox.mcap");
+    write(&p, Options::default(), 3);
+    let bytes = std::fs::read(&p).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("summary");
+    let mut seen = 0;
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
+        let schema = m.channel.schema.as_ref().expect("schema");
+        assert_eq!(schema.encoding, "jsonschema");
+        assert_eq!(m.channel.message_encoding, "json");
+        match m.channel.topic.as_str() {
+            "perc.field" => {
+                assert_eq!(v["values"].as_array().unwrap().len(), 5);
+                assert_eq!(v["min"], -1.0);
+                assert_eq!(v["max"], 1.0);
+            }
+            "events" => {}
+            _ => assert!(v["value"].is_number(), "{v}"),
+        }
+        assert!(v["t"].is_number());
+        seen += 1;
+    }
+    assert_eq!(seen, 12);
+    assert!(!summary.chunk_indexes.is_empty(), "chunked");
+    assert!(
+        summary
+            .chunk_indexes
+            .iter()
+            .all(|c| c.compression == "zstd")
+    );
+}
+
+#[test]
+fn binary_encoding_is_f32_and_smaller() {
+    let pj = tmp("enc.json.mcap");
+    let pb = tmp("enc.bin.mcap");
+    let written = write(&pj, Options::default(), 400);
+    write(
+        &pb,
+        Options {
+            encoding: Encoding::Binary,
+            ..Options::default()
+        },
+        400,
+    );
+    let tb = Trace::open(&pb).unwrap();
+    assert!(tb.truncated().is_none());
+    for (k, s) in written.iter().enumerate() {
+        let v = tb.channels[2].sample(k);
+        assert_eq!(v[0], s[2] as f32 as f64);
+        assert!(v[2].is_nan());
+        assert_eq!(tb.channels[2].times[k], k as f64 * 0.02, "time kept as f64");
+    }
+    let sj = std::fs::metadata(&pj).unwrap().len();
+    let sb = std::fs::metadata(&pb).unwrap().len();
+    assert!(sb < sj, "binary {sb} B, json {sj} B");
+}
+
+#[test]
+fn select_and_every() {
+    let p = tmp("sel.mcap");
+    write(
+        &p,
+        Options {
+            select: vec!["mtc.*".into()],
+            every: 4,
+            ..Options::default()
+        },
+        100,
+    );
+    let tr = Trace::open(&p).unwrap();
+    let names: Vec<&str> = tr.channels.iter().map(|c| c.spec.name.as_str()).collect();
+    assert_eq!(names, ["mtc.int", "mtc.cos"]);
+    assert_eq!(tr.channels[0].len(), 25);
+    assert!((tr.channels[0].times[1] - 0.08).abs() < 1e-12);
+    assert_eq!(tr.events.len(), 1, "events are always recorded");
+}
+
+#[test]
+fn wrong_length_is_an_error_not_a_panic() {
+    let p = tmp("len.mcap");
+    let mut rec = Recorder::create(&p, &meta(), specs(), Options::default()).unwrap();
+    let short = [0.0; 2];
+    let e = rec.record(0.0, |_| &short[..]).unwrap_err();
+    assert!(e.to_string().contains("expected 1 values, got 2"), "{e}");
+}
+
+#[test]
+fn a_file_cut_short_reads_up_to_the_cut() {
+    let p = tmp("cut.mcap");
+    write(
+        &p,
+        Options {
+            flush_every: 10,
+            ..Options::default()
+        },
+        200,
+    );
+    let bytes = std::fs::read(&p).unwrap();
+    let full = Trace::from_bytes(&bytes, "full").unwrap();
+    let total: usize = full.channels.iter().map(|c| c.len()).sum();
+    assert_eq!(total, 800);
+    let mut last_count = 0;
+    let mut partial_seen = false;
+    for frac in [0.02, 0.1, 0.3, 0.5, 0.7, 0.9, 0.97] {
+        let cut = (bytes.len() as f64 * frac) as usize;
+        let tr = Trace::from_bytes(&bytes[..cut], "cut").expect("a cut file still opens");
+        let info = tr.truncated().expect("reported as cut short");
+        let n: usize = tr.channels.iter().map(|c| c.len()).sum();
+        assert_eq!(info.messages, n);
+        assert!(n >= last_count, "more bytes never read fewer messages");
+        assert!(n <= total);
+        if n > 0 && n < total {
+            partial_seen = true;
+            // What was read is exactly the beginning of the full trace.
+            let c = &tr.channels[0];
+            assert_eq!(c.times[..], full.channels[0].times[..c.len()]);
+            assert!(info.last_time > 0.0);
+            assert!(info.to_string().contains("read"), "{info}");
+        }
+        last_count = n;
+    }
+    assert!(partial_seen, "some cut keeps part of the data");
+    // A cut after the last chunk (inside the summary) keeps everything.
+    let tail_cut = Trace::from_bytes(&bytes[..bytes.len() - 10], "tail").unwrap();
+    assert!(tail_cut.truncated().is_some());
+    assert_eq!(
+        tail_cut.channels.iter().map(|c| c.len()).sum::<usize>(),
+        total
+    );
+    assert_eq!(tail_cut.metadata, meta());
+    // An empty file is an empty, truncated trace; a non-MCAP file is an error.
+    assert!(
+        Trace::from_bytes(&bytes[..3], "x")
+            .unwrap()
+            .truncated()
+            .is_some()
+    );
+    assert!(Trace::from_bytes(b"hello world", "x").is_err());
+}
+
+#[test]
+fn a_recorder_dropped_mid_run_leaves_a_readable_file() {
+    let p = tmp("drop.mcap");
+    {
+        let mut rec = Recorder::create(&p, &meta(), specs(), Options::default()).unwrap();
+        let s = [0.5; 5];
+        for k in 0..30 {
+            rec.record(k as f64 * 0.02, |i| if i == 2 { &s[..] } else { &s[..1] })
+                .unwrap();
+        }
+        // Dropped without finish (an error path returned early).
+    }
+    let tr = Trace::open(&p).unwrap();
+    assert_eq!(tr.channels[0].len(), 30);
+}
