@@ -25,9 +25,9 @@
 
 use std::collections::BTreeMap;
 
+pub mod diff;
+pub mod events;
 mod glob;
-// pub mod diff;
-// pub mod events;
 // pub mod golden;
 // pub mod layout;
 mod read;

@@ -103,7 +103,7 @@ pub struct Trace {
     pub channels: Vec<ChannelData>,
     /// Recorded events (the world's), in file order.
     pub events: Vec<Event>,
-    truncated: Option<TruncationInfo>,
+    pub(crate) truncated: Option<TruncationInfo>,
 }
 
 #[derive(Deserialize)]
@@ -149,6 +149,16 @@ fn spec_from_channel(topic: &str, meta: &BTreeMap<String, String>) -> Option<Cha
 }
 
 impl Trace {
+    /// A complete in-memory trace (for analyses and tests that build one).
+    pub fn new(metadata: Metadata, channels: Vec<ChannelData>, events: Vec<Event>) -> Self {
+        Self {
+            metadata,
+            channels,
+            events,
+            truncated: None,
+        }
+    }
+
     /// Read a trace. A file cut short (a run stopped by a crash, or a partial copy)
     /// is read up to its last complete record; see [`Trace::truncated`].
     pub fn open(path: &Path) -> Result<Trace, TraceError> {

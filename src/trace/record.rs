@@ -244,7 +244,10 @@ impl Recorder {
                 .map_err(|e| mcap_err(&self.path, e))?;
         }
         self.recorded += 1;
-        if self.recorded.is_multiple_of(u64::from(self.options.flush_every)) {
+        if self
+            .recorded
+            .is_multiple_of(u64::from(self.options.flush_every))
+        {
             self.flush()?;
         }
         Ok(())

@@ -1,0 +1,480 @@
+//! Comparing two traces channel by channel and event by event.
+//!
+//! Two values agree when `|a − b| ≤ atol + rtol · max(|a|, |b|)` (both NaN agree;
+//! one NaN does not). Samples are paired by time (within 1 µs); samples of one
+//! trace with no partner in the other are counted, not compared. A diff
+//! **fails** when a shared channel diverges or the world's events differ;
+//! channels present in only one trace and differences in derived events
+//! (on/off, peak formed/lost — peak-moved is left out, it follows from values
+//! already compared) are reported beside it.
+
+use super::events::{EventOptions, extract};
+use super::{ChannelData, Event, Selector, Trace};
+
+/// Time within which two samples or events count as simultaneous, s.
+const SAME_TIME: f64 = 1e-6;
+
+/// Tolerances and selection.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DiffOptions {
+    /// Absolute tolerance.
+    pub atol: f64,
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Channels compared (all when empty).
+    pub channels: Selector,
+    /// Thresholds for derived events.
+    pub events: EventOptions,
+}
+
+impl Default for DiffOptions {
+    fn default() -> Self {
+        Self {
+            atol: 1e-9,
+            rtol: 1e-9,
+            channels: Selector::default(),
+            events: EventOptions::default(),
+        }
+    }
+}
+
+/// One point where the traces disagree.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Divergence {
+    /// Time, s.
+    pub t: f64,
+    /// Sample index within a field (0 for a scalar).
+    pub index: usize,
+    /// Value in A.
+    pub a: f64,
+    /// Value in B.
+    pub b: f64,
+}
+
+impl Divergence {
+    /// `|a − b|` (infinite when exactly one is NaN).
+    pub fn deviation(&self) -> f64 {
+        if self.a.is_nan() != self.b.is_nan() {
+            f64::INFINITY
+        } else if self.a.is_nan() {
+            0.0
+        } else {
+            (self.a - self.b).abs()
+        }
+    }
+}
+
+/// The comparison of one shared channel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelDiff {
+    /// Channel name.
+    pub name: String,
+    /// Values per sample (1 for a scalar).
+    pub width: usize,
+    /// Samples compared.
+    pub compared: usize,
+    /// Samples with no partner at the same time in the other trace.
+    pub unmatched: usize,
+    /// First point out of tolerance.
+    pub first: Option<Divergence>,
+    /// Point of the largest deviation (out of tolerance or not).
+    pub largest: Option<Divergence>,
+    /// Why the channel could not be compared (kind or length differ).
+    pub incompatible: Option<String>,
+}
+
+impl ChannelDiff {
+    /// Whether the channel diverges (or cannot be compared).
+    pub fn diverges(&self) -> bool {
+        self.first.is_some() || self.incompatible.is_some()
+    }
+}
+
+/// The whole comparison.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct DiffReport {
+    /// Selected channels only in A.
+    pub only_a: Vec<String>,
+    /// Selected channels only in B.
+    pub only_b: Vec<String>,
+    /// Every shared, selected channel.
+    pub channels: Vec<ChannelDiff>,
+    /// Differences in the world's events, one sentence each.
+    pub world_events: Vec<String>,
+    /// Differences in derived events, one sentence each.
+    pub events: Vec<String>,
+}
+
+impl DiffReport {
+    /// Whether the traces agree (see the module doc).
+    pub fn agrees(&self) -> bool {
+        self.channels.iter().all(|c| !c.diverges()) && self.world_events.is_empty()
+    }
+
+    /// The report as text, one finding a line; `a`, `b` name the traces.
+    pub fn render(&self, a: &str, b: &str) -> String {
+        let mut s = String::new();
+        for c in self.channels.iter().filter(|c| c.diverges()) {
+            if let Some(why) = &c.incompatible {
+                s.push_str(&format!("{}: cannot compare: {why}\n", c.name));
+                continue;
+            }
+            let f = c.first.as_ref().expect("diverges");
+            let at = |d: &Divergence| {
+                if c.width > 1 {
+                    format!("t = {:.3} s [{}]", d.t, d.index)
+                } else {
+                    format!("t = {:.3} s", d.t)
+                }
+            };
+            s.push_str(&format!(
+                "{}: first diverges at {}: {} in {a}, {} in {b}",
+                c.name,
+                at(f),
+                f.a,
+                f.b
+            ));
+            if let Some(l) = &c.largest {
+                s.push_str(&format!(
+                    "; largest deviation {:.3e} at {} ({} vs {})",
+                    l.deviation(),
+                    at(l),
+                    l.a,
+                    l.b
+                ));
+            }
+            s.push('\n');
+        }
+        for c in self.channels.iter().filter(|c| c.unmatched > 0) {
+            s.push_str(&format!(
+                "{}: {} samples have no partner at the same time\n",
+                c.name, c.unmatched
+            ));
+        }
+        for n in &self.only_a {
+            s.push_str(&format!("{n}: only in {a}\n"));
+        }
+        for n in &self.only_b {
+            s.push_str(&format!("{n}: only in {b}\n"));
+        }
+        for e in self.world_events.iter().chain(&self.events) {
+            s.push_str(&e.replace("{A}", a).replace("{B}", b));
+            s.push('\n');
+        }
+        if self.agrees() {
+            s.push_str(&format!(
+                "{} shared channels agree within tolerance\n",
+                self.channels.len()
+            ));
+        }
+        s
+    }
+}
+
+fn agree(a: f64, b: f64, o: &DiffOptions) -> bool {
+    if a.is_nan() || b.is_nan() {
+        return a.is_nan() && b.is_nan();
+    }
+    (a - b).abs() <= o.atol + o.rtol * a.abs().max(b.abs())
+}
+
+fn compare_channel(a: &ChannelData, b: &ChannelData, o: &DiffOptions) -> ChannelDiff {
+    let mut d = ChannelDiff {
+        name: a.spec.name.clone(),
+        width: a.spec.kind.len(),
+        compared: 0,
+        unmatched: 0,
+        first: None,
+        largest: None,
+        incompatible: None,
+    };
+    if a.spec.kind != b.spec.kind {
+        d.incompatible = Some(format!("{:?} vs {:?}", a.spec.kind, b.spec.kind));
+        return d;
+    }
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() && j < b.len() {
+        let (ta, tb) = (a.times[i], b.times[j]);
+        if (ta - tb).abs() > SAME_TIME {
+            d.unmatched += 1;
+            if ta < tb {
+                i += 1;
+            } else {
+                j += 1;
+            }
+            continue;
+        }
+        for (k, (&x, &y)) in a.sample(i).iter().zip(b.sample(j)).enumerate() {
+            let div = Divergence {
+                t: ta,
+                index: k,
+                a: x,
+                b: y,
+            };
+            if d.largest
+                .as_ref()
+                .is_none_or(|l| div.deviation() > l.deviation())
+            {
+                d.largest = Some(div.clone());
+            }
+            if d.first.is_none() && !agree(x, y, o) {
+                d.first = Some(div);
+            }
+        }
+        d.compared += 1;
+        i += 1;
+        j += 1;
+    }
+    d.unmatched += (a.len() - i) + (b.len() - j);
+    d
+}
+
+fn verb(name: &str) -> &str {
+    match name {
+        "on" => "turns on",
+        "off" => "turns off",
+        "peak" => "forms a peak",
+        "peak-lost" => "loses its peak",
+        other => other,
+    }
+}
+
+fn at_time(e: &Event) -> String {
+    match e.at {
+        Some(x) => format!("{:.3} s (at {x:.3})", e.t),
+        None => format!("{:.3} s", e.t),
+    }
+}
+
+/// Pair the k-th `(source, name)` occurrences of both lists; report shifts and
+/// missing partners.
+fn compare_derived(a: &[Event], b: &[Event], out: &mut Vec<String>) {
+    let mut keys: Vec<(&str, &str)> = a
+        .iter()
+        .chain(b)
+        .map(|e| (e.source.as_str(), e.name.as_str()))
+        .collect();
+    keys.sort();
+    keys.dedup();
+    let mut found: Vec<(f64, String)> = Vec::new();
+    for (src, name) in keys {
+        let pick = |v: &'_ [Event]| -> Vec<Event> {
+            v.iter()
+                .filter(|e| e.source == src && e.name == name)
+                .cloned()
+                .collect()
+        };
+        let (ea, eb) = (pick(a), pick(b));
+        for k in 0..ea.len().max(eb.len()) {
+            let line = match (ea.get(k), eb.get(k)) {
+                (Some(x), Some(y)) if (x.t - y.t).abs() <= SAME_TIME => continue,
+                (Some(x), Some(y)) => format!(
+                    "{src} {} at {} in {{A}}, {} in {{B}}",
+                    verb(name),
+                    at_time(x),
+                    at_time(y)
+                ),
+                (Some(x), None) => {
+                    format!(
+                        "{src} {} at {} in {{A}}, not in {{B}}",
+                        verb(name),
+                        at_time(x)
+                    )
+                }
+                (None, Some(y)) => {
+                    format!(
+                        "{src} {} at {} in {{B}}, not in {{A}}",
+                        verb(name),
+                        at_time(y)
+                    )
+                }
+                (None, None) => continue,
+            };
+            let t = ea.get(k).or(eb.get(k)).map_or(0.0, |e| e.t);
+            found.push((t, line));
+        }
+    }
+    found.sort_by(|x, y| x.0.total_cmp(&y.0));
+    out.extend(found.into_iter().map(|(_, l)| l));
+}
+
+/// World events compared in order: a different name is "caught in A, missed in B".
+fn compare_world(a: &[Event], b: &[Event], out: &mut Vec<String>) {
+    for k in 0..a.len().max(b.len()) {
+        match (a.get(k), b.get(k)) {
+            (Some(x), Some(y)) if x.name != y.name => out.push(format!(
+                "{} in {{A}} (t = {:.3} s), {} in {{B}} (t = {:.3} s)",
+                x.name, x.t, y.name, y.t
+            )),
+            (Some(x), Some(y)) if (x.t - y.t).abs() > SAME_TIME => out.push(format!(
+                "{} at {:.3} s in {{A}}, {:.3} s in {{B}}",
+                x.name, x.t, y.t
+            )),
+            (Some(x), None) => {
+                out.push(format!("{} at {:.3} s in {{A}}, not in {{B}}", x.name, x.t))
+            }
+            (None, Some(y)) => {
+                out.push(format!("{} at {:.3} s in {{B}}, not in {{A}}", y.name, y.t))
+            }
+            _ => {}
+        }
+    }
+}
+
+/// Compare trace `a` against trace `b`.
+pub fn diff(a: &Trace, b: &Trace, o: &DiffOptions) -> DiffReport {
+    let mut r = DiffReport::default();
+    let sel = |c: &&ChannelData| o.channels.matches(&c.spec.name);
+    for ca in a.channels.iter().filter(sel) {
+        match b.channel(&ca.spec.name) {
+            Some(cb) => r.channels.push(compare_channel(ca, cb, o)),
+            None => r.only_a.push(ca.spec.name.clone()),
+        }
+    }
+    for cb in b.channels.iter().filter(sel) {
+        if a.channel(&cb.spec.name).is_none() {
+            r.only_b.push(cb.spec.name.clone());
+        }
+    }
+    compare_world(&a.events, &b.events, &mut r.world_events);
+    // Derived events of the shared, selected channels only.
+    let shared = |t: &Trace| {
+        let chans = t
+            .channels
+            .iter()
+            .filter(|c| r.channels.iter().any(|d| d.name == c.spec.name))
+            .cloned()
+            .collect();
+        let only = Trace::new(t.metadata.clone(), chans, Vec::new());
+        extract(&only, &o.events)
+            .into_iter()
+            .filter(|e| e.name != "peak-moved")
+            .collect::<Vec<_>>()
+    };
+    let (ea, eb) = (shared(a), shared(b));
+    compare_derived(&ea, &eb, &mut r.events);
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trace::{ChannelSpec, Group};
+
+    fn trace(shift: f64, wiggle: Option<(usize, f64)>, world: &[(&str, f64)]) -> Trace {
+        let mut n = ChannelData::new(ChannelSpec::scalar("mtc.int", "1", Group::Node));
+        let mut f = ChannelData::new(ChannelSpec::vector("perc.field", 3, 0.0, 1.0));
+        for k in 0..100 {
+            let t = k as f64 * 0.02;
+            n.push(t, &[-1.0 + 2.0 * (t - shift)]);
+            let mut row = [0.1 * t, 0.2 * t, 0.3 * t];
+            if let Some((at, by)) = wiggle
+                && k >= at
+            {
+                row[1] += by;
+            }
+            f.push(t, &row);
+        }
+        let events = world
+            .iter()
+            .map(|&(name, t)| Event {
+                t,
+                source: "world".into(),
+                name: name.into(),
+                at: None,
+                detail: String::new(),
+            })
+            .collect();
+        Trace::new(Default::default(), vec![n, f], events)
+    }
+
+    #[test]
+    fn identical_traces_agree() {
+        let a = trace(0.0, None, &[("caught", 1.0)]);
+        let r = diff(&a, &a.clone(), &DiffOptions::default());
+        assert!(r.agrees(), "{}", r.render("A", "B"));
+        assert_eq!(r.channels.len(), 2);
+        assert!(r.events.is_empty());
+        assert!(r.render("A", "B").contains("2 shared channels agree"));
+    }
+
+    #[test]
+    fn reports_first_divergence_largest_deviation_and_event_shifts() {
+        let a = trace(0.0, None, &[("caught", 1.0)]);
+        let b = trace(0.02, Some((50, 0.05)), &[("missed", 1.2)]);
+        let r = diff(&a, &b, &DiffOptions::default());
+        assert!(!r.agrees());
+        let f = r.channels.iter().find(|c| c.name == "perc.field").unwrap();
+        let first = f.first.as_ref().unwrap();
+        assert!((first.t - 1.0).abs() < 1e-12);
+        assert_eq!(first.index, 1);
+        assert!((first.b - first.a - 0.05).abs() < 1e-12);
+        let n = r.channels.iter().find(|c| c.name == "mtc.int").unwrap();
+        assert!((n.first.as_ref().unwrap().t - 0.0).abs() < 1e-12);
+        assert!((n.largest.as_ref().unwrap().deviation() - 0.04).abs() < 1e-9);
+        let text = r.render("A", "B");
+        assert!(
+            text.contains("caught in A (t = 1.000 s), missed in B (t = 1.200 s)"),
+            "{text}"
+        );
+        // u = −1 + 2(t − shift) crosses +0.5 at t = 0.75 (A) and 0.77 (B).
+        assert!(
+            text.contains("mtc.int turns on at 0.760 s in A, 0.780 s in B"),
+            "{text}"
+        );
+        assert!(
+            text.contains("perc.field: first diverges at t = 1.000 s [1]"),
+            "{text}"
+        );
+        // Loose tolerances make the values agree; the world events still differ.
+        let loose = DiffOptions {
+            atol: 0.1,
+            ..DiffOptions::default()
+        };
+        let r = diff(&a, &b, &loose);
+        assert!(r.channels.iter().all(|c| !c.diverges()));
+        assert!(!r.agrees());
+        let same_world = trace(0.02, Some((50, 0.05)), &[("caught", 1.0)]);
+        assert!(diff(&a, &same_world, &loose).agrees());
+    }
+
+    #[test]
+    fn channels_in_one_trace_only_and_selection() {
+        let a = trace(0.0, None, &[]);
+        let mut b = a.clone();
+        b.channels.remove(0);
+        let mut extra = ChannelData::new(ChannelSpec::scalar("ball.x", "m", Group::Port));
+        extra.push(0.0, &[1.0]);
+        b.channels.push(extra);
+        let r = diff(&a, &b, &DiffOptions::default());
+        assert_eq!(r.only_a, ["mtc.int"]);
+        assert_eq!(r.only_b, ["ball.x"]);
+        let text = r.render("a.mcap", "b.mcap");
+        assert!(text.contains("mtc.int: only in a.mcap"), "{text}");
+        assert!(text.contains("ball.x: only in b.mcap"), "{text}");
+        // Derived events are compared on shared channels only.
+        assert!(!text.contains("mtc.int turns on"), "{text}");
+        let sel = DiffOptions {
+            channels: Selector::new(&["perc.*"]),
+            ..DiffOptions::default()
+        };
+        let r = diff(&a, &b, &sel);
+        assert!(r.only_a.is_empty() && r.only_b.is_empty());
+        assert_eq!(r.channels.len(), 1);
+    }
+
+    #[test]
+    fn nan_handling_and_unmatched_times() {
+        let a = trace(0.0, None, &[]);
+        let mut b = a.clone();
+        b.channels[0].values[10] = f64::NAN;
+        b.channels[1].times.truncate(90);
+        b.channels[1].values.truncate(270);
+        let r = diff(&a, &b, &DiffOptions::default());
+        let n = &r.channels[0];
+        assert!((n.first.as_ref().unwrap().t - 0.2).abs() < 1e-12);
+        assert!(n.largest.as_ref().unwrap().deviation().is_infinite());
+        assert_eq!(r.channels[1].unmatched, 10);
+        assert!(!r.channels[1].diverges());
+    }
+}
