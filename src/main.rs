@@ -1,4 +1,5 @@
-//! The `dfc` command line: check, graph, schema (and, with the runtime, run).
+//! The `dfc` command line: check, graph, schema, events, diff, plot (and, with the
+//! runtime, run).
 
 use std::io::Write as _;
 use std::path::PathBuf;
@@ -50,6 +51,12 @@ enum Command {
     },
     /// Print the JSON Schema of the architecture format.
     Schema,
+    /// Print a trace's events in time order (node on/off, field peaks, world events).
+    Events(dfc::cli::events::EventsArgs),
+    /// Compare two traces; exit 0 when they agree within tolerance, 1 otherwise.
+    Diff(dfc::cli::diff::DiffArgs),
+    /// Draw a trace to PNG or SVG.
+    Plot(dfc::cli::plot::PlotArgs),
 }
 
 fn main() -> ExitCode {
@@ -66,6 +73,9 @@ fn main() -> ExitCode {
             print!("{}", dfc::spec::json_schema());
             ExitCode::SUCCESS
         }
+        Command::Events(a) => dfc::cli::events::run(&a),
+        Command::Diff(a) => dfc::cli::diff::run(&a),
+        Command::Plot(a) => dfc::cli::plot::run(&a),
     }
 }
 

@@ -1,4 +1,5 @@
-//! Figures: stacked line-plot panels (time courses) as PNG or SVG.
+//! Figures: stacked panels — line plots (time courses) and heat maps
+//! (kymographs of a field over time, with a colour bar) — as PNG or SVG.
 //!
 //! Text is drawn with an embedded DejaVu Sans (assets/), so plotting needs no
 //! system fonts or C libraries.
@@ -83,6 +84,59 @@ pub struct Panel {
     pub y_range: Option<(f64, f64)>,
 }
 
+/// A kymograph: a field's activation over time (x) and its metric dimension (y)
+/// as colours (the "jet" map of the thesis's Fig. 3.13), with a colour bar.
+#[derive(Debug, Clone, Default)]
+pub struct Heatmap {
+    /// Panel title.
+    pub title: String,
+    /// x-axis label.
+    pub x_label: String,
+    /// y-axis label.
+    pub y_label: String,
+    /// Colour-bar label.
+    pub z_label: String,
+    /// Start time of each column (ascending); a column lasts until the next one
+    /// (the last one as long as the one before it).
+    pub times: Vec<f64>,
+    /// Metric range of the dimension: sample 0 at `y_range.0`, the last at `.1`.
+    pub y_range: (f64, f64),
+    /// One column per time, each with the same number of samples.
+    pub columns: Vec<Vec<f64>>,
+    /// Colour range (automatic from the finite values when `None`).
+    pub z_range: Option<(f64, f64)>,
+    /// Vertical dotted lines (events) at these x values.
+    pub vlines: Vec<f64>,
+}
+
+/// One panel of a figure.
+#[derive(Debug, Clone)]
+pub enum Plot {
+    /// Line plot.
+    Lines(Panel),
+    /// Heat map with a colour bar.
+    Heatmap(Heatmap),
+}
+
+/// Most columns a heat map draws (more are decimated, keeping every n-th), so a
+/// long run still gives a small SVG.
+const MAX_COLUMNS: usize = 600;
+
+/// The "jet" colour map: blue (0) → cyan → yellow → red (1).
+pub fn jet(x: f64) -> RGBColor {
+    let x = if x.is_finite() {
+        x.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let c = |v: f64| (255.0 * v.clamp(0.0, 1.0)).round() as u8;
+    RGBColor(
+        c(1.5 - (4.0 * x - 3.0).abs()),
+        c(1.5 - (4.0 * x - 2.0).abs()),
+        c(1.5 - (4.0 * x - 1.0).abs()),
+    )
+}
+
 const PALETTE: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
@@ -99,6 +153,18 @@ const PALETTE: [RGBColor; 8] = [
 pub fn save_panels(
     path: &Path,
     panels: &[Panel],
+    width: u32,
+    panel_height: u32,
+) -> Result<(), PlotError> {
+    let plots: Vec<Plot> = panels.iter().cloned().map(Plot::Lines).collect();
+    save_figure(path, &plots, width, panel_height)
+}
+
+/// Draw line plots and heat maps stacked vertically into `path` (`.png` or
+/// `.svg`), `width` pixels wide and `panel_height` pixels per panel.
+pub fn save_figure(
+    path: &Path,
+    panels: &[Plot],
     width: u32,
     panel_height: u32,
 ) -> Result<(), PlotError> {
@@ -124,13 +190,145 @@ pub fn save_panels(
 
 fn draw_all<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
-    panels: &[Panel],
+    panels: &[Plot],
 ) -> Result<(), String> {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let areas = root.split_evenly((panels.len().max(1), 1));
     for (area, panel) in areas.iter().zip(panels) {
-        draw_panel(area, panel)?;
+        match panel {
+            Plot::Lines(p) => draw_panel(area, p)?,
+            Plot::Heatmap(h) => draw_heatmap(area, h)?,
+        }
     }
+    Ok(())
+}
+
+fn z_bounds(h: &Heatmap) -> (f64, f64) {
+    let (mut lo, mut hi) = h.z_range.unwrap_or((f64::INFINITY, f64::NEG_INFINITY));
+    if h.z_range.is_none() {
+        for v in h.columns.iter().flatten().filter(|v| v.is_finite()) {
+            lo = lo.min(*v);
+            hi = hi.max(*v);
+        }
+    }
+    if !lo.is_finite() || !hi.is_finite() {
+        (0.0, 1.0)
+    } else if hi - lo < 1e-12 {
+        (lo - 0.5, hi + 0.5)
+    } else {
+        (lo, hi)
+    }
+}
+
+fn draw_heatmap<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    h: &Heatmap,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let (w, _) = area.dim_in_pixel();
+    let (main, bar) = area.split_horizontally(w.saturating_sub(90));
+    let (zlo, zhi) = z_bounds(h);
+    let n = h.times.len().min(h.columns.len());
+    let (t0, t1) = match n {
+        0 => (0.0, 1.0),
+        1 => (h.times[0], h.times[0] + 1.0),
+        _ => (
+            h.times[0],
+            h.times[n - 1] + (h.times[n - 1] - h.times[n - 2]),
+        ),
+    };
+    let (y0, y1) = if (h.y_range.1 - h.y_range.0).abs() < 1e-12 {
+        (h.y_range.0 - 0.5, h.y_range.0 + 0.5)
+    } else {
+        h.y_range
+    };
+    let mut chart = ChartBuilder::on(&main)
+        .caption(&h.title, ("sans-serif", 18))
+        .margin(8)
+        .x_label_area_size(36)
+        .y_label_area_size(56)
+        .build_cartesian_2d(t0..t1, y0.min(y1)..y0.max(y1))
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(h.x_label.as_str())
+        .y_desc(h.y_label.as_str())
+        .label_style(("sans-serif", 13))
+        .draw()
+        .map_err(e)?;
+    let stride = n.div_ceil(MAX_COLUMNS).max(1);
+    let norm = |v: f64| (v - zlo) / (zhi - zlo);
+    let mut cells = Vec::new();
+    for c in (0..n).step_by(stride) {
+        let col = &h.columns[c];
+        let next = c + stride;
+        let ta = h.times[c];
+        let tb = if next < n { h.times[next] } else { t1 };
+        let m = col.len();
+        if m == 0 {
+            continue;
+        }
+        // Sample i covers the half-step around its position.
+        let dy = if m > 1 {
+            (y1 - y0) / (m - 1) as f64
+        } else {
+            y1 - y0
+        };
+        for (i, &v) in col.iter().enumerate() {
+            if !v.is_finite() {
+                continue;
+            }
+            let yc = y0 + dy * i as f64;
+            let (ya, yb) = if m > 1 {
+                (yc - dy / 2.0, yc + dy / 2.0)
+            } else {
+                (y0, y1)
+            };
+            let clamp = |y: f64| y.clamp(y0.min(y1), y0.max(y1));
+            cells.push(Rectangle::new(
+                [(ta, clamp(ya)), (tb, clamp(yb))],
+                jet(norm(v)).filled(),
+            ));
+        }
+    }
+    chart.draw_series(cells).map_err(e)?;
+    for &t in &h.vlines {
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(t, y0), (t, y1)],
+                3,
+                4,
+                WHITE.mix(0.9).stroke_width(1),
+            ))
+            .map_err(e)?;
+    }
+    // Colour bar.
+    let mut cb = ChartBuilder::on(&bar)
+        .margin_top(34)
+        .margin_bottom(44)
+        .margin_right(8)
+        .y_label_area_size(48)
+        .build_cartesian_2d(0.0..1.0, zlo..zhi)
+        .map_err(e)?;
+    cb.configure_mesh()
+        .disable_mesh()
+        .disable_x_axis()
+        .y_desc(h.z_label.as_str())
+        .y_labels(5)
+        .label_style(("sans-serif", 12))
+        .draw()
+        .map_err(e)?;
+    let steps = 64;
+    cb.draw_series((0..steps).map(|k| {
+        let a = zlo + (zhi - zlo) * k as f64 / steps as f64;
+        let b = zlo + (zhi - zlo) * (k + 1) as f64 / steps as f64;
+        Rectangle::new(
+            [(0.0, a), (1.0, b)],
+            jet(k as f64 / (steps - 1) as f64).filled(),
+        )
+    }))
+    .map_err(e)?;
     Ok(())
 }
 
@@ -262,5 +460,61 @@ mod tests {
             save_panels(&p, &[panel.clone(), panel.clone()], 640, 240).unwrap();
             assert!(std::fs::metadata(&p).unwrap().len() > 1000);
         }
+    }
+
+    #[test]
+    fn jet_runs_blue_to_red() {
+        assert_eq!(jet(0.0), RGBColor(0, 0, 128));
+        assert_eq!(jet(0.5), RGBColor(128, 255, 128));
+        assert_eq!(jet(1.0), RGBColor(128, 0, 0));
+        assert_eq!(jet(f64::NAN), jet(0.0));
+    }
+
+    #[test]
+    fn draws_heatmap_beside_lines() {
+        let dir = std::env::temp_dir().join(format!("dfc-heat-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let times: Vec<f64> = (0..1500).map(|k| k as f64 * 0.01).collect();
+        let columns: Vec<Vec<f64>> = times
+            .iter()
+            .map(|t| {
+                (0..50)
+                    .map(|i| (-(i as f64 - 25.0 - 10.0 * t.sin()).powi(2) / 20.0).exp())
+                    .collect()
+            })
+            .collect();
+        let heat = Heatmap {
+            title: "field".into(),
+            x_label: "t (s)".into(),
+            y_label: "x (m)".into(),
+            z_label: "u".into(),
+            times,
+            y_range: (0.0, 1.0),
+            columns,
+            z_range: None,
+            vlines: vec![2.0],
+        };
+        let line = Panel {
+            title: "node".into(),
+            series: vec![Series::new("a", vec![(0.0, 0.0), (15.0, 1.0)])],
+            ..Panel::default()
+        };
+        for name in ["h.png", "h.svg"] {
+            let p = dir.join(name);
+            save_figure(
+                &p,
+                &[Plot::Heatmap(heat.clone()), Plot::Lines(line.clone())],
+                800,
+                260,
+            )
+            .unwrap();
+            let len = std::fs::metadata(&p).unwrap().len();
+            assert!(len > 5000, "{name}: {len}");
+        }
+        // Decimated to at most MAX_COLUMNS columns: the SVG stays small.
+        let svg = std::fs::read_to_string(dir.join("h.svg")).unwrap();
+        let rects = svg.matches("<rect").count();
+        assert!(rects <= MAX_COLUMNS * 50 + 200, "{rects}");
+        assert!(rects >= 500 * 50 / 2, "{rects}");
     }
 }

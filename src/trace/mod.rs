@@ -29,7 +29,7 @@ pub mod diff;
 pub mod events;
 mod glob;
 // pub mod golden;
-// pub mod layout;
+pub mod layout;
 mod read;
 mod record;
 

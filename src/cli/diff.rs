@@ -1,0 +1,57 @@
+//! `dfc diff A B [--atol X] [--rtol Y] [--channels GLOB]`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use crate::trace::Selector;
+use crate::trace::diff::{DiffOptions, diff};
+
+/// Compare two traces: exit 0 when every shared channel agrees within
+/// |a − b| ≤ atol + rtol·max(|a|, |b|) and the world's events match, else 1.
+#[derive(Debug, Clone, clap::Args)]
+pub struct DiffArgs {
+    /// First trace.
+    pub a: PathBuf,
+    /// Second trace.
+    pub b: PathBuf,
+    /// Absolute tolerance.
+    #[arg(long, default_value_t = 1e-9)]
+    pub atol: f64,
+    /// Relative tolerance.
+    #[arg(long, default_value_t = 1e-9)]
+    pub rtol: f64,
+    /// Compare only channels matching these globs (`*`, `?`; comma-separated or repeated).
+    #[arg(long)]
+    pub channels: Vec<String>,
+}
+
+/// Run `dfc diff`.
+pub fn run(args: &DiffArgs) -> ExitCode {
+    let (a, b) = match (super::open_trace(&args.a), super::open_trace(&args.b)) {
+        (Ok(a), Ok(b)) => (a, b),
+        (Err(c), _) | (_, Err(c)) => return c,
+    };
+    if [args.atol, args.rtol]
+        .iter()
+        .any(|x| x.is_nan() || *x < 0.0)
+    {
+        eprintln!("error: --atol and --rtol must be non-negative numbers");
+        return ExitCode::from(2);
+    }
+    let opts = DiffOptions {
+        atol: args.atol,
+        rtol: args.rtol,
+        channels: Selector::new(&args.channels),
+        ..DiffOptions::default()
+    };
+    let report = diff(&a, &b, &opts);
+    print!(
+        "{}",
+        report.render(&args.a.display().to_string(), &args.b.display().to_string())
+    );
+    if report.agrees() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}

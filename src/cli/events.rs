@@ -1,0 +1,49 @@
+//! `dfc events TRACE [--json]`.
+
+use std::io::Write as _;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use crate::trace::events::{EventOptions, extract, human_line, json_line};
+
+/// Print the events of a trace in time order: node on/off, field peaks formed,
+/// moved and lost (with position), and the world's events.
+#[derive(Debug, Clone, clap::Args)]
+pub struct EventsArgs {
+    /// Trace file (MCAP).
+    pub trace: PathBuf,
+    /// One JSON object per line: {"t": 0.34, "source": "mtc.int", "event": "on"}.
+    #[arg(long)]
+    pub json: bool,
+    /// Hysteresis half-width: a node turns on above +BAND, off below −BAND.
+    #[arg(long, default_value_t = 0.5)]
+    pub band: f64,
+    /// Smallest peak displacement reported, as a fraction of the field's range.
+    #[arg(long, default_value_t = 0.05)]
+    pub move_fraction: f64,
+}
+
+/// Run `dfc events`.
+pub fn run(args: &EventsArgs) -> ExitCode {
+    let trace = match super::open_trace(&args.trace) {
+        Ok(t) => t,
+        Err(code) => return code,
+    };
+    let opts = EventOptions {
+        band: args.band,
+        move_fraction: args.move_fraction,
+    };
+    let mut out = std::io::stdout().lock();
+    for e in extract(&trace, &opts) {
+        let line = if args.json {
+            json_line(&e)
+        } else {
+            human_line(&e)
+        };
+        // A closed pipe (`| head`) is not an error worth reporting.
+        if writeln!(out, "{line}").is_err() {
+            break;
+        }
+    }
+    ExitCode::SUCCESS
+}

@@ -1,0 +1,245 @@
+//! `dfc events`, `dfc diff`, `dfc plot` on synthetic recordings, and the sizes of
+//! a catching-sized trace in both encodings.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use dfc::trace::{ChannelSpec, Encoding, Group, Metadata, Options, Recorder};
+
+fn dfc(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_dfc"))
+        .args(args)
+        .output()
+        .expect("run dfc");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dfc-trace-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// A recording shaped like a catch: `mtc.int` turns on at ≈ 0.3 s + `delay`,
+/// `mtc.cos` at ≈ 1.0 s, a peak forms in `perc.field` and moves; the world
+/// reports `launched` and `outcome`.
+fn catch_like(path: &Path, delay: f64, outcome: &str) {
+    let specs = vec![
+        ChannelSpec::scalar("mtc.int", "1", Group::Node),
+        ChannelSpec::scalar("mtc.cos", "1", Group::Node),
+        ChannelSpec::scalar("mtc.perc", "1", Group::Node),
+        ChannelSpec::vector("perc.field", 41, 0.0, 0.4),
+        ChannelSpec::scalar("timer.x", "m", Group::Timing),
+        ChannelSpec::scalar("ball.catch_point", "m", Group::Port),
+    ];
+    let mut rec = Recorder::create(path, &Metadata::default(), specs, Options::default()).unwrap();
+    let mut field = vec![0.0; 41];
+    let dt = 0.01;
+    for k in 0..200 {
+        let t = k as f64 * dt;
+        let s = |t0: f64| 4.0 / (1.0 + (-(t - t0) * 30.0).exp()) - 2.0;
+        let vals = [s(0.3 + delay), s(1.0), -s(0.25), 0.1 * t, 0.2 + 0.05 * t];
+        let centre = 0.1 + 0.1 * (t - 0.5).clamp(0.0, 1.0);
+        let amp = if t > 0.22 { 3.0 } else { 0.0 };
+        for (i, f) in field.iter_mut().enumerate() {
+            let x = i as f64 * 0.01;
+            *f = -2.0 + amp * (-(x - centre).powi(2) / (2.0 * 0.02f64.powi(2))).exp();
+        }
+        rec.record(t, |i| match i {
+            0..=2 => &vals[i..i + 1],
+            3 => &field[..],
+            4 => &vals[3..4],
+            _ => &vals[4..5],
+        })
+        .unwrap();
+        if k == 0 {
+            rec.event(t, "world", "launched", "").unwrap();
+        }
+        if k == 150 {
+            rec.event(t, "world", outcome, "").unwrap();
+        }
+    }
+    rec.finish().unwrap();
+}
+
+#[test]
+fn events_human_and_json() {
+    let p = tmp("ev.mcap");
+    catch_like(&p, 0.0, "caught");
+    let (code, out, err) = dfc(&["events", p.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let lines: Vec<&str> = out.lines().collect();
+    // mtc.perc starts above +0.5: it is on at its first sample.
+    assert_eq!(lines[0], "t = 0.000 s  mtc.perc  on", "{out}");
+    assert_eq!(lines[1], "t = 0.000 s  world  launched", "{out}");
+    assert!(lines.contains(&"t = 0.270 s  mtc.perc  off"), "{out}");
+    assert!(lines.contains(&"t = 0.320 s  mtc.int  on"), "{out}");
+    assert!(lines.contains(&"t = 1.500 s  world  caught"), "{out}");
+    assert!(out.contains("perc.field  peak at 0.100"), "{out}");
+    let (code, out, _) = dfc(&["events", "--json", p.to_str().unwrap()]);
+    assert_eq!(code, 0);
+    assert!(
+        out.lines()
+            .any(|l| l == r#"{"t": 0.32, "source": "mtc.int", "event": "on"}"#),
+        "{out}"
+    );
+    let mut ts = Vec::new();
+    for l in out.lines() {
+        let v: serde_json::Value = serde_json::from_str(l).unwrap();
+        ts.push(v["t"].as_f64().unwrap());
+        if v["source"] == "perc.field" {
+            assert!(v["at"].is_number());
+        }
+    }
+    assert!(ts.windows(2).all(|w| w[0] <= w[1]), "time order");
+    assert!(out.contains(r#""source": "world", "event": "caught""#));
+}
+
+#[test]
+fn diff_exit_codes_and_report() {
+    let a = tmp("a.mcap");
+    let a2 = tmp("a2.mcap");
+    let b = tmp("b.mcap");
+    catch_like(&a, 0.0, "caught");
+    catch_like(&a2, 0.0, "caught");
+    catch_like(&b, 0.03, "missed");
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let (code, out, err) = dfc(&["diff", &s(&a), &s(&a2)]);
+    assert_eq!(code, 0, "{out}{err}");
+    let (code, out, _) = dfc(&["diff", &s(&a), &s(&b)]);
+    assert_eq!(code, 1);
+    assert!(out.contains("mtc.int: first diverges at t = "), "{out}");
+    assert!(
+        out.contains(&format!(
+            "mtc.int turns on at 0.320 s in {}, 0.350 s in {}",
+            s(&a),
+            s(&b)
+        )),
+        "{out}"
+    );
+    assert!(out.contains(&format!(
+        "caught in {} (t = 1.500 s), missed in {}",
+        s(&a),
+        s(&b)
+    )));
+    // Only the unchanged channels: they agree, but the world's events differ.
+    let (code, out, _) = dfc(&["diff", &s(&a), &s(&b), "--channels", "mtc.cos,perc.*"]);
+    assert_eq!(code, 1, "{out}");
+    assert!(!out.contains("mtc.int"), "{out}");
+    let (code, _, err) = dfc(&["diff", &s(&a), "/nonexistent.mcap"]);
+    assert_eq!(code, 2, "{err}");
+}
+
+#[test]
+fn plot_png_and_svg() {
+    let p = tmp("plot.mcap");
+    catch_like(&p, 0.0, "caught");
+    for name in ["fig.png", "fig.svg"] {
+        let out = tmp(name);
+        let (code, _, err) = dfc(&["plot", p.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        assert_eq!(code, 0, "{err}");
+        assert!(std::fs::metadata(&out).unwrap().len() > 10_000);
+    }
+    // (Text is drawn as glyph outlines, so panel titles are checked in
+    // trace::layout's tests; here the selection must shrink the figure.)
+    let full = std::fs::metadata(tmp("fig.svg")).unwrap().len();
+    let out = tmp("window.svg");
+    let (code, _, err) = dfc(&[
+        "plot",
+        p.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--channels",
+        "mtc.*",
+        "--from",
+        "0.2",
+        "--to",
+        "1.2",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let part = std::fs::metadata(&out).unwrap().len();
+    assert!(part * 2 < full, "one panel of four: {part} vs {full} bytes");
+    let (code, _, err) = dfc(&["plot", p.to_str().unwrap(), "--out", "x.gif"]);
+    assert_eq!(code, 2, "{err}");
+}
+
+/// Sizes of a catching-sized run: 16 nodes, 8 fields × 80 samples, 6 ports,
+/// 100 s at dt = 0.02 (5000 steps). `cargo test --test trace_cli -- --ignored
+/// --nocapture sizes`.
+#[test]
+#[ignore]
+fn sizes() {
+    let mut specs = Vec::new();
+    for i in 0..16 {
+        specs.push(ChannelSpec::scalar(
+            format!("n{}.node{i}", i / 4),
+            "1",
+            Group::Node,
+        ));
+    }
+    for i in 0..8 {
+        specs.push(ChannelSpec::vector(format!("field{i}"), 80, 0.0, 1.0));
+    }
+    for i in 0..6 {
+        specs.push(ChannelSpec::scalar(format!("port{i}"), "m", Group::Port));
+    }
+    for (enc, every) in [
+        (Encoding::Json, 1),
+        (Encoding::Binary, 1),
+        (Encoding::Json, 5),
+    ] {
+        let p = tmp("size.mcap");
+        let start = std::time::Instant::now();
+        let mut rec = Recorder::create(
+            &p,
+            &Metadata::default(),
+            specs.clone(),
+            Options {
+                encoding: enc,
+                every,
+                ..Options::default()
+            },
+        )
+        .unwrap();
+        // Values laid out like a runtime's state: 16 nodes, 8 × 80 field
+        // samples, 6 ports.
+        let mut state = vec![0.0; 16 + 8 * 80 + 6];
+        for k in 0..5000 {
+            let t = k as f64 * 0.02;
+            for (i, u) in state[..16].iter_mut().enumerate() {
+                *u = (t * (1.0 + i as f64 * 0.1)).sin() * 3.0;
+            }
+            for (j, f) in state[16..16 + 640].iter_mut().enumerate() {
+                let x = (j % 80) as f64 / 79.0;
+                *f = -3.0
+                    + 5.0 * (-(x - 0.5 - 0.3 * (t * 0.1).sin()).powi(2) / 0.01).exp()
+                    + 1e-3 * ((k * 640 + j) as f64).sin();
+            }
+            for (i, p) in state[656..].iter_mut().enumerate() {
+                *p = t * 0.01 * i as f64;
+            }
+            let st = &state;
+            rec.record(t, |i| match i {
+                0..16 => &st[i..i + 1],
+                16..24 => &st[16 + (i - 16) * 80..16 + (i - 15) * 80],
+                _ => &st[656 + (i - 24)..657 + (i - 24)],
+            })
+            .unwrap();
+        }
+        rec.finish().unwrap();
+        let secs = start.elapsed().as_secs_f64();
+        let len = std::fs::metadata(&p).unwrap().len();
+        let start = std::time::Instant::now();
+        let tr = dfc::trace::Trace::open(&p).unwrap();
+        let read = start.elapsed().as_secs_f64();
+        assert!(tr.truncated().is_none());
+        println!(
+            "{enc:?} every {every}: {:.2} MB, write {secs:.2} s, read {read:.2} s",
+            len as f64 / 1e6
+        );
+    }
+}
