@@ -248,7 +248,7 @@ fn at_time(e: &Event) -> String {
 
 /// Pair the k-th `(source, name)` occurrences of both lists; report shifts and
 /// missing partners.
-fn compare_derived(a: &[Event], b: &[Event], out: &mut Vec<String>) {
+pub(crate) fn compare_derived(a: &[Event], b: &[Event], out: &mut Vec<String>) {
     let mut keys: Vec<(&str, &str)> = a
         .iter()
         .chain(b)
@@ -299,7 +299,7 @@ fn compare_derived(a: &[Event], b: &[Event], out: &mut Vec<String>) {
 }
 
 /// World events compared in order: a different name is "caught in A, missed in B".
-fn compare_world(a: &[Event], b: &[Event], out: &mut Vec<String>) {
+pub(crate) fn compare_world(a: &[Event], b: &[Event], out: &mut Vec<String>) {
     for k in 0..a.len().max(b.len()) {
         match (a.get(k), b.get(k)) {
             (Some(x), Some(y)) if x.name != y.name => out.push(format!(

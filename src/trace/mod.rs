@@ -28,7 +28,7 @@ use std::collections::BTreeMap;
 pub mod diff;
 pub mod events;
 mod glob;
-// pub mod golden;
+pub mod golden;
 pub mod layout;
 mod read;
 mod record;
