@@ -257,3 +257,105 @@ fn a_recorder_dropped_mid_run_leaves_a_readable_file() {
     let tr = Trace::open(&p).unwrap();
     assert_eq!(tr.channels[0].len(), 30);
 }
+
+#[test]
+fn the_catching_plan_gives_one_channel_per_element() {
+    let plan = dfc::compile(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/architectures/catching.toml"
+    ))
+    .expect("catching architecture compiles");
+    let chans = ChannelSpec::for_plan(&plan);
+    let n = plan.nodes.len()
+        + plan.fields.len()
+        + plan.readouts.len()
+        + 6 * plan.timings.len()
+        + plan.sensors.len()
+        + plan.motors.len();
+    assert_eq!(chans.len(), n);
+    let (spec, src) = &chans[0];
+    assert_eq!(spec.name, plan.nodes[0].name);
+    assert_eq!(*src, dfc::trace::ChannelSource::Node(0));
+    let f = &plan.fields[1];
+    let (spec, src) = &chans[plan.nodes.len() + 1];
+    assert_eq!(spec.name, f.name);
+    assert_eq!(spec.kind.len(), f.dim.samples);
+    assert_eq!(
+        *src,
+        dfc::trace::ChannelSource::Field {
+            index: 1,
+            offset: f.offset,
+            len: f.dim.samples
+        }
+    );
+    let names: Vec<&str> = chans.iter().map(|(s, _)| s.name.as_str()).collect();
+    let t = &plan.timings[0].name;
+    assert!(names.contains(&format!("{t}.half_cycle").as_str()));
+    assert!(names.contains(&plan.sensors[0].name.as_str()));
+    let mut sorted = names.clone();
+    sorted.sort();
+    sorted.dedup();
+    assert_eq!(sorted.len(), names.len(), "channel names are unique");
+    let meta = Metadata::for_plan(&plan);
+    assert_eq!(meta.source_hash, plan.source_hash());
+    assert!(meta.sources.len() > 1, "modules included");
+}
+
+/// A recording process killed outright (no unwinding, no `finish`, as after
+/// SIGKILL or a hard crash) leaves every flushed chunk readable. The test runs
+/// itself as the child process.
+#[test]
+fn a_killed_recording_process_leaves_a_readable_file() {
+    const CHILD: &str = "DFC_TRACE_KILL_CHILD";
+    if let Ok(path) = std::env::var(CHILD) {
+        let mut rec = Recorder::create(
+            std::path::Path::new(&path),
+            &meta(),
+            specs(),
+            Options {
+                flush_every: 20,
+                ..Options::default()
+            },
+        )
+        .unwrap();
+        let start = std::time::Instant::now();
+        let mut k = 0u64;
+        while start.elapsed().as_secs() < 60 {
+            let t = k as f64 * 0.02;
+            let s = [t.sin(), t.cos(), t, 0.5 * t, -t, 1.0, 2.0];
+            rec.record(t, |i| if i == 2 { &s[..5] } else { &s[5..6] })
+                .unwrap();
+            k += 1;
+        }
+        return;
+    }
+    let path = tmp("killed.mcap");
+    let _ = std::fs::remove_file(&path);
+    let mut child = std::process::Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "a_killed_recording_process_leaves_a_readable_file",
+            "--nocapture",
+        ])
+        .env(CHILD, &path)
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while std::fs::metadata(&path).map_or(0, |m| m.len()) < 100_000 {
+        assert!(start.elapsed().as_secs() < 30, "child recorded too little");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let tr = Trace::open(&path).unwrap();
+    let info = tr.truncated().expect("a killed run has no footer");
+    assert!(info.messages > 1000, "{info}");
+    assert_eq!(tr.metadata, meta());
+    let c = &tr.channels[0];
+    // Every step that was read is complete and in order.
+    assert!(c.times.windows(2).all(|w| w[1] > w[0]));
+    for ch in &tr.channels[1..] {
+        assert!(ch.len() + 1 >= c.len() && ch.len() <= c.len() + 1);
+    }
+}

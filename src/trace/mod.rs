@@ -167,7 +167,8 @@ impl ChannelSpec {
         }
     }
 
-    /// The channels of a plan, in this order (the order of the indices the
+    /// The channels of a plan with, for each, where its value lives
+    /// ([`ChannelSource`]), in this order (the order of the indices the
     /// recorder's value callback receives):
     /// 1. each node's activation `u` (`plan.nodes`),
     /// 2. each field's activation (`plan.fields`, one vector channel each),
@@ -176,45 +177,84 @@ impl ChannelSpec {
     ///    `NAME.x`, `NAME.y`, `NAME.x_init`, `NAME.x_target`, `NAME.x_post`,
     ///    `NAME.half_cycle`,
     /// 5. each sensor port (`plan.sensors`), then each motor port (`plan.motors`).
-    pub fn for_plan(plan: &Plan) -> Vec<ChannelSpec> {
+    pub fn for_plan(plan: &Plan) -> Vec<(ChannelSpec, ChannelSource)> {
         let mut v = Vec::new();
-        for n in &plan.nodes {
-            v.push(ChannelSpec::scalar(&n.name, "1", Group::Node));
-        }
-        for f in &plan.fields {
-            v.push(ChannelSpec::vector(
-                &f.name,
-                f.dim.samples,
-                f.dim.min,
-                f.dim.max,
+        for (i, n) in plan.nodes.iter().enumerate() {
+            v.push((
+                ChannelSpec::scalar(&n.name, "1", Group::Node),
+                ChannelSource::Node(i),
             ));
         }
-        for r in &plan.readouts {
+        for (i, f) in plan.fields.iter().enumerate() {
+            v.push((
+                ChannelSpec::vector(&f.name, f.dim.samples, f.dim.min, f.dim.max),
+                ChannelSource::Field {
+                    index: i,
+                    offset: f.offset,
+                    len: f.dim.samples,
+                },
+            ));
+        }
+        for (i, r) in plan.readouts.iter().enumerate() {
             let unit = plan
                 .fields
                 .get(r.field as usize)
                 .map(|f| f.dim.unit.clone())
                 .unwrap_or_default();
-            v.push(ChannelSpec::scalar(&r.name, unit, Group::Readout));
+            v.push((
+                ChannelSpec::scalar(&r.name, unit, Group::Readout),
+                ChannelSource::Readout(i),
+            ));
         }
-        for t in &plan.timings {
+        for (i, t) in plan.timings.iter().enumerate() {
             for var in TimingVar::ALL {
                 let unit = if var == TimingVar::HalfCycle { "s" } else { "" };
-                v.push(ChannelSpec::scalar(
-                    format!("{}.{}", t.name, var.name()),
-                    unit,
-                    Group::Timing,
+                v.push((
+                    ChannelSpec::scalar(format!("{}.{}", t.name, var.name()), unit, Group::Timing),
+                    ChannelSource::Timing(i, var),
                 ));
             }
         }
-        for s in &plan.sensors {
-            v.push(ChannelSpec::scalar(&s.name, &s.unit, Group::Port));
+        for (i, s) in plan.sensors.iter().enumerate() {
+            v.push((
+                ChannelSpec::scalar(&s.name, &s.unit, Group::Port),
+                ChannelSource::Sensor(i),
+            ));
         }
-        for m in &plan.motors {
-            v.push(ChannelSpec::scalar(&m.name, &m.unit, Group::Port));
+        for (i, m) in plan.motors.iter().enumerate() {
+            v.push((
+                ChannelSpec::scalar(&m.name, &m.unit, Group::Port),
+                ChannelSource::Motor(i),
+            ));
         }
         v
     }
+}
+
+/// Where the value of a plan's channel lives in the runtime (what
+/// [`ChannelSpec::for_plan`] pairs with each channel).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ChannelSource {
+    /// Activation `u` of node `i` (`plan.nodes[i]`).
+    Node(usize),
+    /// Activation of field `index`: `len` samples from `offset` in the field
+    /// state vector (`plan.fields[index].offset`).
+    Field {
+        /// Field index.
+        index: usize,
+        /// Offset of sample 0 in the field state.
+        offset: usize,
+        /// Number of samples.
+        len: usize,
+    },
+    /// Readout `i`.
+    Readout(usize),
+    /// A variable of timing system `i`.
+    Timing(usize, TimingVar),
+    /// Sensor port `i` (the value the architecture read this step).
+    Sensor(usize),
+    /// Motor port `i` (the command sent this step).
+    Motor(usize),
 }
 
 /// How a trace says how to reproduce itself.
