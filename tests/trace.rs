@@ -60,7 +60,12 @@ fn write(path: &std::path::Path, options: Options, steps: usize) -> Vec<[f64; 8]
         })
         .unwrap();
         if k == 10 {
-            rec.event(t, "world", "launched", "v = 3 m/s").unwrap();
+            rec.world_event(&dfc::world::WorldEvent {
+                t,
+                name: "launched".into(),
+                detail: "v = 3 m/s".into(),
+            })
+            .unwrap();
         }
         all.push(s);
     }

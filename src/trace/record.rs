@@ -284,6 +284,11 @@ impl Recorder {
             .map_err(|e| mcap_err(&self.path, e))
     }
 
+    /// Record one of the world's events (`source` = `world`).
+    pub fn world_event(&mut self, e: &crate::world::WorldEvent) -> Result<(), TraceError> {
+        self.event(e.t, "world", &e.name, &e.detail)
+    }
+
     /// Finish the current chunk and push everything written so far to the file.
     pub fn flush(&mut self) -> Result<(), TraceError> {
         self.writer.flush().map_err(|e| mcap_err(&self.path, e))
