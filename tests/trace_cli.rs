@@ -243,3 +243,54 @@ fn sizes() {
         );
     }
 }
+
+/// A recording with every channel of the catching architecture (values
+/// scripted, not simulated) draws with the default layout: one panel per node
+/// instance, one kymograph per field.
+#[test]
+fn catching_plan_default_figure() {
+    let plan = dfc::compile(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/architectures/catching.toml"
+    ))
+    .expect("compiles");
+    let chans = ChannelSpec::for_plan(&plan);
+    let (specs, sources): (Vec<_>, Vec<_>) = chans.into_iter().unzip();
+    let p = tmp("catching.mcap");
+    let mut rec =
+        Recorder::create(&p, &Metadata::for_plan(&plan), specs, Options::default()).unwrap();
+    let mut nodes = vec![0.0; plan.nodes.len()];
+    let mut fields = vec![0.0; plan.field_len];
+    let mut other = vec![0.0; 64];
+    for k in 0..100 {
+        let t = k as f64 * plan.dt;
+        for (i, u) in nodes.iter_mut().enumerate() {
+            *u = 2.0 * (5.0 * t - 0.3 * i as f64).tanh();
+        }
+        for (j, u) in fields.iter_mut().enumerate() {
+            *u = -2.0 + 3.0 * (-((j % 80) as f64 - 40.0 * t).powi(2) / 20.0).exp();
+        }
+        for (j, v) in other.iter_mut().enumerate() {
+            *v = (t + j as f64).sin();
+        }
+        let (n, f, o) = (&nodes, &fields, &other);
+        rec.record(t, |i| match sources[i] {
+            dfc::trace::ChannelSource::Node(j) => &n[j..j + 1],
+            dfc::trace::ChannelSource::Field { offset, len, .. } => &f[offset..offset + len],
+            _ => &o[i % 64..i % 64 + 1],
+        })
+        .unwrap();
+    }
+    rec.finish().unwrap();
+    let tr = dfc::trace::Trace::open(&p).unwrap();
+    let figure = dfc::trace::layout::figure(&tr, &Default::default());
+    let heat = figure
+        .iter()
+        .filter(|p| matches!(p, dfc::plot::Plot::Heatmap(_)))
+        .count();
+    assert_eq!(heat, plan.fields.len());
+    assert!(figure.len() < plan.nodes.len() + heat, "nodes share panels");
+    let out = tmp("catching.png");
+    let (code, _, err) = dfc(&["plot", p.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+}
