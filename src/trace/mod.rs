@@ -14,8 +14,9 @@
 //!   non-finite value is written as `null` and read back as NaN.
 //! - **Binary**: message encoding `dfc.f32le`, no schema: the time as an `f64`
 //!   little-endian, then each value as an `f32` little-endian (so values keep ~7
-//!   significant digits; compare with a matching `--rtol`). About half the JSON size
-//!   after compression; Foxglove cannot decode it.
+//!   significant digits; compare with a matching `--rtol`). About 40 % of the JSON
+//!   size after compression (a catching-sized run of 100 s: 12.6 MB against
+//!   32.1 MB); Foxglove cannot decode it.
 //!
 //! Chunks are zstd-compressed. The recorder finishes a chunk (and flushes the file)
 //! every [`Options::flush_every`] recorded steps, so a run stopped by an error or

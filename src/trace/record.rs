@@ -176,8 +176,15 @@ impl Recorder {
     }
 
     /// Record one step at time `t`: `value(i)` must return the current values of
-    /// channel `i` (1 for a scalar, `len` for a vector). Writes every k-th call
+    /// channel `i` (1 for a scalar, `len` for a vector), `i` indexing the list
+    /// given to [`create`](Recorder::create); it is asked only for selected
+    /// channels, and not at all on steps that are skipped. Writes every k-th call
     /// ([`Options::every`]); allocation-free after the first steps.
+    ///
+    /// The slices are borrowed from state the closure captures by shared
+    /// reference (`let s = &state; rec.record(t, |i| &s.u[i..i + 1])`): values
+    /// that are computed rather than stored go into a buffer filled before the
+    /// call.
     pub fn record<'a>(
         &mut self,
         t: f64,
