@@ -4,11 +4,13 @@
 //! Data flows one way: architecture files → [`compile`] → [`Plan`] →
 //! [`runtime`] against a [`world::World`] → traces. See `ARCHITECTURE.md`.
 
+pub mod cli;
 pub mod compile;
 pub mod plan;
 pub mod plot;
 pub mod runtime;
 pub mod spec;
+pub mod trace;
 pub mod world;
 
 pub use compile::{Diagnostics, check_file, compile};
