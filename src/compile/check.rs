@@ -1162,6 +1162,21 @@ impl Checker<'_> {
     }
 }
 
+/// Sum of a node's constant inputs (from +0: an empty f64 `sum` is −0, which a hint
+/// would show as "-0").
+fn constant_input(node: &NodeIr) -> f64 {
+    node.inputs
+        .iter()
+        .map(|i| {
+            if let InputKind::Constant(c) = i.kind {
+                c
+            } else {
+                0.0
+            }
+        })
+        .fold(0.0, |a, b| a + b)
+}
+
 #[cfg(test)]
 mod tests {
     use std::fmt::Write as _;
@@ -1193,17 +1208,3 @@ mod tests {
     }
 }
 
-/// Sum of a node's constant inputs (from +0: an empty f64 `sum` is −0, which a hint
-/// would show as "-0").
-fn constant_input(node: &NodeIr) -> f64 {
-    node.inputs
-        .iter()
-        .map(|i| {
-            if let InputKind::Constant(c) = i.kind {
-                c
-            } else {
-                0.0
-            }
-        })
-        .fold(0.0, |a, b| a + b)
-}
