@@ -1,3 +1,13 @@
 //! The runtime: integrates a [`Plan`](crate::Plan) against a world.
+//!
+//! - [`sim`]: the Euler–Maruyama integrator ([`Simulation`]).
+//! - [`conv`]: lateral convolution, direct or FFT ([`conv::choose_method`]).
+//! - [`math`]: vectorisable `exp` and sigmoid.
+//! - [`timing`]: timing dynamics (sec. 3.1–3.2).
 
+pub mod conv;
+pub mod math;
+pub mod sim;
 pub mod timing;
+
+pub use sim::{ElementKind, PlanError, Simulation, StepError};

@@ -1,0 +1,363 @@
+//! Lateral interaction: `out[i] = Σ_d w(d) · f[i − d]` (the sum form of the
+//! integral in eq. 2.6, sample spacing 1), with the kernel's end handling.
+//!
+//! Two methods compute the same sum:
+//! - **Direct** over the truncated taps. The field output is copied into a padded
+//!   buffer (zeros outside the field for [`Boundary::Zero`], the wrapped-round
+//!   samples for [`Boundary::Circular`]; the pad positions are precomputed), then
+//!   blocks of 16 outputs accumulate in registers over the taps — a loop the
+//!   compiler vectorises with no bounds checks in the inner body.
+//! - **FFT** (rustfft, complex transform of the real output): the kernel's spectrum
+//!   is computed once, pre-scaled by `1/L`; the transform length `L` is the field
+//!   length for circular fields and the smallest 2^a·3^b·5^c ≥ `n + half` for
+//!   zero-padded ones (enough that no wrapped term reaches a field sample). All
+//!   buffers, including rustfft's scratch, are allocated when the field is built.
+//!
+//! The compiler picks the method per field with [`choose_method`]; its crossover
+//! comes from `benches/runtime.rs` (`conv/…` groups) on these machines — see the
+//! function's doc for the figures.
+
+use std::sync::Arc;
+
+use rustfft::num_complex::Complex;
+use rustfft::{Fft, FftPlanner};
+
+use crate::plan::{Boundary, ConvMethod};
+
+/// Pick direct or FFT convolution for a field of `samples` samples and a kernel of
+/// `taps` taps (`2·half + 1`).
+///
+/// Cost model fitted to `cargo bench --bench runtime -- conv` on the project's
+/// 2-vCPU Xeon (AVX-512): direct costs about `samples · taps · 0.06 ns`, the FFT
+/// path about `L · log2 L · 0.45 ns + samples · 1.5 ns` (forward + inverse complex
+/// transforms, the spectrum product and the copies). Direct wins for every kernel
+/// of a 100-sample field and for kernels narrower than ~110 taps at 1000 samples;
+/// FFT wins for wide kernels on large fields (e.g. 10 000 samples, 1001 taps).
+pub fn choose_method(samples: usize, taps: usize) -> ConvMethod {
+    let n = samples.max(1) as f64;
+    // Taps beyond the field's length add nothing but cost (zero ends) or fold.
+    let k = taps.min(2 * samples + 1) as f64;
+    let direct = n * k * DIRECT_NS_PER_TAP;
+    let l = fft_len(samples, taps / 2, Boundary::Zero) as f64;
+    let fft = l * l.log2().max(1.0) * FFT_NS_PER_POINT_LOG + n * FFT_NS_PER_SAMPLE;
+    if fft < direct {
+        ConvMethod::Fft
+    } else {
+        ConvMethod::Direct
+    }
+}
+
+const DIRECT_NS_PER_TAP: f64 = 0.06;
+const FFT_NS_PER_POINT_LOG: f64 = 0.45;
+const FFT_NS_PER_SAMPLE: f64 = 1.5;
+
+/// Outputs accumulated together in registers by the direct method.
+const BLOCK: usize = 16;
+
+/// Smallest 2^a·3^b·5^c that is ≥ `n`.
+fn next_smooth(n: usize) -> usize {
+    let mut m = n.max(1);
+    loop {
+        let mut r = m;
+        for p in [2, 3, 5] {
+            while r.is_multiple_of(p) {
+                r /= p;
+            }
+        }
+        if r == 1 {
+            return m;
+        }
+        m += 1;
+    }
+}
+
+fn fft_len(n: usize, half: usize, boundary: Boundary) -> usize {
+    match boundary {
+        Boundary::Circular => n,
+        Boundary::Zero => next_smooth(n + half.min(n.saturating_sub(1))),
+    }
+}
+
+/// A lateral convolution with its buffers, built for one field.
+#[derive(Clone)]
+pub struct Conv {
+    n: usize,
+    imp: Imp,
+}
+
+#[derive(Clone)]
+enum Imp {
+    Direct {
+        /// Taps reversed, so `out[i] = Σ_k rtaps[k] · ext[i + k]`.
+        rtaps: Vec<f64>,
+        /// `half` samples of padding, the field, `half` + block padding.
+        ext: Vec<f64>,
+        /// Circular only: (ext position, field sample) of the wrapped pads.
+        wrap: Vec<(usize, usize)>,
+        half: usize,
+        out: Vec<f64>,
+    },
+    Fft {
+        fwd: Arc<dyn Fft<f64>>,
+        inv: Arc<dyn Fft<f64>>,
+        spectrum: Vec<Complex<f64>>,
+        buf: Vec<Complex<f64>>,
+        scratch: Vec<Complex<f64>>,
+        out: Vec<f64>,
+    },
+}
+
+impl std::fmt::Debug for Conv {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let m = match self.imp {
+            Imp::Direct { .. } => "direct",
+            Imp::Fft { .. } => "fft",
+        };
+        write!(f, "Conv({m}, n = {})", self.n)
+    }
+}
+
+impl Conv {
+    /// Build the convolution of `taps` (`2·half + 1` values for `d = −half..=half`)
+    /// over `n` samples.
+    pub fn new(taps: &[f64], n: usize, boundary: Boundary, method: ConvMethod) -> Self {
+        let half0 = taps.len() / 2;
+        // Keep |d| < n for zero ends (farther taps never meet a sample); fold taps
+        // round for circular fields so each offset mod n appears once.
+        let (taps, half): (Vec<f64>, usize) = match boundary {
+            Boundary::Zero => {
+                let half = half0.min(n.saturating_sub(1));
+                (taps[half0 - half..=half0 + half].to_vec(), half)
+            }
+            Boundary::Circular if 2 * half0 + 1 > n => {
+                // w_folded(d) for d in [−h, h] with 2h+1 ≥ n covering every residue once.
+                let h = n / 2;
+                let lo = -(h as isize);
+                let hi = (n - 1 - h) as isize;
+                let mut folded = vec![0.0; (hi - lo + 1) as usize];
+                for (j, &w) in taps.iter().enumerate() {
+                    let d = j as isize - half0 as isize;
+                    let r = (d - lo).rem_euclid(n as isize) as usize;
+                    folded[r] += w;
+                }
+                // Make it symmetric in length by padding the short side with zero.
+                let h2 = h.max((hi) as usize);
+                let mut sym = vec![0.0; 2 * h2 + 1];
+                for (r, w) in folded.into_iter().enumerate() {
+                    let d = lo + r as isize;
+                    sym[(d + h2 as isize) as usize] = w;
+                }
+                (sym, h2)
+            }
+            Boundary::Circular => (taps.to_vec(), half0),
+        };
+        let imp = match method {
+            ConvMethod::Direct => {
+                let k = taps.len();
+                let n_pad = n.div_ceil(BLOCK) * BLOCK;
+                let ext = vec![0.0; n_pad + k - 1];
+                let mut wrap = Vec::new();
+                if boundary == Boundary::Circular {
+                    for m in (0..half).chain(half + n..2 * half + n) {
+                        let j = (m as isize - half as isize).rem_euclid(n as isize) as usize;
+                        wrap.push((m, j));
+                    }
+                }
+                Imp::Direct {
+                    rtaps: taps.iter().rev().copied().collect(),
+                    ext,
+                    wrap,
+                    half,
+                    out: vec![0.0; n_pad],
+                }
+            }
+            ConvMethod::Fft => {
+                let l = fft_len(n, half, boundary);
+                let mut planner = FftPlanner::new();
+                let fwd = planner.plan_fft_forward(l);
+                let inv = planner.plan_fft_inverse(l);
+                let mut spectrum = vec![Complex::new(0.0, 0.0); l];
+                for (j, &w) in taps.iter().enumerate() {
+                    let d = j as isize - half as isize;
+                    spectrum[d.rem_euclid(l as isize) as usize].re += w / l as f64;
+                }
+                let scratch_len = fwd
+                    .get_inplace_scratch_len()
+                    .max(inv.get_inplace_scratch_len());
+                let mut scratch = vec![Complex::new(0.0, 0.0); scratch_len];
+                fwd.process_with_scratch(&mut spectrum, &mut scratch);
+                Imp::Fft {
+                    fwd,
+                    inv,
+                    spectrum,
+                    buf: vec![Complex::new(0.0, 0.0); l],
+                    scratch,
+                    out: vec![0.0; n],
+                }
+            }
+        };
+        Self { n, imp }
+    }
+
+    /// The method in use.
+    pub fn method(&self) -> ConvMethod {
+        match self.imp {
+            Imp::Direct { .. } => ConvMethod::Direct,
+            Imp::Fft { .. } => ConvMethod::Fft,
+        }
+    }
+
+    /// Convolve `f` (length `n`); the result lives in the convolution's buffer.
+    #[inline]
+    pub fn apply(&mut self, f: &[f64]) -> &[f64] {
+        let n = self.n;
+        let f = &f[..n];
+        match &mut self.imp {
+            Imp::Direct {
+                rtaps,
+                ext,
+                wrap,
+                half,
+                out,
+            } => {
+                ext[*half..*half + n].copy_from_slice(f);
+                for &(m, j) in wrap.iter() {
+                    ext[m] = f[j];
+                }
+                direct(rtaps, ext, out);
+                &out[..n]
+            }
+            Imp::Fft {
+                fwd,
+                inv,
+                spectrum,
+                buf,
+                scratch,
+                out,
+            } => {
+                for (b, &v) in buf.iter_mut().zip(f) {
+                    *b = Complex::new(v, 0.0);
+                }
+                for b in buf[n..].iter_mut() {
+                    *b = Complex::new(0.0, 0.0);
+                }
+                fwd.process_with_scratch(buf, scratch);
+                for (b, s) in buf.iter_mut().zip(spectrum.iter()) {
+                    *b *= *s;
+                }
+                inv.process_with_scratch(buf, scratch);
+                for (o, b) in out.iter_mut().zip(buf.iter()) {
+                    *o = b.re;
+                }
+                &out[..n]
+            }
+        }
+    }
+}
+
+/// `out[i] = Σ_k rtaps[k] · ext[i + k]` for all `i < out.len()` (a multiple of
+/// [`BLOCK`]); `ext.len() == out.len() + rtaps.len() − 1`.
+#[inline]
+fn direct(rtaps: &[f64], ext: &[f64], out: &mut [f64]) {
+    let k = rtaps.len();
+    debug_assert_eq!(ext.len(), out.len() + k - 1);
+    for (b, o) in out.chunks_exact_mut(BLOCK).enumerate() {
+        let base = b * BLOCK;
+        let window = &ext[base..base + BLOCK + k - 1];
+        let mut acc = [0.0f64; BLOCK];
+        for (t, &w) in rtaps.iter().enumerate() {
+            let e: &[f64; BLOCK] = window[t..t + BLOCK].try_into().expect("block");
+            for j in 0..BLOCK {
+                acc[j] += w * e[j];
+            }
+        }
+        o.copy_from_slice(&acc);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The defining sum, evaluated naively.
+    fn reference(taps: &[f64], f: &[f64], boundary: Boundary) -> Vec<f64> {
+        let n = f.len() as isize;
+        let half = (taps.len() / 2) as isize;
+        (0..n)
+            .map(|i| {
+                let mut s = 0.0;
+                for (k, &w) in taps.iter().enumerate() {
+                    let d = k as isize - half;
+                    let j = i - d;
+                    match boundary {
+                        Boundary::Zero => {
+                            if (0..n).contains(&j) {
+                                s += w * f[j as usize];
+                            }
+                        }
+                        Boundary::Circular => s += w * f[j.rem_euclid(n) as usize],
+                    }
+                }
+                s
+            })
+            .collect()
+    }
+
+    fn signal(n: usize) -> Vec<f64> {
+        (0..n)
+            .map(|i| {
+                let x = i as f64;
+                (0.37 * x).sin().abs() + 0.1 * (x * 0.011).cos()
+            })
+            .collect()
+    }
+
+    fn taps(half: usize) -> Vec<f64> {
+        // Asymmetric, so a reversed kernel would be caught.
+        (0..=2 * half)
+            .map(|k| {
+                let d = k as f64 - half as f64;
+                2.0 * (-d * d / 18.0).exp() - 0.3 + 0.01 * d
+            })
+            .collect()
+    }
+
+    #[test]
+    fn direct_and_fft_match_the_sum_for_both_boundaries() {
+        for &(n, half) in &[(100, 15), (37, 5), (20, 30), (7, 3), (256, 100), (1000, 25)] {
+            let t = taps(half);
+            let f = signal(n);
+            for boundary in [Boundary::Zero, Boundary::Circular] {
+                let want = reference(&t, &f, boundary);
+                for method in [ConvMethod::Direct, ConvMethod::Fft] {
+                    let mut c = Conv::new(&t, n, boundary, method);
+                    assert_eq!(c.method(), method);
+                    let got = c.apply(&f).to_vec();
+                    let got2 = c.apply(&f).to_vec();
+                    assert_eq!(got, got2, "buffers must be reset between calls");
+                    for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+                        assert!(
+                            (g - w).abs() < 1e-12,
+                            "{method:?} {boundary:?} n={n} half={half} i={i}: {g} vs {w}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn smooth_lengths() {
+        assert_eq!(next_smooth(1), 1);
+        assert_eq!(next_smooth(7), 8);
+        assert_eq!(next_smooth(101), 108);
+        assert_eq!(next_smooth(1025), 1080);
+    }
+
+    #[test]
+    fn crossover_prefers_direct_for_narrow_kernels() {
+        assert_eq!(choose_method(100, 31), ConvMethod::Direct);
+        assert_eq!(choose_method(1000, 31), ConvMethod::Direct);
+        assert_eq!(choose_method(10_000, 2001), ConvMethod::Fft);
+    }
+}
