@@ -3,9 +3,13 @@
 //! - [`sim`]: the Euler–Maruyama integrator ([`Simulation`]).
 //! - [`conv`]: lateral convolution, direct or FFT ([`conv::choose_method`]).
 //! - [`math`]: vectorisable `exp` and sigmoid.
+//! - [`bind`]: port binding against a world.
+//! - [`driver`]: lock-step and real-time drivers, observers.
 //! - [`timing`]: timing dynamics (sec. 3.1–3.2).
 
+pub mod bind;
 pub mod conv;
+pub mod driver;
 pub mod math;
 pub mod sim;
 pub mod timing;

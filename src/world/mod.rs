@@ -11,6 +11,9 @@
 //! writes `NaN`; the runtime's stale-sensor policy decides what happens next (hold
 //! the last value for a bounded number of steps, then stop with an error).
 
+pub mod null;
+pub mod registry;
+
 use std::fmt;
 
 /// One named scalar port of a world, with the unit of its values (SI; `"1"` for

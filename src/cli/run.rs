@@ -1,0 +1,325 @@
+//! `dfc run FILE --world NAME [--scenario S] [--duration T] [--seed N] [--out PATH]
+//! [--realtime]`.
+//!
+//! Compiles the architecture, opens the world, checks the binding, and steps the
+//! plan in lock-step (default) or paced on the wall clock (`--realtime`). Runs longer
+//! than a second show one line of progress on stderr (rewritten in place on a
+//! terminal, at most four updates a second; one line every five seconds otherwise),
+//! and every run ends with a summary. Exit codes: 0 finished, 1 the run stopped with
+//! an error (non-finite value, stale sensor, world failure), 2 usage, I/O or compile
+//! error.
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use crate::plan::Plan;
+use crate::runtime::Simulation;
+use crate::runtime::bind::bind;
+use crate::runtime::driver::{Observer, RunSummary, run_lockstep, run_realtime};
+use crate::world::World;
+use crate::world::registry;
+
+/// Arguments of `dfc run`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RunArgs {
+    /// Architecture file (TOML).
+    pub file: PathBuf,
+    /// World to run against (`null`: the architecture's own sensors, constant or
+    /// scripted by --scenario).
+    #[arg(long, value_name = "NAME")]
+    pub world: String,
+    /// World-specific scenario (for `null`: a TOML file of scripted sensor values).
+    #[arg(long, value_name = "S")]
+    pub scenario: Option<String>,
+    /// Simulated duration, s.
+    #[arg(long, value_name = "T", default_value_t = 10.0)]
+    pub duration: f64,
+    /// Noise seed (runtime and world).
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub seed: u64,
+    /// Trace output file (MCAP; recording arrives with the traces issue).
+    #[arg(long, value_name = "PATH")]
+    pub out: Option<PathBuf>,
+    /// Pace steps on the wall clock at the plan's dt and count missed deadlines.
+    #[arg(long)]
+    pub realtime: bool,
+}
+
+/// How `dfc run` failed.
+#[derive(Debug, Clone, PartialEq)]
+enum Fail {
+    /// Usage, I/O or compile error (exit 2).
+    Setup(String),
+    /// The run stopped (exit 1), after doing `summary`.
+    Run(String, RunSummary),
+}
+
+/// The compiler entry point. Kept behind one function so the runtime branch builds
+/// before the compiler lands; switch it to `crate::compile` on merge.
+fn compile_file(path: &Path) -> Result<Plan, String> {
+    Err(format!(
+        "{}: the architecture compiler is not on this branch yet",
+        path.display()
+    ))
+}
+
+/// Run `dfc run` and report on stderr.
+pub fn run(args: &RunArgs) -> ExitCode {
+    let plan = match compile_file(&args.file) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("{e}");
+            return ExitCode::from(2);
+        }
+    };
+    match run_plan(&plan, args) {
+        Ok(s) => {
+            eprintln!("{}", summary_line(&s, args.realtime));
+            ExitCode::SUCCESS
+        }
+        Err(Fail::Setup(e)) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+        Err(Fail::Run(e, s)) => {
+            eprintln!("error: {e}");
+            eprintln!("{}", summary_line(&s, args.realtime));
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn summary_line(s: &RunSummary, realtime: bool) -> String {
+    let mut line = format!(
+        "{} steps, {:.3} s simulated in {:.3} s wall ({:.1}× real time)",
+        s.steps,
+        s.sim_time,
+        s.wall_time,
+        s.real_time_factor()
+    );
+    if realtime {
+        line += &format!(
+            ", {} missed deadline{}",
+            s.missed_deadlines,
+            plural(s.missed_deadlines)
+        );
+    }
+    if s.events > 0 {
+        line += &format!(", {} world event{}", s.events, plural(s.events));
+    }
+    line
+}
+
+fn plural(n: u64) -> &'static str {
+    if n == 1 { "" } else { "s" }
+}
+
+fn run_plan(plan: &Plan, args: &RunArgs) -> Result<RunSummary, Fail> {
+    if !(args.duration.is_finite() && args.duration > 0.0) {
+        return Err(Fail::Setup(format!(
+            "--duration must be a positive number of seconds, got {}",
+            args.duration
+        )));
+    }
+    if let Some(out) = &args.out {
+        eprintln!(
+            "note: --out {}: trace recording arrives with the traces issue; no trace is written",
+            out.display()
+        );
+    }
+    let mut world = registry::open(&args.world, args.scenario.as_deref(), args.seed, plan)
+        .map_err(|e| Fail::Setup(e.to_string()))?;
+    let binding = bind(plan, world.as_ref()).map_err(|e| Fail::Setup(e.to_string()))?;
+    let mut sim = Simulation::new(plan, args.seed).map_err(|e| Fail::Setup(e.to_string()))?;
+    let steps = (args.duration / plan.dt).round().max(1.0) as u64;
+    let mut progress = Progress::new(steps, plan.dt);
+    let r = if args.realtime {
+        run_realtime(&mut sim, world.as_mut(), &binding, steps, &mut progress)
+    } else {
+        run_lockstep(&mut sim, world.as_mut(), &binding, steps, &mut progress)
+    };
+    progress.finish();
+    r.map_err(|f| Fail::Run(f.error.to_string(), f.summary))
+}
+
+/// One line of progress on stderr for runs longer than a second.
+struct Progress {
+    total: u64,
+    dt: f64,
+    start: Instant,
+    last: Option<Instant>,
+    tty: bool,
+    shown: bool,
+    count: u64,
+}
+
+impl Progress {
+    fn new(total: u64, dt: f64) -> Self {
+        Self {
+            total,
+            dt,
+            start: Instant::now(),
+            last: None,
+            tty: std::io::stderr().is_terminal(),
+            shown: false,
+            count: 0,
+        }
+    }
+
+    fn finish(&mut self) {
+        if self.shown && self.tty {
+            eprintln!();
+        }
+    }
+}
+
+impl Observer for Progress {
+    fn on_step(&mut self, sim: &Simulation, _world: &dyn World) {
+        self.count += 1;
+        // Reading the clock every step would cost more than a small plan's step.
+        if !self.count.is_multiple_of(256) {
+            return;
+        }
+        let now = Instant::now();
+        let wall = now - self.start;
+        let every = if self.tty {
+            Duration::from_millis(250)
+        } else {
+            Duration::from_secs(5)
+        };
+        let due = match self.last {
+            None => wall >= Duration::from_secs(1),
+            Some(l) => now - l >= every,
+        };
+        if !due {
+            return;
+        }
+        self.last = Some(now);
+        self.shown = true;
+        let t = sim.time();
+        let line = format!(
+            "t = {:.2} / {:.2} s ({:.0}%), {:.0} steps/s, {:.1}× real time",
+            t,
+            self.total as f64 * self.dt,
+            100.0 * sim.steps() as f64 / self.total.max(1) as f64,
+            sim.steps() as f64 / wall.as_secs_f64(),
+            t / wall.as_secs_f64()
+        );
+        let mut e = std::io::stderr().lock();
+        let _ = if self.tty {
+            write!(e, "\r{line}\x1b[K")
+        } else {
+            writeln!(e, "{line}")
+        };
+        let _ = e.flush();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::{
+        Couplings, Dynamics, MotorPlan, NodePlan, SensorPlan, Sigmoid, Signal, StalePolicy,
+    };
+
+    fn plan() -> Plan {
+        Plan {
+            name: "p".into(),
+            dt: 0.01,
+            nodes: vec![NodePlan {
+                name: "n".into(),
+                dyn_: Dynamics {
+                    tau: 0.1,
+                    bias: -1.0,
+                    sigmoid: Sigmoid { beta: 4.0, x0: 0.0 },
+                    noise: 0.0,
+                },
+                u0: -1.0,
+            }],
+            fields: vec![],
+            field_len: 0,
+            node_inputs: vec![crate::plan::TargetedInput {
+                target: 0,
+                input: crate::plan::InputPlan::Boost {
+                    signal: Signal::Sensor(0),
+                    weight: 1.0,
+                    sigmoid: None,
+                },
+            }],
+            field_inputs: vec![],
+            couplings: Couplings::default(),
+            readouts: vec![],
+            timings: vec![],
+            selects: vec![],
+            sensors: vec![SensorPlan {
+                name: "s".into(),
+                unit: "m".into(),
+                stale: StalePolicy { hold_steps: 3 },
+                init: 2.0,
+            }],
+            motors: vec![MotorPlan {
+                name: "m".into(),
+                unit: "1".into(),
+                source: Signal::NodeOutput(0),
+            }],
+            sources: vec![],
+        }
+    }
+
+    fn args(world: &str, scenario: Option<String>) -> RunArgs {
+        RunArgs {
+            file: "x.toml".into(),
+            world: world.into(),
+            scenario,
+            duration: 1.0,
+            seed: 3,
+            out: None,
+            realtime: false,
+        }
+    }
+
+    #[test]
+    fn runs_against_the_null_world() {
+        let s = run_plan(&plan(), &args("null", None)).expect("run");
+        assert_eq!(s.steps, 100);
+        assert!((s.sim_time - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn exit_kinds() {
+        assert!(
+            matches!(run_plan(&plan(), &args("nowhere", None)), Err(Fail::Setup(m)) if m.contains("known worlds: null"))
+        );
+        let mut a = args("null", None);
+        a.duration = -1.0;
+        assert!(matches!(run_plan(&plan(), &a), Err(Fail::Setup(_))));
+        let dir = std::env::temp_dir().join(format!("dfc-run-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("tmp");
+        let sc = dir.join("stale.toml");
+        std::fs::write(
+            &sc,
+            "[s]\npoints = [[0.0, 1.0], [0.5, 1.0], [0.5000001, nan]]\n",
+        )
+        .expect("write");
+        match run_plan(&plan(), &args("null", Some(sc.display().to_string()))) {
+            Err(Fail::Run(m, s)) => {
+                assert!(m.contains("sensor `s`"), "{m}");
+                assert!(s.steps >= 50 && s.steps < 60, "{}", s.steps);
+            }
+            other => panic!("expected a run error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn realtime_paces_on_the_wall_clock() {
+        let mut a = args("null", None);
+        a.duration = 0.2;
+        a.realtime = true;
+        let s = run_plan(&plan(), &a).expect("run");
+        assert_eq!(s.steps, 20);
+        assert!(s.wall_time >= 0.19, "wall {}", s.wall_time);
+        assert!(summary_line(&s, true).contains("missed deadline"));
+    }
+}

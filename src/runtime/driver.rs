@@ -1,0 +1,192 @@
+//! Drivers: step a [`Simulation`] against a [`World`].
+//!
+//! Per step (the order `World` documents): `sense` → the stale-sensor policy
+//! ([`Simulation::set_sensors`]) → [`Simulation::step`] → `act` with the new motor
+//! commands → `advance(dt)` → drain the world's events → [`Observer::on_step`].
+//!
+//! [`run_lockstep`] runs as fast as it can (simulated worlds). [`run_realtime`] paces
+//! step `k` to end at `start + k·dt` on the wall clock; a step that ends after its
+//! deadline counts as missed, and the schedule is re-anchored at that moment (no
+//! burst of fast steps to catch up — a robot would see them as a jerk).
+
+use std::time::{Duration, Instant};
+
+use super::bind::Binding;
+use super::sim::{Simulation, StepError};
+use crate::world::{World, WorldError, WorldEvent};
+
+/// Watches a run (trace recorders, progress displays).
+pub trait Observer {
+    /// Called after every step with the new state and the world after `advance`.
+    fn on_step(&mut self, sim: &Simulation, world: &dyn World) {
+        let _ = (sim, world);
+    }
+    /// Called with the events the world reported during the last step (non-empty).
+    fn on_events(&mut self, events: &[WorldEvent]) {
+        let _ = events;
+    }
+}
+
+/// An observer that does nothing.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct NoObserver;
+
+impl Observer for NoObserver {}
+
+/// What a finished (or stopped) run did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSummary {
+    /// Steps taken.
+    pub steps: u64,
+    /// Simulated time reached, s.
+    pub sim_time: f64,
+    /// Wall-clock time spent, s.
+    pub wall_time: f64,
+    /// Steps that ended after their real-time deadline (0 in lock-step).
+    pub missed_deadlines: u64,
+    /// World events seen.
+    pub events: u64,
+}
+
+impl RunSummary {
+    /// Simulated seconds per wall-clock second.
+    pub fn real_time_factor(&self) -> f64 {
+        self.sim_time / self.wall_time.max(1e-12)
+    }
+}
+
+/// Why a run stopped early.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RunError {
+    /// The integrator stopped (non-finite value, stale sensor).
+    #[error(transparent)]
+    Step(#[from] StepError),
+    /// The world failed.
+    #[error("world error at t = {t} s: {error}")]
+    World {
+        /// The world's error.
+        error: WorldError,
+        /// Simulated time, s.
+        t: f64,
+    },
+}
+
+/// A run that stopped early, with what it did up to then.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{error}")]
+pub struct RunFailure {
+    /// The reason.
+    pub error: RunError,
+    /// Progress until the stop.
+    pub summary: RunSummary,
+}
+
+struct Io {
+    world_sensors: Vec<f64>,
+    plan_sensors: Vec<f64>,
+    world_motors: Vec<f64>,
+    events: Vec<WorldEvent>,
+    n_events: u64,
+}
+
+impl Io {
+    fn new(sim: &Simulation, world: &dyn World) -> Self {
+        Self {
+            world_sensors: vec![f64::NAN; world.sensors().len()],
+            plan_sensors: vec![f64::NAN; sim.sensors().len()],
+            world_motors: vec![f64::NAN; world.motors().len()],
+            events: Vec::new(),
+            n_events: 0,
+        }
+    }
+
+    fn one(
+        &mut self,
+        sim: &mut Simulation,
+        world: &mut dyn World,
+        b: &Binding,
+        obs: &mut dyn Observer,
+    ) -> Result<(), RunError> {
+        world.sense(&mut self.world_sensors);
+        b.map_sensors(&self.world_sensors, &mut self.plan_sensors);
+        sim.set_sensors(&self.plan_sensors)?;
+        sim.step()?;
+        b.map_motors(sim.motors(), &mut self.world_motors);
+        world.act(&self.world_motors);
+        world.advance(sim.dt()).map_err(|error| RunError::World {
+            error,
+            t: sim.time(),
+        })?;
+        world.drain_events(&mut self.events);
+        if !self.events.is_empty() {
+            self.n_events += self.events.len() as u64;
+            obs.on_events(&self.events);
+            self.events.clear();
+        }
+        obs.on_step(sim, &*world);
+        Ok(())
+    }
+}
+
+fn summary(sim: &Simulation, start: Instant, steps: u64, missed: u64, events: u64) -> RunSummary {
+    RunSummary {
+        steps,
+        sim_time: steps as f64 * sim.dt(),
+        wall_time: start.elapsed().as_secs_f64(),
+        missed_deadlines: missed,
+        events,
+    }
+}
+
+/// Run `steps` steps as fast as possible.
+pub fn run_lockstep(
+    sim: &mut Simulation,
+    world: &mut dyn World,
+    binding: &Binding,
+    steps: u64,
+    obs: &mut dyn Observer,
+) -> Result<RunSummary, RunFailure> {
+    let mut io = Io::new(sim, world);
+    let start = Instant::now();
+    for k in 0..steps {
+        if let Err(error) = io.one(sim, world, binding, obs) {
+            return Err(RunFailure {
+                error,
+                summary: summary(sim, start, k, 0, io.n_events),
+            });
+        }
+    }
+    Ok(summary(sim, start, steps, 0, io.n_events))
+}
+
+/// Run `steps` steps paced on the wall clock at the plan's `dt`.
+pub fn run_realtime(
+    sim: &mut Simulation,
+    world: &mut dyn World,
+    binding: &Binding,
+    steps: u64,
+    obs: &mut dyn Observer,
+) -> Result<RunSummary, RunFailure> {
+    let mut io = Io::new(sim, world);
+    let period = Duration::from_secs_f64(sim.dt());
+    let start = Instant::now();
+    let mut deadline = start + period;
+    let mut missed = 0;
+    for k in 0..steps {
+        if let Err(error) = io.one(sim, world, binding, obs) {
+            return Err(RunFailure {
+                error,
+                summary: summary(sim, start, k, missed, io.n_events),
+            });
+        }
+        let now = Instant::now();
+        if now > deadline {
+            missed += 1;
+            deadline = now + period;
+        } else {
+            std::thread::sleep(deadline - now);
+            deadline += period;
+        }
+    }
+    Ok(summary(sim, start, steps, missed, io.n_events))
+}

@@ -1,0 +1,596 @@
+//! Behaviour of the integrator on small hand-built plans.
+
+use dfc::Plan;
+use dfc::plan::{
+    Boundary, ConvMethod, Coupling, Couplings, DimPlan, Dynamics, FieldPlan, InputPlan, KernelPlan,
+    MotorPlan, NodePlan, ReadoutPlan, SelectPlan, SensorPlan, Sigmoid, Signal, StalePolicy,
+    TargetedInput, TimingPlan, TimingVar,
+};
+use dfc::runtime::timing::{TimeRule, TimingParams};
+use dfc::runtime::{ElementKind, Simulation, StepError};
+
+fn empty(dt: f64) -> Plan {
+    Plan {
+        name: "t".into(),
+        dt,
+        nodes: vec![],
+        fields: vec![],
+        field_len: 0,
+        node_inputs: vec![],
+        field_inputs: vec![],
+        couplings: Couplings::default(),
+        readouts: vec![],
+        timings: vec![],
+        selects: vec![],
+        sensors: vec![],
+        motors: vec![],
+        sources: vec![],
+    }
+}
+
+fn dynamics(tau: f64, h: f64, noise: f64) -> Dynamics {
+    Dynamics {
+        tau,
+        bias: h,
+        sigmoid: Sigmoid { beta: 4.0, x0: 0.0 },
+        noise,
+    }
+}
+
+fn node(p: &mut Plan, name: &str, tau: f64, h: f64, noise: f64) -> u32 {
+    p.nodes.push(NodePlan {
+        name: name.into(),
+        dyn_: dynamics(tau, h, noise),
+        u0: h,
+    });
+    (p.nodes.len() - 1) as u32
+}
+
+fn kernel(
+    c_exc: f64,
+    sigma: f64,
+    half: usize,
+    c_inh: f64,
+    boundary: Boundary,
+    method: ConvMethod,
+) -> KernelPlan {
+    KernelPlan {
+        taps: (0..=2 * half)
+            .map(|k| {
+                let d = k as f64 - half as f64;
+                c_exc * (-d * d / (2.0 * sigma * sigma)).exp()
+            })
+            .collect(),
+        global: c_inh,
+        boundary,
+        method,
+    }
+}
+
+fn field(
+    p: &mut Plan,
+    name: &str,
+    n: usize,
+    tau: f64,
+    h: f64,
+    noise: f64,
+    k: Option<KernelPlan>,
+) -> u32 {
+    let offset = p.field_len;
+    p.fields.push(FieldPlan {
+        name: name.into(),
+        offset,
+        dim: DimPlan {
+            name: "x".into(),
+            min: 0.0,
+            max: 2.0,
+            samples: n,
+            unit: "m".into(),
+        },
+        dyn_: dynamics(tau, h, noise),
+        kernel: k,
+        u0: h,
+    });
+    p.field_len += n;
+    (p.fields.len() - 1) as u32
+}
+
+fn sensor(p: &mut Plan, name: &str, init: f64, hold: u32) -> u32 {
+    p.sensors.push(SensorPlan {
+        name: name.into(),
+        unit: "1".into(),
+        stale: StalePolicy { hold_steps: hold },
+        init,
+    });
+    (p.sensors.len() - 1) as u32
+}
+
+fn gauss(
+    p: &mut Plan,
+    target: u32,
+    center: Signal,
+    amplitude: f64,
+    sigma: f64,
+    gain: Option<Signal>,
+) {
+    p.field_inputs.push(TargetedInput {
+        target,
+        input: InputPlan::Gauss {
+            center,
+            amplitude,
+            sigma,
+            circular: false,
+            gain,
+        },
+    });
+}
+
+/// A plan that exercises every element kind with noise on.
+fn everything() -> Plan {
+    let mut p = empty(0.01);
+    let s = sensor(&mut p, "s", 0.7, 5);
+    let a = node(&mut p, "a", 0.1, -1.0, 0.05);
+    let b = node(&mut p, "b", 0.05, -2.0, 0.02);
+    let f = field(
+        &mut p,
+        "f",
+        61,
+        0.1,
+        -3.0,
+        0.05,
+        Some(kernel(
+            1.5,
+            3.0,
+            12,
+            0.05,
+            Boundary::Zero,
+            ConvMethod::Direct,
+        )),
+    );
+    let g = field(
+        &mut p,
+        "g",
+        61,
+        0.2,
+        -2.0,
+        0.01,
+        Some(kernel(
+            1.0,
+            4.0,
+            40,
+            0.0,
+            Boundary::Circular,
+            ConvMethod::Fft,
+        )),
+    );
+    gauss(
+        &mut p,
+        f,
+        Signal::Sensor(s),
+        5.0,
+        3.0,
+        Some(Signal::NodeOutput(a)),
+    );
+    p.couplings.node_node.push(Coupling {
+        from: a,
+        to: a,
+        weight: 2.0,
+    });
+    p.couplings.node_node.push(Coupling {
+        from: a,
+        to: b,
+        weight: 3.0,
+    });
+    p.couplings.field_node.push(Coupling {
+        from: f,
+        to: b,
+        weight: 0.2,
+    });
+    p.couplings.node_field.push(Coupling {
+        from: b,
+        to: g,
+        weight: 1.0,
+    });
+    p.couplings.field_field.push(dfc::plan::FieldCoupling {
+        from: f,
+        to: g,
+        weight: 2.0,
+        resample: None,
+    });
+    p.node_inputs.push(TargetedInput {
+        target: a,
+        input: InputPlan::Boost {
+            signal: Signal::Sensor(s),
+            weight: 3.0,
+            sigmoid: None,
+        },
+    });
+    p.readouts.push(ReadoutPlan {
+        name: "r".into(),
+        field: f,
+        tau: 0.05,
+        init: 0.0,
+    });
+    p.selects.push(SelectPlan {
+        name: "sel".into(),
+        cases: vec![(Signal::NodeOutput(b), Signal::Readout(0))],
+        default: Signal::Const(0.0),
+    });
+    p.timings.push(TimingPlan {
+        name: "tm".into(),
+        params: TimingParams {
+            noise: 0.01,
+            ..TimingParams::default()
+        },
+        c_post: Signal::Const(0.0),
+        c_hopf: Signal::NodeOutput(b),
+        c_up: Signal::Const(0.0),
+        target: Signal::Select(0),
+        current: Signal::Const(0.0),
+        post: Signal::Const(0.0),
+        half_cycle: Signal::Const(1.0),
+        time_to_impact: Signal::Const(1.0),
+        rule_gate: Signal::Const(1.0),
+        x0: 0.0,
+    });
+    p.motors.push(MotorPlan {
+        name: "m".into(),
+        unit: "m".into(),
+        source: Signal::Timing(0, TimingVar::X),
+    });
+    p
+}
+
+fn run_bits(plan: &Plan, seed: u64, steps: usize) -> (Vec<u64>, Vec<u64>) {
+    let mut sim = Simulation::new(plan, seed).expect("plan");
+    let mut motors = Vec::new();
+    for k in 0..steps {
+        // A sensor that drifts, with dropouts.
+        let v = if k % 7 == 3 {
+            f64::NAN
+        } else {
+            0.5 + 0.001 * k as f64
+        };
+        sim.set_sensors(&[v]).expect("sensors");
+        sim.step().expect("step");
+        motors.push(sim.motors()[0].to_bits());
+    }
+    (sim.state_bits(), motors)
+}
+
+#[test]
+fn same_seed_same_bits_other_seed_other_bits() {
+    let plan = everything();
+    let a = run_bits(&plan, 42, 400);
+    let b = run_bits(&plan, 42, 400);
+    assert_eq!(a, b, "two runs with one seed differ");
+    let c = run_bits(&plan, 43, 400);
+    assert_ne!(a.0, c.0, "the seed does not reach the noise");
+    // A clone is a snapshot: continuing it gives the same future.
+    let mut sim = Simulation::new(&plan, 7).expect("plan");
+    for _ in 0..50 {
+        sim.step().expect("step");
+    }
+    let mut snap = sim.clone();
+    for _ in 0..50 {
+        sim.step().expect("step");
+        snap.step().expect("step");
+    }
+    assert_eq!(sim.state_bits(), snap.state_bits());
+}
+
+#[test]
+fn node_turns_on_only_when_input_exceeds_resting_level() {
+    for (input, on) in [(3.0, true), (1.5, false)] {
+        let mut p = empty(0.005);
+        let n = node(&mut p, "n", 0.05, -2.0, 0.0);
+        p.node_inputs.push(TargetedInput {
+            target: n,
+            input: InputPlan::Boost {
+                signal: Signal::Const(input),
+                weight: 1.0,
+                sigmoid: None,
+            },
+        });
+        let mut sim = Simulation::new(&p, 0).expect("plan");
+        for _ in 0..200 {
+            sim.step().expect("step");
+        }
+        let u = sim.node_activations()[0];
+        // Fixed point u* = h + input (no self-excitation).
+        assert!((u - (input - 2.0)).abs() < 1e-6, "u = {u}");
+        assert_eq!(
+            sim.node_outputs()[0] > 0.5,
+            on,
+            "input {input}: f = {}",
+            sim.node_outputs()[0]
+        );
+    }
+}
+
+/// Fig. 2.5: a sub-threshold input leaves the field below 0 (a); a stronger one
+/// makes a peak through the detection instability (b); back at the level of (a),
+/// the self-stabilised peak stays (c).
+#[test]
+fn field_peak_forms_and_is_kept_after_the_input_drops() {
+    let mut p = empty(0.01);
+    let gain = sensor(&mut p, "gain", 0.0, 0);
+    let f = field(
+        &mut p,
+        "f",
+        101,
+        0.1,
+        -5.0,
+        0.0,
+        Some(kernel(
+            1.0,
+            4.0,
+            20,
+            0.1,
+            Boundary::Zero,
+            ConvMethod::Direct,
+        )),
+    );
+    // Centre at x = 1.0 m, i.e. sample 50 (the dimension spans 0..2 m).
+    gauss(
+        &mut p,
+        f,
+        Signal::Const(1.0),
+        1.0,
+        4.0,
+        Some(Signal::Sensor(gain)),
+    );
+    let mut sim = Simulation::new(&p, 0).expect("plan");
+    let phase = |sim: &mut Simulation, g: f64| {
+        for _ in 0..300 {
+            sim.set_sensors(&[g]).expect("sensor");
+            sim.step().expect("step");
+        }
+        sim.field(0).to_vec()
+    };
+    let a = phase(&mut sim, 3.0);
+    assert!(
+        a.iter().all(|&u| u < 0.0),
+        "(a) sub-threshold, max {}",
+        max(&a)
+    );
+    assert!(
+        (a[50] - (-2.0)).abs() < 0.2,
+        "(a) input-driven, u[50] = {}",
+        a[50]
+    );
+    let b = phase(&mut sim, 7.0);
+    assert!(b[50] > 0.5, "(b) no peak: u[50] = {}", b[50]);
+    assert!(
+        b[0] < -3.0 && b[100] < -3.0,
+        "(b) not localised: {} {}",
+        b[0],
+        b[100]
+    );
+    let c = phase(&mut sim, 3.0);
+    assert!(c[50] > 0.5, "(c) peak lost: u[50] = {}", c[50]);
+    assert!(
+        c[0] < -3.0 && c[100] < -3.0,
+        "(c) spread: {} {}",
+        c[0],
+        c[100]
+    );
+    let argmax = c
+        .iter()
+        .enumerate()
+        .max_by(|x, y| x.1.total_cmp(y.1))
+        .map(|(i, _)| i);
+    assert_eq!(argmax, Some(50));
+}
+
+fn max(x: &[f64]) -> f64 {
+    x.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+}
+
+#[test]
+fn readout_settles_on_the_peak_without_overshoot() {
+    let mut p = empty(0.01);
+    let f = field(&mut p, "f", 101, 0.1, -5.0, 0.0, None);
+    // Peak at x = 1.5 m (sample 75).
+    gauss(&mut p, f, Signal::Const(1.5), 10.0, 3.0, None);
+    // τ much shorter than dt·Σf: Euler would overshoot and oscillate.
+    p.readouts.push(ReadoutPlan {
+        name: "r".into(),
+        field: f,
+        tau: 0.001,
+        init: 0.0,
+    });
+    let mut sim = Simulation::new(&p, 0).expect("plan");
+    let mut prev = 0.0;
+    for _ in 0..200 {
+        sim.step().expect("step");
+        let x = sim.readouts()[0];
+        assert!(x <= 1.5 + 1e-9, "overshoot: {x}");
+        assert!(x >= prev - 1e-12, "not monotone: {prev} → {x}");
+        prev = x;
+    }
+    assert!((prev - 1.5).abs() < 1e-6, "readout {prev}");
+}
+
+#[test]
+fn stale_sensor_holds_then_stops_with_its_name() {
+    let mut p = empty(0.02);
+    sensor(&mut p, "ball.x", 0.0, 3);
+    let mut sim = Simulation::new(&p, 0).expect("plan");
+    sim.set_sensors(&[1.25]).expect("fresh");
+    sim.step().expect("step");
+    // Two dropouts, a fresh value: the counter resets.
+    for _ in 0..2 {
+        sim.set_sensors(&[f64::NAN]).expect("held");
+        assert_eq!(sim.sensors()[0], 1.25);
+        sim.step().expect("step");
+    }
+    sim.set_sensors(&[2.0]).expect("fresh");
+    sim.step().expect("step");
+    for k in 0..3 {
+        sim.set_sensors(&[f64::NAN])
+            .unwrap_or_else(|e| panic!("hold {k}: {e}"));
+        assert_eq!(sim.sensors()[0], 2.0);
+        sim.step().expect("step");
+    }
+    let e = sim.set_sensors(&[f64::NAN]).expect_err("fourth dropout");
+    match &e {
+        StepError::StaleSensor {
+            name,
+            steps,
+            hold,
+            t,
+        } => {
+            assert_eq!(name, "ball.x");
+            assert_eq!((*steps, *hold), (4, 3));
+            assert!((t - 7.0 * 0.02).abs() < 1e-12, "t = {t}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(e.to_string().contains("ball.x"), "{e}");
+}
+
+#[test]
+fn non_finite_value_names_element_sample_and_time() {
+    let mut p = empty(0.01);
+    field(&mut p, "quiet", 20, 0.1, -5.0, 0.0, None);
+    let f = field(&mut p, "loud", 41, 0.01, -5.0, 0.0, None);
+    // Two inputs at the largest amplitude overflow only at their shared centre,
+    // sample 30 (x = 1.5 m).
+    for _ in 0..2 {
+        gauss(&mut p, f, Signal::Const(1.5), f64::MAX, 0.3, None);
+    }
+    let mut sim = Simulation::new(&p, 0).expect("plan");
+    let e = sim.step().expect_err("overflow");
+    match &e {
+        StepError::NonFinite {
+            kind,
+            name,
+            sample,
+            t,
+            ..
+        } => {
+            assert_eq!(*kind, ElementKind::Field);
+            assert_eq!(name, "loud");
+            assert_eq!(*sample, Some(30));
+            assert!((t - 0.01).abs() < 1e-15);
+        }
+        other => panic!("{other:?}"),
+    }
+    let msg = e.to_string();
+    assert!(
+        msg.contains("field `loud` at sample 30") && msg.contains("t = 0.01"),
+        "{msg}"
+    );
+
+    let mut p = empty(0.01);
+    let n = node(&mut p, "runaway", 0.01, 0.0, 0.0);
+    p.node_inputs.push(TargetedInput {
+        target: n,
+        input: InputPlan::Boost {
+            signal: Signal::Const(f64::INFINITY),
+            weight: 1.0,
+            sigmoid: None,
+        },
+    });
+    let e = Simulation::new(&p, 0)
+        .expect("plan")
+        .step()
+        .expect_err("inf");
+    assert!(
+        e.to_string()
+            .starts_with("node `runaway` became non-finite"),
+        "{e}"
+    );
+}
+
+#[test]
+fn fft_and_direct_give_the_same_field_dynamics() {
+    for boundary in [Boundary::Zero, Boundary::Circular] {
+        let run = |method| {
+            let mut p = empty(0.01);
+            let f = field(
+                &mut p,
+                "f",
+                120,
+                0.1,
+                -3.0,
+                0.1,
+                Some(kernel(1.2, 5.0, 25, 0.05, boundary, method)),
+            );
+            gauss(&mut p, f, Signal::Const(0.4), 6.0, 5.0, None);
+            let mut sim = Simulation::new(&p, 9).expect("plan");
+            sim.step().expect("step");
+            let one = sim.field(0).to_vec();
+            for _ in 0..99 {
+                sim.step().expect("step");
+            }
+            (one, sim.field(0).to_vec())
+        };
+        let (d1, d100) = run(ConvMethod::Direct);
+        let (f1, f100) = run(ConvMethod::Fft);
+        for (a, b) in d1.iter().zip(&f1) {
+            assert!((a - b).abs() < 1e-12, "{boundary:?} step 1: {a} vs {b}");
+        }
+        for (a, b) in d100.iter().zip(&f100) {
+            assert!((a - b).abs() < 1e-9, "{boundary:?} step 100: {a} vs {b}");
+        }
+    }
+}
+
+#[test]
+fn timing_system_reads_its_signals_and_drives_a_motor() {
+    let mut p = empty(0.01);
+    p.timings.push(TimingPlan {
+        name: "tm".into(),
+        params: TimingParams {
+            rule: TimeRule::Fixed,
+            ..TimingParams::default()
+        },
+        c_post: Signal::Const(0.0),
+        c_hopf: Signal::Const(1.0),
+        c_up: Signal::Const(0.0),
+        target: Signal::Const(2.0),
+        current: Signal::Const(0.0),
+        post: Signal::Const(0.0),
+        half_cycle: Signal::Const(3.0),
+        time_to_impact: Signal::Const(3.0),
+        rule_gate: Signal::Const(0.0),
+        x0: 0.0,
+    });
+    p.motors.push(MotorPlan {
+        name: "x".into(),
+        unit: "m".into(),
+        source: Signal::Timing(0, TimingVar::X),
+    });
+    let mut sim = Simulation::new(&p, 0).expect("plan");
+    for _ in 0..300 {
+        sim.step().expect("step");
+    }
+    // Fig. 3.1: a 3 s half cycle carries x from 0 to 2.
+    assert!(
+        (sim.motors()[0] - 2.0).abs() < 0.01,
+        "x = {}",
+        sim.motors()[0]
+    );
+    assert_eq!(sim.motors()[0], sim.timings()[0].x);
+}
+
+#[test]
+fn bad_plans_are_errors_not_panics() {
+    let mut p = empty(0.01);
+    p.selects.push(SelectPlan {
+        name: "s".into(),
+        cases: vec![(Signal::Select(0), Signal::Const(1.0))],
+        default: Signal::Const(0.0),
+    });
+    let e = Simulation::new(&p, 0).expect_err("self-reading select");
+    assert!(e.to_string().contains("select `s`"), "{e}");
+    let mut p = empty(0.01);
+    p.motors.push(MotorPlan {
+        name: "m".into(),
+        unit: "1".into(),
+        source: Signal::NodeOutput(3),
+    });
+    assert!(Simulation::new(&p, 0).is_err());
+}
