@@ -594,3 +594,22 @@ fn bad_plans_are_errors_not_panics() {
     });
     assert!(Simulation::new(&p, 0).is_err());
 }
+
+#[test]
+fn every_instruction_set_gives_the_same_bits() {
+    use dfc::runtime::Isa;
+    let plan = everything();
+    let run = |isa| {
+        let mut sim = Simulation::new(&plan, 5).expect("plan");
+        sim.set_isa(isa);
+        for _ in 0..300 {
+            sim.step().expect("step");
+        }
+        (sim.isa(), sim.state_bits())
+    };
+    let (_, base) = run(Isa::Baseline);
+    for isa in [Isa::Avx2, Isa::Avx512] {
+        let (used, bits) = run(isa);
+        assert_eq!(bits, base, "{used:?} differs from the baseline");
+    }
+}

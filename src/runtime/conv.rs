@@ -208,7 +208,7 @@ impl Conv {
     }
 
     /// Convolve `f` (length `n`); the result lives in the convolution's buffer.
-    #[inline]
+    #[inline(always)]
     pub fn apply(&mut self, f: &[f64]) -> &[f64] {
         let n = self.n;
         let f = &f[..n];
@@ -257,7 +257,7 @@ impl Conv {
 
 /// `out[i] = Σ_k rtaps[k] · ext[i + k]` for all `i < out.len()` (a multiple of
 /// [`BLOCK`]); `ext.len() == out.len() + rtaps.len() − 1`.
-#[inline]
+#[inline(always)]
 fn direct(rtaps: &[f64], ext: &[f64], out: &mut [f64]) {
     let k = rtaps.len();
     debug_assert_eq!(ext.len(), out.len() + k - 1);

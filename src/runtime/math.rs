@@ -45,7 +45,7 @@ pub fn exp(x: f64) -> f64 {
 }
 
 /// `out[i] = f(u[i])` for the sigmoid of eq. 2.7, vectorised.
-#[inline]
+#[inline(always)]
 pub fn sigmoid_into(s: Sigmoid, u: &[f64], out: &mut [f64]) {
     let (beta, x0) = (s.beta, s.x0);
     for (o, &x) in out.iter_mut().zip(u) {
@@ -54,13 +54,13 @@ pub fn sigmoid_into(s: Sigmoid, u: &[f64], out: &mut [f64]) {
 }
 
 /// Scalar sigmoid with the same arithmetic as [`sigmoid_into`].
-#[inline]
+#[inline(always)]
 pub fn sigmoid(s: Sigmoid, u: f64) -> f64 {
     1.0 / (1.0 + exp(-s.beta * (u - s.x0)))
 }
 
 /// Sum with eight independent partial sums (vectorisable, deterministic order).
-#[inline]
+#[inline(always)]
 pub fn sum(x: &[f64]) -> f64 {
     let mut acc = [0.0f64; 8];
     let chunks = x.chunks_exact(8);
@@ -78,7 +78,7 @@ pub fn sum(x: &[f64]) -> f64 {
 }
 
 /// Dot product with eight partial sums.
-#[inline]
+#[inline(always)]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
@@ -100,7 +100,7 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 /// Index of the first non-finite value, if any (an integer OR-reduction that
 /// vectorises; the scan for the index runs only when one is found).
-#[inline]
+#[inline(always)]
 pub fn first_non_finite(x: &[f64]) -> Option<usize> {
     const EXP: u64 = 0x7ff0_0000_0000_0000;
     let mut bad = 0u64;

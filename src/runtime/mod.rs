@@ -3,6 +3,7 @@
 //! - [`sim`]: the Euler–Maruyama integrator ([`Simulation`]).
 //! - [`conv`]: lateral convolution, direct or FFT ([`conv::choose_method`]).
 //! - [`math`]: vectorisable `exp` and sigmoid.
+//! - [`normal`]: bulk ziggurat N(0,1) draws from ChaCha8 streams.
 //! - [`bind`]: port binding against a world.
 //! - [`driver`]: lock-step and real-time drivers, observers.
 //! - [`timing`]: timing dynamics (sec. 3.1–3.2).
@@ -11,7 +12,8 @@ pub mod bind;
 pub mod conv;
 pub mod driver;
 pub mod math;
+pub mod normal;
 pub mod sim;
 pub mod timing;
 
-pub use sim::{ElementKind, PlanError, Simulation, StepError};
+pub use sim::{ElementKind, Isa, PlanError, Simulation, StepError};

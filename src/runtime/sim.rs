@@ -38,10 +38,10 @@ use std::sync::Arc;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 
 use super::conv::Conv;
 use super::math;
+use super::normal;
 use super::timing::{self, TimingInputs, TimingParams, TimingState};
 use crate::plan::{InputPlan, Plan, Sigmoid, Signal, TimingPlan, TimingVar};
 
@@ -117,7 +117,7 @@ fn sample_text(s: Option<usize>) -> String {
 }
 
 /// Lowered node→node couplings: dense when most pairs are coupled.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 enum NodeNode {
     /// Row-major `n × n`, row = target.
     Dense(Vec<f64>),
@@ -125,7 +125,7 @@ enum NodeNode {
     Sparse(Vec<(usize, usize, f64)>),
 }
 
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 struct FieldStatic {
     offset: usize,
     n: usize,
@@ -142,7 +142,7 @@ struct FieldStatic {
     field_in: Vec<usize>,
 }
 
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 struct FieldField {
     from: usize,
     weight: f64,
@@ -150,8 +150,47 @@ struct FieldField {
     table: Option<Vec<(usize, usize, f64, f64)>>,
 }
 
-#[derive(Debug)]
+/// Instruction sets [`Simulation::step`] is compiled for, narrowest first.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Isa {
+    /// The target's baseline (SSE2 on x86-64).
+    Baseline,
+    /// AVX2 (256-bit vectors).
+    Avx2,
+    /// AVX-512F (512-bit vectors).
+    Avx512,
+}
+
+impl Isa {
+    /// The widest set this CPU supports.
+    pub fn detect_cpu() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Isa::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return Isa::Avx2;
+            }
+        }
+        Isa::Baseline
+    }
+
+    /// [`Isa::detect_cpu`], narrowed by the `DFC_ISA` environment variable.
+    pub fn detect() -> Isa {
+        let cpu = Isa::detect_cpu();
+        match std::env::var("DFC_ISA").as_deref() {
+            Ok("baseline") => Isa::Baseline,
+            Ok("avx2") => cpu.min(Isa::Avx2),
+            _ => cpu,
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
 struct Static {
+    isa: Isa,
+    zig: &'static normal::Tables,
     dt: f64,
     node_names: Vec<String>,
     field_names: Vec<String>,
@@ -216,6 +255,7 @@ pub struct Simulation {
     gauss_amp: Vec<f64>,
     gauss: Vec<GaussCache>,
     noise: Vec<f64>,
+    noise_bytes: Vec<u8>,
     convs: Vec<Option<Conv>>,
     readout_target: Vec<(f64, f64)>,
     timing_in: Vec<TimingInputs>,
@@ -483,6 +523,8 @@ impl Simulation {
         }
 
         let st = Static {
+            isa: Isa::detect(),
+            zig: normal::tables(),
             dt,
             node_names: plan.nodes.iter().map(|n| n.name.clone()).collect(),
             field_names: plan.fields.iter().map(|f| f.name.clone()).collect(),
@@ -603,6 +645,7 @@ impl Simulation {
             gauss_amp: vec![0.0; plan.field_inputs.len()],
             gauss,
             noise: vec![0.0; max_n],
+            noise_bytes: vec![0; 8 * max_n],
             convs,
             readout_target: vec![(0.0, 0.0); plan.readouts.len()],
             timing_in: vec![timing_zero; plan.timings.len()],
@@ -748,6 +791,7 @@ impl Simulation {
     }
 
     /// Node outputs and selects from the current state.
+    #[inline(always)]
     fn node_outputs_and_selects(&mut self) {
         let st = &*self.st;
         for (((f, &u), &b), &x0) in self
@@ -789,7 +833,49 @@ impl Simulation {
     }
 
     /// Advance the state by one step of `dt` (see the module doc for the order).
+    ///
+    /// The step is compiled three times — baseline x86-64, AVX2 and AVX-512 — and
+    /// the widest one the CPU supports runs (detected once in [`Simulation::new`];
+    /// `DFC_ISA=baseline|avx2|avx512` narrows it, for benchmarks). The arithmetic is
+    /// the same in all three (no reassociation, no FMA contraction), so the results
+    /// are bit-identical whichever runs (tested).
     pub fn step(&mut self) -> Result<(), StepError> {
+        #[cfg(target_arch = "x86_64")]
+        match self.st.isa {
+            // SAFETY: `Isa::detect` selected these only if the CPU has the features.
+            Isa::Avx512 => return unsafe { self.step_avx512() },
+            Isa::Avx2 => return unsafe { self.step_avx2() },
+            Isa::Baseline => {}
+        }
+        self.step_impl()
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx512f")]
+    unsafe fn step_avx512(&mut self) -> Result<(), StepError> {
+        self.step_impl()
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn step_avx2(&mut self) -> Result<(), StepError> {
+        self.step_impl()
+    }
+
+    /// Select the instruction set for [`Simulation::step`] (see there); for tests and
+    /// benchmarks. A set the CPU lacks falls back to the widest it has.
+    pub fn set_isa(&mut self, isa: Isa) {
+        let st = Arc::make_mut(&mut self.st);
+        st.isa = isa.min(Isa::detect_cpu());
+    }
+
+    /// The instruction set in use.
+    pub fn isa(&self) -> Isa {
+        self.st.isa
+    }
+
+    #[inline(always)]
+    fn step_impl(&mut self) -> Result<(), StepError> {
         let st = Arc::clone(&self.st);
         let st = &*st;
         let t_new = (self.step + 1) as f64 * st.dt;
@@ -897,7 +983,7 @@ impl Simulation {
         // 3. Updates.
         for i in 0..nn {
             let z = if st.node_b[i] != 0.0 {
-                StandardNormal.sample(&mut self.rng_nodes[i])
+                normal::one(st.zig, &mut self.rng_nodes[i])
             } else {
                 0.0
             };
@@ -942,10 +1028,7 @@ impl Simulation {
             let p: &TimingParams = &tp.params;
             let z = if p.noise != 0.0 {
                 let r = &mut self.rng_timings[i];
-                [
-                    StandardNormal.sample(&mut *r),
-                    StandardNormal.sample(&mut *r),
-                ]
+                [normal::one(st.zig, r), normal::one(st.zig, r)]
             } else {
                 [0.0; 2]
             };
@@ -975,7 +1058,7 @@ impl Simulation {
     }
 
     /// Form field `k`'s drift from the outputs of step 1 and apply it.
-    #[inline]
+    #[inline(always)]
     fn update_field(&mut self, st: &Static, k: usize, fs: &FieldStatic) {
         let n = fs.n;
         let r = fs.offset..fs.offset + n;
@@ -1014,10 +1097,7 @@ impl Simulation {
         let u = &mut self.u_fields[r];
         if b != 0.0 {
             let z = &mut self.noise[..n];
-            let rng = &mut self.rng_fields[k];
-            for v in z.iter_mut() {
-                *v = StandardNormal.sample(&mut *rng);
-            }
+            normal::fill(st.zig, &mut self.rng_fields[k], &mut self.noise_bytes, z);
             for ((u, &d), &z) in u.iter_mut().zip(acc.iter()).zip(z.iter()) {
                 *u += a * (h - *u + d) + b * z;
             }
@@ -1042,6 +1122,7 @@ pub fn readout_step(x: f64, sf: f64, sxf: f64, rate: f64) -> f64 {
 /// Unit Gaussian `exp(−d²/2σ²)` over `n` samples around `c` (samples); circular
 /// fields use the distance round the ring, `min(|i − c| mod n, n − …)`. The fast
 /// [`math::exp`] clamps at −700, so far tails are `e^−700 ≈ 1e−304` instead of 0.
+#[inline(always)]
 fn gauss_profile(out: &mut [f64], c: f64, sigma: f64, circular: bool, n: usize) {
     let k = -0.5 / (sigma * sigma);
     let nf = n as f64;

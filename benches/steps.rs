@@ -1,0 +1,79 @@
+//! Steps per second of CPU time (not wall time) for every workload, median of 3.
+//!
+//! The machines are shared; wall-clock benchmarks there measure the neighbours as
+//! much as the code. This target reads the thread's on-CPU nanoseconds from
+//! `/proc/thread-self/schedstat` around ~0.5 s of steps and reports
+//! `steps / cpu_seconds`, for each instruction set. Run:
+//! `cargo bench --bench steps [-- FILTER]`.
+
+mod common;
+
+use std::time::Instant;
+
+use dfc::Plan;
+use dfc::runtime::{Isa, Simulation};
+
+fn cpu_ns() -> Option<u64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    s.split_whitespace().next()?.parse().ok()
+}
+
+/// `(cpu steps/s, wall steps/s)` of one measurement.
+fn measure(sim: &mut Simulation, target_s: f64) -> (f64, f64) {
+    // Calibrate a batch that takes ~target_s.
+    let mut batch = 100u64;
+    loop {
+        let t = Instant::now();
+        for _ in 0..batch {
+            sim.step().expect("step");
+        }
+        if t.elapsed().as_secs_f64() > target_s / 10.0 {
+            break;
+        }
+        batch *= 4;
+    }
+    batch *= 10;
+    let c0 = cpu_ns();
+    let t0 = Instant::now();
+    for _ in 0..batch {
+        sim.step().expect("step");
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let cpu = match (c0, cpu_ns()) {
+        (Some(a), Some(b)) => (b - a) as f64 * 1e-9,
+        _ => wall,
+    };
+    (batch as f64 / cpu, batch as f64 / wall)
+}
+
+fn main() {
+    let filter: Option<String> = std::env::args().skip(1).find(|a| !a.starts_with('-'));
+    let mut list: Vec<(String, Plan)> = common::workloads();
+    list.extend(common::single_fields());
+    println!(
+        "{:<34} {:>8} {:>14} {:>14}",
+        "workload", "isa", "steps/s (cpu)", "steps/s (wall)"
+    );
+    for (id, plan) in &list {
+        if filter.as_ref().is_some_and(|f| !id.contains(f.as_str())) {
+            continue;
+        }
+        for isa in [Isa::Avx512, Isa::Avx2, Isa::Baseline] {
+            let mut sim = Simulation::new(plan, 1).expect("plan");
+            sim.set_isa(isa);
+            if sim.isa() != isa {
+                continue;
+            }
+            for _ in 0..200 {
+                sim.step().expect("warm-up");
+            }
+            let mut runs: Vec<(f64, f64)> = (0..3).map(|_| measure(&mut sim, 0.3)).collect();
+            runs.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let (cpu, wall) = runs[1];
+            println!(
+                "{id:<34} {:>8} {cpu:>14.0} {wall:>14.0}",
+                format!("{isa:?}")
+            );
+        }
+    }
+}
