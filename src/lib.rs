@@ -5,9 +5,12 @@
 //! [`runtime`] against a [`world::World`] → traces. See `ARCHITECTURE.md`.
 
 pub mod cli;
+pub mod compile;
 pub mod plan;
 pub mod plot;
 pub mod runtime;
+pub mod spec;
 pub mod world;
 
+pub use compile::{Diagnostics, check_file, compile};
 pub use plan::Plan;

@@ -56,13 +56,9 @@ enum Fail {
     Run(String, RunSummary),
 }
 
-/// The compiler entry point. Kept behind one function so the runtime branch builds
-/// before the compiler lands; switch it to `crate::compile` on merge.
+/// Compile the architecture; the error is the rendered diagnostics.
 fn compile_file(path: &Path) -> Result<Plan, String> {
-    Err(format!(
-        "{}: the architecture compiler is not on this branch yet",
-        path.display()
-    ))
+    crate::compile(path).map_err(|d| d.render())
 }
 
 /// Run `dfc run` and report on stderr.
@@ -70,7 +66,7 @@ pub fn run(args: &RunArgs) -> ExitCode {
     let plan = match compile_file(&args.file) {
         Ok(p) => p,
         Err(e) => {
-            eprintln!("{e}");
+            eprint!("{e}");
             return ExitCode::from(2);
         }
     };

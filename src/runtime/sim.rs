@@ -297,6 +297,7 @@ fn input_signals(inp: &InputPlan) -> Vec<Signal> {
             v.extend(gain);
             v
         }
+        InputPlan::Near { a, b, .. } => vec![a, b],
     }
 }
 
@@ -594,7 +595,7 @@ impl Simulation {
                     InputPlan::Gauss { .. } => {
                         vec![0.0; plan.fields[ti.target as usize].dim.samples]
                     }
-                    InputPlan::Boost { .. } => Vec::new(),
+                    InputPlan::Boost { .. } | InputPlan::Near { .. } => Vec::new(),
                 },
             })
             .collect();
@@ -825,11 +826,27 @@ impl Simulation {
         }
     }
 
-    /// `weight · g(signal)` of a boost input.
-    #[inline]
-    fn boost(&self, signal: Signal, weight: f64, sigmoid: Option<Sigmoid>) -> f64 {
-        let v = self.sig(signal);
-        weight * sigmoid.map_or(v, |s| math::sigmoid(s, v))
+    /// Value of a homogeneous input: a boost `weight · g(signal)` or a `Near`
+    /// input (`InputPlan::near_value`); 0 for a Gaussian (never passed here).
+    #[inline(always)]
+    fn homogeneous(&self, inp: InputPlan) -> f64 {
+        match inp {
+            InputPlan::Boost {
+                signal,
+                weight,
+                sigmoid,
+            } => {
+                let v = self.sig(signal);
+                weight * sigmoid.map_or(v, |s| math::sigmoid(s, v))
+            }
+            InputPlan::Near {
+                a,
+                b,
+                within,
+                weight,
+            } => InputPlan::near_value(self.sig(a), self.sig(b), within, weight),
+            InputPlan::Gauss { .. } => 0.0,
+        }
     }
 
     /// Advance the state by one step of `dt` (see the module doc for the order).
@@ -914,14 +931,7 @@ impl Simulation {
             self.node_drift[to] += w * self.f_sums[from];
         }
         for &(to, inp) in &st.node_inputs {
-            if let InputPlan::Boost {
-                signal,
-                weight,
-                sigmoid,
-            } = inp
-            {
-                self.node_drift[to] += self.boost(signal, weight, sigmoid);
-            }
+            self.node_drift[to] += self.homogeneous(inp);
         }
         for (k, fs) in st.fields.iter().enumerate() {
             let mut h = fs.bias - fs.global * self.f_sums[k];
@@ -932,12 +942,8 @@ impl Simulation {
         }
         for (j, &(target, inp)) in st.field_inputs.iter().enumerate() {
             match inp {
-                InputPlan::Boost {
-                    signal,
-                    weight,
-                    sigmoid,
-                } => {
-                    self.field_h[target] += self.boost(signal, weight, sigmoid);
+                InputPlan::Boost { .. } | InputPlan::Near { .. } => {
+                    self.field_h[target] += self.homogeneous(inp);
                 }
                 InputPlan::Gauss {
                     center,

@@ -16,6 +16,8 @@ pub mod registry;
 
 use std::fmt;
 
+pub mod catching;
+
 /// One named scalar port of a world, with the unit of its values (SI; `"1"` for
 /// dimensionless).
 #[derive(Debug, Clone, PartialEq)]
@@ -104,5 +106,23 @@ pub trait World {
     /// (name, value); empty by default.
     fn truth(&self) -> Vec<(String, f64)> {
         Vec::new()
+    }
+}
+
+/// The ports of a known world, by name, for `dfc check --world NAME`:
+/// `(name, sensors, motors)`.
+pub fn ports_of(name: &str) -> Result<(String, Vec<PortDecl>, Vec<PortDecl>), WorldError> {
+    match name {
+        // The null world provides whatever the architecture declares.
+        "null" => Err(WorldError::new(
+            "the null world offers exactly the ports an architecture declares; there is nothing to check",
+        )),
+        "catching" => {
+            let w = catching::open(None, 0)?;
+            Ok((name.to_string(), w.sensors().to_vec(), w.motors().to_vec()))
+        }
+        other => Err(WorldError::new(format!(
+            "unknown world '{other}' (known: null, catching)"
+        ))),
     }
 }

@@ -22,11 +22,26 @@ pub struct WorldEntry {
 }
 
 /// Every known world.
-pub const WORLDS: &[WorldEntry] = &[WorldEntry {
-    name: "null",
-    doc: "exactly the architecture's sensors, constant or scripted by a scenario TOML file",
-    open: open_null,
-}];
+pub const WORLDS: &[WorldEntry] = &[
+    WorldEntry {
+        name: "null",
+        doc: "exactly the architecture's sensors, constant or scripted by a scenario TOML file",
+        open: open_null,
+    },
+    WorldEntry {
+        name: "catching",
+        doc: "ball catching on an inclined plane (thesis sec. 3.4); scenario: a name in worlds/catching/ or a path",
+        open: open_catching,
+    },
+];
+
+fn open_catching(
+    scenario: Option<&str>,
+    seed: u64,
+    _plan: &Plan,
+) -> Result<Box<dyn World>, WorldError> {
+    Ok(Box::new(super::catching::open(scenario, seed)?))
+}
 
 fn open_null(
     scenario: Option<&str>,
