@@ -11,7 +11,10 @@ mod common;
 use std::time::Instant;
 
 use dfc::Plan;
+use dfc::runtime::bind::bind;
+use dfc::runtime::driver::{NoObserver, run_lockstep};
 use dfc::runtime::{Isa, Simulation};
+use dfc::world::registry;
 
 fn cpu_ns() -> Option<u64> {
     let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
@@ -50,6 +53,7 @@ fn main() {
     let filter: Option<String> = std::env::args().skip(1).find(|a| !a.starts_with('-'));
     let mut list: Vec<(String, Plan)> = common::workloads();
     list.extend(common::single_fields());
+    list.push(("catching/sim".to_owned(), common::catching()));
     println!(
         "{:<34} {:>8} {:>14} {:>14}",
         "workload", "isa", "steps/s (cpu)", "steps/s (wall)"
@@ -76,4 +80,45 @@ fn main() {
             );
         }
     }
+    if filter
+        .as_ref()
+        .is_none_or(|f| "catching/world".contains(f.as_str()))
+    {
+        let (cpu, wall) = catching_world();
+        println!(
+            "{:<34} {:>8} {cpu:>14.0} {wall:>14.0}",
+            "catching/world",
+            format!("{:?}", Isa::detect())
+        );
+    }
+}
+
+/// The catching architecture against the catching world, through the lock-step
+/// driver (sense, step, act, advance), restarting the episode when it ends.
+fn catching_world() -> (f64, f64) {
+    let plan = common::catching();
+    let mut runs = Vec::new();
+    for _ in 0..3 {
+        let (mut steps, mut cpu, mut wall) = (0u64, 0.0, 0.0);
+        while wall < 0.3 {
+            let mut w = registry::open("catching", None, 1, &plan).expect("world");
+            let b = bind(&plan, w.as_ref()).expect("binding");
+            let mut sim = Simulation::new(&plan, 1).expect("plan");
+            let c0 = cpu_ns();
+            let t0 = Instant::now();
+            let n = match run_lockstep(&mut sim, w.as_mut(), &b, 2000, &mut NoObserver) {
+                Ok(s) => s.steps,
+                Err(f) => f.summary.steps,
+            };
+            wall += t0.elapsed().as_secs_f64();
+            cpu += match (c0, cpu_ns()) {
+                (Some(a), Some(b)) => (b - a) as f64 * 1e-9,
+                _ => t0.elapsed().as_secs_f64(),
+            };
+            steps += n.max(1);
+        }
+        runs.push((steps as f64 / cpu, steps as f64 / wall));
+    }
+    runs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    runs[1]
 }
