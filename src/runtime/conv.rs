@@ -27,19 +27,22 @@ use crate::plan::{Boundary, ConvMethod};
 /// Pick direct or FFT convolution for a field of `samples` samples and a kernel of
 /// `taps` taps (`2·half + 1`).
 ///
-/// Cost model fitted to `cargo bench --bench runtime -- conv` on the project's
-/// 2-vCPU Xeon (AVX-512): direct costs about `samples · taps · 0.06 ns`, the FFT
-/// path about `L · log2 L · 0.45 ns + samples · 1.5 ns` (forward + inverse complex
-/// transforms, the spectrum product and the copies). Direct wins for every kernel
-/// of a 100-sample field and for kernels narrower than ~110 taps at 1000 samples;
-/// FFT wins for wide kernels on large fields (e.g. 10 000 samples, 1001 taps).
+/// Cost model fitted to `cargo bench --bench steps -- field/` (one field step,
+/// AVX-512 build, CPU time on the shared 2-vCPU Xeon): direct costs
+/// `0.11 ns · samples · taps`; FFT `1.4 ns · L · log2 L` with `L` the transform
+/// length for zero ends (`next 2^a 3^b 5^c ≥ samples + half`). Measured single-field
+/// steps/s, direct vs FFT: N = 100, 51 taps: 604k vs 389k; N = 1000, 51 taps:
+/// 56k vs 43k; N = 1000, 501 taps: 15.5k vs 27.7k; N = 10 000, 51 taps: 6.0k vs 3.3k;
+/// N = 10 000, 5001 taps: 174 vs 2550. The crossover lies near 150–200 taps at
+/// every size from 100 to 10 000 samples. Circular fields transform at `L = n`,
+/// slightly cheaper; the model keeps the zero-end length (the conservative side).
 pub fn choose_method(samples: usize, taps: usize) -> ConvMethod {
     let n = samples.max(1) as f64;
     // Taps beyond the field's length add nothing but cost (zero ends) or fold.
     let k = taps.min(2 * samples + 1) as f64;
     let direct = n * k * DIRECT_NS_PER_TAP;
     let l = fft_len(samples, taps / 2, Boundary::Zero) as f64;
-    let fft = l * l.log2().max(1.0) * FFT_NS_PER_POINT_LOG + n * FFT_NS_PER_SAMPLE;
+    let fft = l * l.log2().max(1.0) * FFT_NS_PER_POINT_LOG;
     if fft < direct {
         ConvMethod::Fft
     } else {
@@ -47,9 +50,8 @@ pub fn choose_method(samples: usize, taps: usize) -> ConvMethod {
     }
 }
 
-const DIRECT_NS_PER_TAP: f64 = 0.06;
-const FFT_NS_PER_POINT_LOG: f64 = 0.45;
-const FFT_NS_PER_SAMPLE: f64 = 1.5;
+const DIRECT_NS_PER_TAP: f64 = 0.11;
+const FFT_NS_PER_POINT_LOG: f64 = 1.4;
 
 /// Outputs accumulated together in registers by the direct method.
 const BLOCK: usize = 16;
@@ -268,7 +270,7 @@ fn direct(rtaps: &[f64], ext: &[f64], out: &mut [f64]) {
         for (t, &w) in rtaps.iter().enumerate() {
             let e: &[f64; BLOCK] = window[t..t + BLOCK].try_into().expect("block");
             for j in 0..BLOCK {
-                acc[j] += w * e[j];
+                acc[j] = w.mul_add(e[j], acc[j]);
             }
         }
         o.copy_from_slice(&acc);
@@ -359,5 +361,11 @@ mod tests {
         assert_eq!(choose_method(100, 31), ConvMethod::Direct);
         assert_eq!(choose_method(1000, 31), ConvMethod::Direct);
         assert_eq!(choose_method(10_000, 2001), ConvMethod::Fft);
+        // The measured cases (see the doc).
+        assert_eq!(choose_method(100, 51), ConvMethod::Direct);
+        assert_eq!(choose_method(1000, 51), ConvMethod::Direct);
+        assert_eq!(choose_method(1000, 501), ConvMethod::Fft);
+        assert_eq!(choose_method(10_000, 51), ConvMethod::Direct);
+        assert_eq!(choose_method(10_000, 5001), ConvMethod::Fft);
     }
 }

@@ -6,8 +6,10 @@
 //! clamped to ±700 first (as [`Sigmoid::eval`](crate::plan::Sigmoid::eval) does),
 //! so `2^k` is always a normal number and no branch is needed. Measured against
 //! `f64::exp` the relative error is below 1·10⁻¹⁵ over the whole range (tested).
-//! Plain `a * b + c` rather than `mul_add`, so the code stays vectorisable and fast
-//! when FMA is not enabled at compile time.
+//! The polynomial uses `mul_add` (a correctly rounded fused multiply-add): one
+//! instruction in the AVX2/AVX-512 builds of the step, a (slow) software FMA in the
+//! baseline build — with the same bits either way, so results do not depend on the
+//! instruction set.
 
 use crate::plan::Sigmoid;
 
@@ -26,19 +28,19 @@ pub fn exp(x: f64) -> f64 {
     let kf = kf_shifted - SHIFTER;
     let r = (x - kf * LN2_HI) - kf * LN2_LO;
     // Taylor coefficients 1/n!, n = 12 down to 0, in Horner form.
-    let mut p = 1.0 / 479_001_600.0;
-    p = p * r + 1.0 / 39_916_800.0;
-    p = p * r + 1.0 / 3_628_800.0;
-    p = p * r + 1.0 / 362_880.0;
-    p = p * r + 1.0 / 40_320.0;
-    p = p * r + 1.0 / 5_040.0;
-    p = p * r + 1.0 / 720.0;
-    p = p * r + 1.0 / 120.0;
-    p = p * r + 1.0 / 24.0;
-    p = p * r + 1.0 / 6.0;
-    p = p * r + 0.5;
-    p = p * r + 1.0;
-    p = p * r + 1.0;
+    let mut p: f64 = 1.0 / 479_001_600.0;
+    p = p.mul_add(r, 1.0 / 39_916_800.0);
+    p = p.mul_add(r, 1.0 / 3_628_800.0);
+    p = p.mul_add(r, 1.0 / 362_880.0);
+    p = p.mul_add(r, 1.0 / 40_320.0);
+    p = p.mul_add(r, 1.0 / 5_040.0);
+    p = p.mul_add(r, 1.0 / 720.0);
+    p = p.mul_add(r, 1.0 / 120.0);
+    p = p.mul_add(r, 1.0 / 24.0);
+    p = p.mul_add(r, 1.0 / 6.0);
+    p = p.mul_add(r, 0.5);
+    p = p.mul_add(r, 1.0);
+    p = p.mul_add(r, 1.0);
     // 2^k: k is in [−1010, 1010], so k + 1023 is a valid biased exponent.
     let scale = f64::from_bits(k_bits.wrapping_add(1023) << 52);
     p * scale

@@ -153,11 +153,11 @@ struct FieldField {
 /// Instruction sets [`Simulation::step`] is compiled for, narrowest first.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Isa {
-    /// The target's baseline (SSE2 on x86-64).
+    /// The target's baseline (SSE2 on x86-64; `mul_add` in software, slow).
     Baseline,
-    /// AVX2 (256-bit vectors).
+    /// AVX2 + FMA (256-bit vectors).
     Avx2,
-    /// AVX-512F (512-bit vectors).
+    /// AVX-512F + FMA (512-bit vectors).
     Avx512,
 }
 
@@ -166,10 +166,12 @@ impl Isa {
     pub fn detect_cpu() -> Isa {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f") {
+            let fma = std::arch::is_x86_feature_detected!("fma");
+            let avx2 = fma && std::arch::is_x86_feature_detected!("avx2");
+            if avx2 && std::arch::is_x86_feature_detected!("avx512f") {
                 return Isa::Avx512;
             }
-            if std::arch::is_x86_feature_detected!("avx2") {
+            if avx2 {
                 return Isa::Avx2;
             }
         }
@@ -854,8 +856,9 @@ impl Simulation {
     /// The step is compiled three times — baseline x86-64, AVX2 and AVX-512 — and
     /// the widest one the CPU supports runs (detected once in [`Simulation::new`];
     /// `DFC_ISA=baseline|avx2|avx512` narrows it, for benchmarks). The arithmetic is
-    /// the same in all three (no reassociation, no FMA contraction), so the results
-    /// are bit-identical whichever runs (tested).
+    /// the same in all three (no reassociation; fused multiply-adds only where the
+    /// source says `mul_add`, which is correctly rounded in software too), so the
+    /// results are bit-identical whichever runs (tested).
     pub fn step(&mut self) -> Result<(), StepError> {
         #[cfg(target_arch = "x86_64")]
         match self.st.isa {
@@ -868,13 +871,13 @@ impl Simulation {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,avx512f")]
+    #[target_feature(enable = "avx2,fma,avx512f")]
     unsafe fn step_avx512(&mut self) -> Result<(), StepError> {
         self.step_impl()
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
+    #[target_feature(enable = "avx2,fma")]
     unsafe fn step_avx2(&mut self) -> Result<(), StepError> {
         self.step_impl()
     }
