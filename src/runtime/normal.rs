@@ -2,7 +2,7 @@
 //! Marsaglia & Tsang (2000), the algorithm `rand_distr::StandardNormal` uses, with
 //! its random bits taken in bulk from the element's ChaCha8 stream.
 //!
-//! A field needs `n` draws per step. [`fill`] asks the generator for `8 n` bytes at
+//! A field needs `n` draws per step. [`fill`] asks the generator for `n` words at
 //! once (ChaCha8's wide path), then runs the ziggurat's fast path — one table
 //! lookup and one comparison, accepted 98.8 % of the time — over all samples in a
 //! loop the compiler vectorises, and finally resolves the rejected samples one by one
@@ -112,26 +112,27 @@ pub fn one(t: &Tables, rng: &mut ChaCha8Rng) -> f64 {
     }
 }
 
-/// Fill `out` with N(0,1) draws; `bytes` is scratch of at least `8 · out.len()`.
+/// Fill `out` with N(0,1) draws; `bits` is scratch of at least `out.len()` words.
+///
+/// Pass 1 (vectorised) writes the fast-path value, or NaN where the fast test
+/// fails; pass 2, only when some failed, resolves each NaN from its own bits.
 #[inline(always)]
-pub fn fill(t: &Tables, rng: &mut ChaCha8Rng, bytes: &mut [u8], out: &mut [f64]) {
+pub fn fill(t: &Tables, rng: &mut ChaCha8Rng, bits: &mut [u64], out: &mut [f64]) {
     let n = out.len();
-    let bytes = &mut bytes[..8 * n];
-    rng.fill_bytes(bytes);
-    let mut rejected = 0u64;
-    for (o, b) in out.iter_mut().zip(bytes.chunks_exact(8)) {
-        let bits = u64::from_le_bytes(b.try_into().expect("8 bytes"));
-        let i = (bits & 0xff) as usize;
-        let x = signed_unit(bits) * t.x[i];
-        rejected |= u64::from(x.abs() >= t.x[i + 1]);
-        *o = x;
+    let bits = &mut bits[..n];
+    rand::RngExt::fill(rng, bits);
+    let mut rejected = false;
+    for (o, &b) in out.iter_mut().zip(bits.iter()) {
+        let i = (b & 0xff) as usize;
+        let x = signed_unit(b) * t.x[i];
+        let ok = x.abs() < t.x[i + 1];
+        rejected |= !ok;
+        *o = if ok { x } else { f64::NAN };
     }
-    if rejected != 0 {
-        for (o, b) in out.iter_mut().zip(bytes.chunks_exact(8)) {
-            let bits = u64::from_le_bytes(b.try_into().expect("8 bytes"));
-            let i = (bits & 0xff) as usize;
-            if o.abs() >= t.x[i + 1] {
-                *o = resolve(t, rng, bits);
+    if rejected {
+        for (o, &b) in out.iter_mut().zip(bits.iter()) {
+            if o.is_nan() {
+                *o = resolve(t, rng, b);
             }
         }
     }
@@ -169,7 +170,7 @@ mod tests {
     fn draws_are_standard_normal() {
         let t = tables();
         let mut rng = ChaCha8Rng::seed_from_u64(11);
-        let mut bytes = vec![0u8; 8 * 1000];
+        let mut bytes = vec![0u64; 1000];
         let mut buf = vec![0.0; 1000];
         let mut all = Vec::with_capacity(400_000);
         for k in 0..400 {

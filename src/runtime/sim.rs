@@ -257,7 +257,7 @@ pub struct Simulation {
     gauss_amp: Vec<f64>,
     gauss: Vec<GaussCache>,
     noise: Vec<f64>,
-    noise_bytes: Vec<u8>,
+    noise_bits: Vec<u64>,
     convs: Vec<Option<Conv>>,
     readout_target: Vec<(f64, f64)>,
     timing_in: Vec<TimingInputs>,
@@ -648,7 +648,7 @@ impl Simulation {
             gauss_amp: vec![0.0; plan.field_inputs.len()],
             gauss,
             noise: vec![0.0; max_n],
-            noise_bytes: vec![0; 8 * max_n],
+            noise_bits: vec![0; max_n],
             convs,
             readout_target: vec![(0.0, 0.0); plan.readouts.len()],
             timing_in: vec![timing_zero; plan.timings.len()],
@@ -1106,7 +1106,7 @@ impl Simulation {
         let u = &mut self.u_fields[r];
         if b != 0.0 {
             let z = &mut self.noise[..n];
-            normal::fill(st.zig, &mut self.rng_fields[k], &mut self.noise_bytes, z);
+            normal::fill(st.zig, &mut self.rng_fields[k], &mut self.noise_bits, z);
             for ((u, &d), &z) in u.iter_mut().zip(acc.iter()).zip(z.iter()) {
                 *u += a * (h - *u + d) + b * z;
             }
