@@ -62,7 +62,14 @@ fn main() {
         if filter.as_ref().is_some_and(|f| !id.contains(f.as_str())) {
             continue;
         }
-        for isa in [Isa::Avx512, Isa::Avx2, Isa::Baseline] {
+        // The baseline build is only timed with DFC_BENCH_BASELINE=1: its software
+        // FMA makes the large workloads take minutes.
+        let isas: &[Isa] = if std::env::var_os("DFC_BENCH_BASELINE").is_some() {
+            &[Isa::Avx512, Isa::Avx2, Isa::Baseline]
+        } else {
+            &[Isa::Avx512, Isa::Avx2]
+        };
+        for &isa in isas {
             let mut sim = Simulation::new(plan, 1).expect("plan");
             sim.set_isa(isa);
             if sim.isa() != isa {

@@ -613,3 +613,34 @@ fn every_instruction_set_gives_the_same_bits() {
         assert_eq!(bits, base, "{used:?} differs from the baseline");
     }
 }
+
+#[test]
+fn selects_blend_gated_cases_with_the_default() {
+    let mut p = empty(0.01);
+    let sel = |cases: Vec<(f64, f64)>| SelectPlan {
+        name: "s".into(),
+        cases: cases
+            .into_iter()
+            .map(|(g, v)| (Signal::Const(g), Signal::Const(v)))
+            .collect(),
+        default: Signal::Const(-1.0),
+    };
+    // Σg = 0.8 → w0 = 0.2: (0.3·10 + 0.5·20 − 0.2) / 1.0.
+    p.selects.push(sel(vec![(0.3, 10.0), (0.5, 20.0)]));
+    // Σg = 1.5 → w0 = 0: (9 + 12) / 1.5.
+    p.selects.push(sel(vec![(0.9, 10.0), (0.6, 20.0)]));
+    // No gate on: the default.
+    p.selects.push(sel(vec![(0.0, 10.0)]));
+    // A later select reads an earlier one.
+    p.selects.push(SelectPlan {
+        name: "t".into(),
+        cases: vec![(Signal::Const(1.0), Signal::Select(0))],
+        default: Signal::Const(0.0),
+    });
+    let sim = Simulation::new(&p, 0).expect("plan");
+    let s = sim.selects();
+    assert!((s[0] - 12.8).abs() < 1e-12, "{}", s[0]);
+    assert!((s[1] - 14.0).abs() < 1e-12, "{}", s[1]);
+    assert_eq!(s[2], -1.0);
+    assert_eq!(s[3], s[0]);
+}

@@ -209,3 +209,119 @@ pub fn bind(plan: &Plan, world: &dyn World) -> Result<Binding, BindError> {
         undriven_motors,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::{Couplings, MotorPlan, SensorPlan, Signal, StalePolicy};
+    use crate::world::{PortDecl, WorldError};
+
+    struct Fake {
+        s: Vec<PortDecl>,
+        m: Vec<PortDecl>,
+    }
+
+    impl World for Fake {
+        fn name(&self) -> &str {
+            "fake"
+        }
+        fn sensors(&self) -> &[PortDecl] {
+            &self.s
+        }
+        fn motors(&self) -> &[PortDecl] {
+            &self.m
+        }
+        fn sense(&mut self, out: &mut [f64]) {
+            out.fill(1.0);
+        }
+        fn act(&mut self, _: &[f64]) {}
+        fn advance(&mut self, _: f64) -> Result<(), WorldError> {
+            Ok(())
+        }
+        fn time(&self) -> f64 {
+            0.0
+        }
+    }
+
+    fn plan(sensors: &[(&str, &str)], motors: &[(&str, &str)]) -> Plan {
+        Plan {
+            name: "p".into(),
+            dt: 0.01,
+            nodes: vec![],
+            fields: vec![],
+            field_len: 0,
+            node_inputs: vec![],
+            field_inputs: vec![],
+            couplings: Couplings::default(),
+            readouts: vec![],
+            timings: vec![],
+            selects: vec![],
+            sensors: sensors
+                .iter()
+                .map(|(n, u)| SensorPlan {
+                    name: (*n).into(),
+                    unit: (*u).into(),
+                    stale: StalePolicy { hold_steps: 0 },
+                    init: 0.0,
+                })
+                .collect(),
+            motors: motors
+                .iter()
+                .map(|(n, u)| MotorPlan {
+                    name: (*n).into(),
+                    unit: (*u).into(),
+                    source: Signal::Const(2.0),
+                })
+                .collect(),
+            sources: vec![],
+        }
+    }
+
+    fn world() -> Fake {
+        Fake {
+            s: vec![
+                PortDecl::new("a", "m", ""),
+                PortDecl::new("b", "s", ""),
+                PortDecl::new("c", "1", ""),
+            ],
+            m: vec![PortDecl::new("x", "m", ""), PortDecl::new("y", "rad", "")],
+        }
+    }
+
+    #[test]
+    fn every_problem_is_listed() {
+        let p = plan(
+            &[("b", "s"), ("a", "rad"), ("z", "m")],
+            &[("y", "rad"), ("w", "m"), ("x", "1")],
+        );
+        let e = bind(&p, &world()).expect_err("mismatches");
+        assert_eq!(e.issues.len(), 4, "{e}");
+        let text = e.to_string();
+        for part in [
+            "sensor `a` is in [rad] in the architecture but [m] in the world",
+            "sensor `z` [m] is not offered by the world",
+            "motor `w` [m] is not accepted by the world",
+            "motor `x` is in [1] in the architecture but [m] in the world",
+            "world `fake` (4 problems)",
+        ] {
+            assert!(text.contains(part), "missing `{part}` in:\n{text}");
+        }
+    }
+
+    #[test]
+    fn ports_map_by_name() {
+        let p = plan(&[("c", "1"), ("a", "m")], &[("y", "rad")]);
+        let b = bind(&p, &world()).expect("binds");
+        assert_eq!(b.sensors, vec![2, 0]);
+        assert_eq!(b.motors, vec![None, Some(0)]);
+        assert_eq!(b.unused_sensors, vec!["b".to_owned()]);
+        assert_eq!(b.undriven_motors, vec!["x".to_owned()]);
+        let mut plan_s = [0.0; 2];
+        b.map_sensors(&[10.0, 20.0, 30.0], &mut plan_s);
+        assert_eq!(plan_s, [30.0, 10.0]);
+        let mut world_m = [0.0; 2];
+        b.map_motors(&[7.0], &mut world_m);
+        assert!(world_m[0].is_nan());
+        assert_eq!(world_m[1], 7.0);
+    }
+}
