@@ -10,7 +10,7 @@ use std::collections::HashMap;
 
 use petgraph::graph::{DiGraph, NodeIndex};
 
-use super::diag::{Diagnostic, did_you_mean};
+use super::diag::{Diagnostic, did_you_mean, show};
 use super::ir::*;
 use crate::plan::{Signal, TimingVar};
 use crate::world::PortDecl;
@@ -154,7 +154,12 @@ struct Checker<'w> {
     syms: HashMap<String, Sym>,
     origins: HashMap<String, Origin>,
     world: Option<WorldPorts<'w>>,
+    /// Did-you-mean searches done for unknown elements.
+    suggested: usize,
 }
+
+/// Unknown elements that get a did-you-mean search; later ones get none.
+const MAX_SUGGESTIONS: usize = 100;
 
 /// Resolve and validate `ir`. Returns the proof for lowering when there is no error;
 /// diagnostics (warnings included) either way.
@@ -164,6 +169,7 @@ pub fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Dia
         syms: HashMap::new(),
         origins: HashMap::new(),
         world,
+        suggested: 0,
     };
     c.declare_all(&ir);
     let mut graph = Graph::default();
@@ -244,13 +250,20 @@ pub fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Dia
     let dt = ir.dt;
     for n in &ir.nodes {
         c.dynamics(&n.dynp, dt, &n.at, &n.name);
+        c.bias(n.dynp.h, &n.inputs, &n.at, &n.name);
         for i in &n.inputs {
             c.input(i, &mut graph, &n.name, None, &ir);
         }
     }
     for (k, f) in ir.fields.iter().enumerate() {
         c.dynamics(&f.dynp, dt, &f.at, &f.name);
-        let dim = ir.dims.get(field_dims[k] as usize);
+        c.bias(f.dynp.h, &f.inputs, &f.at, &f.name);
+        // An unusable dimension is reported once, by `dimension`; widths in its
+        // unit are not checked against it.
+        let dim = ir
+            .dims
+            .get(field_dims[k] as usize)
+            .filter(|d| usable_dim(d));
         if let (Some(kernel), Some(dim)) = (&f.kernel, dim) {
             c.kernel(kernel, dim);
         }
@@ -274,7 +287,11 @@ pub fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Dia
         c.sign(cp);
     }
     c.silencing(&ir, &couple_ends, &field_dims);
-    c.never_active(&ir, &couple_ends, &field_dims);
+    // The bound on each element's input is only meaningful once every coupling
+    // and dimension resolved: an unresolved one would make its target look dead.
+    if !c.diags.iter().any(Diagnostic::is_error) {
+        c.never_active(&ir, &couple_ends, &field_dims);
+    }
 
     let mut readout_fields = Vec::new();
     for r in &ir.readouts {
@@ -389,6 +406,37 @@ pub fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Dia
     )
 }
 
+/// "coupling 'a' → 'b'", naming the constraint a sugar coupling came from.
+fn describe(cp: &CoupleIr) -> String {
+    let ends = format!("coupling '{}' → '{}'", cp.from.name, cp.to.name);
+    if cp.role == "coupling" {
+        ends
+    } else {
+        format!("{ends} of {}", cp.role)
+    }
+}
+
+/// Metric distance between neighbouring samples of `d`.
+fn step_of(d: &DimIr) -> f64 {
+    (d.max - d.min) / (d.samples - 1.0)
+}
+
+/// Whether `d` passes every check of `Checker::dimension`.
+fn usable_dim(d: &DimIr) -> bool {
+    d.samples.fract() == 0.0
+        && d.samples >= 2.0
+        && d.samples <= MAX_SAMPLES
+        && d.min < d.max
+        && step_of(d).is_normal()
+}
+
+/// A width in samples with which `exp(−d²/2σ²)` can be computed: positive, and
+/// with a square that neither overflows nor underflows (a σ² of 0 makes the
+/// centre 0/0 = NaN).
+fn usable_width(sigma: f64) -> bool {
+    sigma > 0.0 && (sigma * sigma).is_normal()
+}
+
 fn samples_of(d: &DimIr) -> usize {
     if d.samples.is_finite() && d.samples >= 2.0 && d.samples <= MAX_SAMPLES {
         d.samples as usize
@@ -466,18 +514,24 @@ impl Checker<'_> {
             format!("{}.", r.scope)
         };
         let written = r.name.strip_prefix(&prefix).unwrap_or(&r.name).to_string();
-        let local: Vec<String> = self
+        let local = self
             .syms
             .keys()
-            .filter(|k| k.starts_with(&prefix))
-            .map(|k| k[prefix.len()..].to_string())
-            .collect();
+            .filter_map(|k| k.strip_prefix(prefix.as_str()));
         let mut d = r.at.error(
             "dfc::unknown-element",
             format!("unknown element '{written}'"),
             "not defined",
         );
-        d = match did_you_mean(&written, local.iter().map(String::as_str)) {
+        // Each suggestion scans every name: past a budget (a file this broken is
+        // not a few typos) stop suggesting, so that checking stays linear.
+        self.suggested += 1;
+        let guess = if self.suggested <= MAX_SUGGESTIONS {
+            did_you_mean(&written, local)
+        } else {
+            None
+        };
+        d = match guess {
             Some(s) => d.hint(format!("did you mean '{s}'?")),
             None if !r.scope.is_empty() => d.hint("inside a module only its own elements and its parameters are visible; pass outside names in as parameters"),
             None => d.hint("define it, or check the spelling"),
@@ -492,7 +546,10 @@ impl Checker<'_> {
                 d.samples_at
                     .error(
                         "dfc::bad-dimension",
-                        format!("samples must be a whole number ≥ 2, not {}", d.samples),
+                        format!(
+                            "samples must be a whole number ≥ 2, not {}",
+                            show(d.samples)
+                        ),
                         "here",
                     )
                     .hint("e.g. samples = 81"),
@@ -504,7 +561,7 @@ impl Checker<'_> {
                         "dfc::absurd-size",
                         format!(
                             "{} samples is absurd for one dimension; the limit is {MAX_SAMPLES}",
-                            d.samples
+                            show(d.samples)
                         ),
                         "here",
                     )
@@ -516,10 +573,30 @@ impl Checker<'_> {
                 "dfc::bad-dimension",
                 format!(
                     "range [{}, {}] is empty: min must be below max",
-                    d.min, d.max
+                    show(d.min),
+                    show(d.max)
                 ),
                 "here",
             ));
+        } else if d.samples.fract() == 0.0
+            && (2.0..=MAX_SAMPLES).contains(&d.samples)
+            && !step_of(d).is_normal()
+        {
+            self.diags.push(
+                d.range_at
+                    .error(
+                        "dfc::bad-dimension",
+                        format!(
+                            "range [{}, {}] over {} samples gives a sample spacing of {}, which is not a usable number",
+                            show(d.min),
+                            show(d.max),
+                            d.samples,
+                            show(step_of(d))
+                        ),
+                        "here",
+                    )
+                    .hint("give the range in a unit in which its ends are of ordinary magnitude"),
+            );
         }
     }
 
@@ -571,32 +648,33 @@ impl Checker<'_> {
         }
     }
 
-    fn kernel(&mut self, k: &KernelIr, dim: &DimIr) {
-        let sigma = match k.width {
-            Width::Samples(s) => s,
-            Width::Units(w) => w / ((dim.max - dim.min) / (dim.samples - 1.0)),
-        };
-        if !(sigma > 0.0 && sigma.is_finite()) {
-            self.diags.push(k.at.error(
-                "dfc::bad-kernel",
-                format!("kernel width must be positive, not {sigma}"),
-                "this kernel",
-            ));
-        }
-        let half = match k.truncate {
-            Truncate::Widths(t) => t * sigma,
-            Truncate::Samples(h) => h,
-        };
-        if !(half >= 0.0) || half > MAX_SAMPLES {
+    /// The resting level plus the constant inputs (the plan's `bias`) must be a
+    /// number: each is finite, but their sum can overflow.
+    fn bias(&mut self, h: f64, inputs: &[InputIr], at: &Origin, name: &str) {
+        // Summed as lowering sums it.
+        let constants: f64 = inputs
+            .iter()
+            .map(|i| match i.kind {
+                InputKind::Constant(c) => c,
+                _ => 0.0,
+            })
+            .sum();
+        let bias = h + constants;
+        if !bias.is_finite() {
             self.diags.push(
-                k.at.error(
-                    "dfc::bad-kernel",
-                    format!("kernel half-width of {half} samples is out of range"),
-                    "this kernel",
+                at.error(
+                    "dfc::non-finite",
+                    format!(
+                        "the resting level plus the constant inputs of '{name}' overflow to {bias}"
+                    ),
+                    "this element",
                 )
-                .hint("truncate must be positive and the kernel no wider than the field"),
+                .hint("activation levels are of order 1-10 (Table A.3: h = -5)"),
             );
         }
+    }
+
+    fn kernel(&mut self, k: &KernelIr, dim: &DimIr) {
         if k.c_inh < 0.0 {
             self.diags.push(
                 k.at.warning(
@@ -608,6 +686,41 @@ impl Checker<'_> {
                     "this kernel",
                 )
                 .hint("c_inh is subtracted (eq. 2.8); give it as a positive number"),
+            );
+        }
+        let sigma = match k.width {
+            Width::Samples(s) => s,
+            Width::Units(w) => w / step_of(dim),
+        };
+        if !usable_width(sigma) {
+            self.diags.push(
+                k.at.error(
+                    "dfc::bad-kernel",
+                    format!(
+                        "kernel width must be a positive number of samples, not {}",
+                        show(sigma)
+                    ),
+                    "this kernel",
+                )
+                .hint("Table A.4 uses sigma = 5.0 (samples)"),
+            );
+            return;
+        }
+        let half = match k.truncate {
+            Truncate::Widths(t) => t * sigma,
+            Truncate::Samples(h) => h,
+        };
+        if !(half >= 0.0) || half > MAX_SAMPLES {
+            self.diags.push(
+                k.at.error(
+                    "dfc::bad-kernel",
+                    format!(
+                        "kernel half-width of {} samples is out of range",
+                        show(half)
+                    ),
+                    "this kernel",
+                )
+                .hint("truncate must be positive and the kernel no wider than the field"),
             );
         }
     }
@@ -688,15 +801,25 @@ impl Checker<'_> {
                 if let Some(g) = gain {
                     self.signal(g, graph, reader);
                 }
-                let w = match width {
-                    Width::Samples(s) | Width::Units(s) => *s,
+                // In samples where the dimension is known (as lowering will use it).
+                let w = match (width, dim) {
+                    (Width::Units(u), Some(d)) => *u / step_of(d),
+                    (Width::Samples(s) | Width::Units(s), _) => *s,
                 };
-                if !(w > 0.0) {
-                    self.diags.push(i.at.error(
-                        "dfc::bad-input",
-                        format!("a Gaussian's width must be positive, not {w}"),
-                        "this input",
-                    ));
+                if !usable_width(w) {
+                    self.diags.push(
+                        i.at.error(
+                            "dfc::bad-input",
+                            format!(
+                                "a Gaussian's width must be a positive number of samples, not {}",
+                                show(w)
+                            ),
+                            "this input",
+                        )
+                        .hint(
+                            "e.g. sigma = 2.0 (samples) or width = 0.02 (in the dimension's unit)",
+                        ),
+                    );
                 }
                 if let (Some(d), SigIr::Lit(c)) = (dim, center)
                     && (*c < d.min || *c > d.max)
@@ -796,10 +919,7 @@ impl Checker<'_> {
                 cp.weight_at
                     .error(
                         "dfc::sign-mismatch",
-                        format!(
-                            "{} '{}' → '{}' is {role} but its weight is {}",
-                            cp.role, cp.from.name, cp.to.name, cp.weight
-                        ),
+                        format!("{} is {role} but its weight is {}", describe(cp), cp.weight),
                         format!("needs {need}"),
                     )
                     .hint(format!(
@@ -815,6 +935,33 @@ impl Checker<'_> {
     /// below threshold against its self-excitation, its constant inputs and its
     /// strongest other excitatory coupling.
     fn silencing(&mut self, ir: &Ir, ends: &[(End, End)], _dims: &[u32]) {
+        // The strongest excitatory coupling into each node from another node,
+        // computed once (per silencing coupling it made the check quadratic). The
+        // silencing coupling itself is never among them: its weight is ≤ 0.
+        // Nodes whose constant input alone exceeds |h| (task nodes) are on all the
+        // time: their excitation adds to the strongest of the others, which may or
+        // may not be on together and so count once.
+        let tonic: Vec<bool> = ir
+            .nodes
+            .iter()
+            .map(|n| constant_input(n) > n.dynp.h.abs())
+            .collect();
+        let mut strongest_in = vec![0.0f64; ir.nodes.len()];
+        let mut tonic_in = vec![0.0f64; ir.nodes.len()];
+        for (c, &e) in ir.couples.iter().zip(ends) {
+            if let (End::Node(s), End::Node(t)) = e
+                && c.weight > 0.0
+                && s != t
+                && (t as usize) < ir.nodes.len()
+            {
+                if tonic.get(s as usize).copied().unwrap_or(false) {
+                    tonic_in[t as usize] += c.weight;
+                } else {
+                    let m = &mut strongest_in[t as usize];
+                    *m = m.max(c.weight);
+                }
+            }
+        }
         for (k, cp) in ir.couples.iter().enumerate() {
             let (End::Node(src), End::Node(t)) = ends[k] else {
                 continue;
@@ -823,36 +970,17 @@ impl Checker<'_> {
                 continue;
             }
             let node = &ir.nodes[t as usize];
-            let constant: f64 = node
-                .inputs
-                .iter()
-                .map(|i| {
-                    if let InputKind::Constant(c) = i.kind {
-                        c
-                    } else {
-                        0.0
-                    }
-                })
-                .sum();
-            let strongest = ir
-                .couples
-                .iter()
-                .enumerate()
-                .filter(|&(j, c)| {
-                    j != k
-                        && c.weight > 0.0
-                        && matches!(ends[j], (End::Node(s), End::Node(tt)) if tt == t && s != t)
-                })
-                .map(|(_, c)| c.weight)
-                .fold(0.0, f64::max);
-            let bound = node.self_exc + constant + strongest - node.dynp.h.abs();
+            let constant = constant_input(node);
+            let strongest = strongest_in[t as usize];
+            let tonic = tonic_in[t as usize];
+            let bound = node.self_exc + constant + strongest + tonic - node.dynp.h.abs();
             if cp.weight.abs() <= bound {
                 self.diags.push(
                     cp.weight_at
-                        .error("dfc::weak-inhibition", format!("{} '{}' → '{}' cannot switch '{}' off", cp.role, cp.from.name, cp.to.name, node.name), "too weak")
+                        .error("dfc::weak-inhibition", format!("{} cannot switch '{}' off", describe(cp), node.name), "too weak")
                         .hint(format!(
-                            "sec. 2.2.2 needs |c| > c_exc + c_in + I − |h|: {} > {} + {} + {} − {} = {} fails; make the weight below {}",
-                            cp.weight.abs(), node.self_exc, strongest, constant, node.dynp.h.abs(), bound, -bound
+                            "sec. 2.2.2 needs |c| > c_exc + c_in + c_task + I − |h|: {} > {} + {} + {} + {} − {} = {} fails; make the weight below {}",
+                            cp.weight.abs(), node.self_exc, strongest, tonic, constant, node.dynp.h.abs(), bound, -bound
                         )),
                 );
             }
@@ -1032,4 +1160,50 @@ impl Checker<'_> {
             }
         }
     }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::fmt::Write as _;
+    use std::path::Path;
+
+    #[test]
+    fn suggestions_stop_after_a_budget() {
+        let mut text = String::from("[architecture]\nname = \"t\"\ndt = 0.02\n");
+        for i in 0..150 {
+            let _ = write!(
+                text,
+                "[node.n{i}]\nself = 4.0\ninput = 6.0\n[[couple]]\nfrom = \"m{i}\"\nto = \"n{i}\"\nweight = 1.0\n"
+            );
+        }
+        let (c, d) = crate::compile::check_source(Path::new("t.toml"), text, None);
+        assert!(c.is_none());
+        assert_eq!(d.items.len(), 150);
+        assert!(d.items.iter().all(|d| d.code == "dfc::unknown-element"));
+        let guessed = d
+            .items
+            .iter()
+            .filter(|d| {
+                d.hint
+                    .as_deref()
+                    .is_some_and(|h| h.starts_with("did you mean"))
+            })
+            .count();
+        assert_eq!(guessed, super::MAX_SUGGESTIONS);
+    }
+}
+
+/// Sum of a node's constant inputs (from +0: an empty f64 `sum` is −0, which a hint
+/// would show as "-0").
+fn constant_input(node: &NodeIr) -> f64 {
+    node.inputs
+        .iter()
+        .map(|i| {
+            if let InputKind::Constant(c) = i.kind {
+                c
+            } else {
+                0.0
+            }
+        })
+        .fold(0.0, |a, b| a + b)
 }

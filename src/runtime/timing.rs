@@ -16,7 +16,10 @@
 //!   ("arrived", `x` holds) until `c_hopf` drops below ½. It is checked on every
 //!   sub-step, not once per plan step: near the end of a movement eq. 3.3 can make
 //!   `ω` large enough (up to `π / min_half_cycle`) to step over the target between
-//!   two plan steps, which left Fig. 3.5's decelerated run 0.009 short (now 0.0002); `T_hcycle` is never computed from `d < arrive`, so the
+//!   two plan steps, which left Fig. 3.5's decelerated run 0.009 short (now 0.0002).
+//!   Arrival counts only once the oscillator has turned a quarter cycle: when a
+//!   movement starts, the target readout may still hold the last target, on which
+//!   the effector sits. `T_hcycle` is never computed from `d < arrive`, so the
 //!   rule never divides by zero. A non-positive or non-finite `b_tim` keeps the last
 //!   frequency; `T_hcycle` is bounded below by `min_half_cycle`.
 //! - **Analytic solution (3.4, 3.5)** is taken relative to `x_init`,
@@ -139,6 +142,11 @@ pub struct TimingState {
     pub oscillating: bool,
     /// Whether the target was reached during this oscillation (guard latched).
     pub arrived: bool,
+    /// Whether the oscillator has turned a quarter cycle (half the movement) since
+    /// the oscillation started: only then can it arrive. At the start of a movement
+    /// the target readout may still hold the last target, which `x` sits on or
+    /// crosses.
+    pub departed: bool,
 }
 
 impl TimingState {
@@ -153,6 +161,7 @@ impl TimingState {
             phase: 0.0,
             oscillating: false,
             arrived: false,
+            departed: false,
         }
     }
 
@@ -213,6 +222,7 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
     if osc && !s.oscillating {
         s.phase = 0.0;
         s.arrived = false;
+        s.departed = false;
     }
     if !osc {
         s.arrived = false;
@@ -259,7 +269,10 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
     let mut c_hopf = if s.arrived { 0.0 } else { inp.c_hopf };
     let sd = p.noise * dt.sqrt() / p.tau;
     let mut gap = inp.target - s.x;
-    if osc && gap.abs() < p.arrive {
+    if osc && s.phase >= std::f64::consts::FRAC_PI_2 {
+        s.departed = true;
+    }
+    if osc && s.departed && gap.abs() < p.arrive {
         s.arrived = true;
         c_hopf = 0.0;
     }
@@ -283,6 +296,7 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
         }
         if osc {
             s.phase += h * omega / p.tau;
+            s.departed |= s.phase >= std::f64::consts::FRAC_PI_2;
         }
         // Initial-state update, eq. 3.8.
         s.x_init += -h * inp.c_up * p.a * (s.x_init - inp.current);
@@ -290,7 +304,7 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
         // as reaching it: under eq. 3.3 the oscillator may turn by more than a
         // radian in one plan step near the end of a movement.
         let now = inp.target - s.x;
-        if osc && !s.arrived && (now.abs() < p.arrive || now * gap < 0.0) {
+        if osc && !s.arrived && s.departed && (now.abs() < p.arrive || now * gap < 0.0) {
             s.arrived = true;
             c_hopf = 0.0;
         }
@@ -347,6 +361,7 @@ mod tests {
         let phi = std::f64::consts::PI - 0.5;
         s.x = 1.0 - phi.cos();
         s.y = -phi.sin();
+        s.phase = phi;
         s.oscillating = true;
         let inp = moving(2.0, 0.05);
         step(&p, &mut s, &inp, 0.02, [0.0; 2]);
@@ -388,6 +403,28 @@ mod tests {
         let on = hopf_in(0.05, 0.1 + 0.1 * 0.6, -0.1 * 0.8, 0.0, 0.1, 3.0);
         let on1 = hopf(0.1 + 0.1 * 0.6, -0.1 * 0.8, 0.0, 0.1, 3.0);
         assert!((on.0 - on1.0).abs() < 1e-12 && (on.1 - on1.1).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_stale_target_at_the_start_does_not_count_as_arrival() {
+        // The movement starts while the target readout still holds x; the new
+        // target arrives a few steps later and must still be reached.
+        let p = TimingParams {
+            rule: TimeRule::Fixed,
+            ..TimingParams::default()
+        };
+        let mut s = TimingState::at_rest(0.25);
+        let mut inp = moving(0.25, 0.3);
+        for _ in 0..3 {
+            step(&p, &mut s, &inp, 0.02, [0.0; 2]);
+        }
+        assert!(!s.arrived);
+        inp.target = 0.45;
+        for _ in 0..40 {
+            step(&p, &mut s, &inp, 0.02, [0.0; 2]);
+        }
+        assert!(s.arrived, "x = {}", s.x);
+        assert!((s.x - 0.45).abs() < 5e-3, "x = {}", s.x);
     }
 
     #[test]

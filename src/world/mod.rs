@@ -17,6 +17,7 @@ pub mod registry;
 use std::fmt;
 
 pub mod catching;
+pub mod plane;
 
 /// One named scalar port of a world, with the unit of its values (SI; `"1"` for
 /// dimensionless).
@@ -121,8 +122,12 @@ pub fn ports_of(name: &str) -> Result<(String, Vec<PortDecl>, Vec<PortDecl>), Wo
             let w = catching::open(None, 0)?;
             Ok((name.to_string(), w.sensors().to_vec(), w.motors().to_vec()))
         }
+        "plane" => {
+            let w = plane::open(None, 0)?;
+            Ok((name.to_string(), w.sensors().to_vec(), w.motors().to_vec()))
+        }
         other => Err(WorldError::new(format!(
-            "unknown world '{other}' (known: null, catching)"
+            "unknown world '{other}' (known: null, catching, plane)"
         ))),
     }
 }

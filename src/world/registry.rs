@@ -33,7 +33,20 @@ pub const WORLDS: &[WorldEntry] = &[
         doc: "ball catching on an inclined plane (thesis sec. 3.4); scenario: a name in worlds/catching/ or a path",
         open: open_catching,
     },
+    WorldEntry {
+        name: "plane",
+        doc: "ball on an inclined plane hit by a racket (thesis ch. 4); scenario: a name in worlds/plane/ or a path",
+        open: open_plane,
+    },
 ];
+
+fn open_plane(
+    scenario: Option<&str>,
+    seed: u64,
+    _plan: &Plan,
+) -> Result<Box<dyn World>, WorldError> {
+    Ok(Box::new(super::plane::open(scenario, seed)?))
+}
 
 fn open_catching(
     scenario: Option<&str>,
