@@ -51,6 +51,8 @@ enum Command {
     },
     /// Print the JSON Schema of the architecture format.
     Schema,
+    /// Run an architecture against a world (lock-step simulation, or real time).
+    Run(dfc::cli::run::RunArgs),
     /// Print a trace's events in time order (node on/off, field peaks, world events).
     Events(dfc::cli::events::EventsArgs),
     /// Compare two traces; exit 0 when they agree within tolerance, 1 otherwise.
@@ -73,6 +75,7 @@ fn main() -> ExitCode {
             print!("{}", dfc::spec::json_schema());
             ExitCode::SUCCESS
         }
+        Command::Run(a) => dfc::cli::run::run(&a),
         Command::Events(a) => dfc::cli::events::run(&a),
         Command::Diff(a) => dfc::cli::diff::run(&a),
         Command::Plot(a) => dfc::cli::plot::run(&a),

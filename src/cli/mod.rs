@@ -6,6 +6,7 @@
 pub mod diff;
 pub mod events;
 pub mod plot;
+pub mod run;
 
 use std::path::Path;
 use std::process::ExitCode;
