@@ -18,6 +18,7 @@ use crate::plan::Plan;
 use crate::runtime::Simulation;
 use crate::runtime::bind::bind;
 use crate::runtime::driver::{Observer, RunSummary, run_lockstep, run_realtime};
+use crate::trace::{Encoding, Options, RunRecorder};
 use crate::world::World;
 use crate::world::registry;
 
@@ -39,9 +40,21 @@ pub struct RunArgs {
     /// Noise seed (runtime and world).
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub seed: u64,
-    /// Trace output file (MCAP; recording arrives with the traces issue).
+    /// Write the run to this MCAP trace (Foxglove opens it as it is).
     #[arg(long, value_name = "PATH")]
     pub out: Option<PathBuf>,
+    /// Record only channels matching these globs (`*`, `?`; repeat or comma-separate).
+    #[arg(long, value_name = "GLOB")]
+    pub record: Vec<String>,
+    /// Trace message encoding: `json` (Foxglove-readable) or `binary` (compact f32).
+    #[arg(long, value_name = "E", default_value = "json")]
+    pub encoding: String,
+    /// Record every k-th step.
+    #[arg(long, value_name = "K", default_value_t = 1)]
+    pub every: u32,
+    /// Also draw the trace (default layout) to this PNG or SVG; needs --out.
+    #[arg(long, value_name = "PATH")]
+    pub plot: Option<PathBuf>,
     /// Pace steps on the wall clock at the plan's dt and count missed deadlines.
     #[arg(long)]
     pub realtime: bool,
@@ -119,11 +132,17 @@ fn run_plan(plan: &Plan, args: &RunArgs) -> Result<RunSummary, Fail> {
             args.duration
         )));
     }
-    if let Some(out) = &args.out {
-        eprintln!(
-            "note: --out {}: trace recording arrives with the traces issue; no trace is written",
-            out.display()
-        );
+    let encoding = match args.encoding.as_str() {
+        "json" => Encoding::Json,
+        "binary" => Encoding::Binary,
+        other => {
+            return Err(Fail::Setup(format!(
+                "--encoding must be json or binary, not {other}"
+            )));
+        }
+    };
+    if args.plot.is_some() && args.out.is_none() {
+        return Err(Fail::Setup("--plot draws the trace: give --out too".into()));
     }
     let mut world = registry::open(&args.world, args.scenario.as_deref(), args.seed, plan)
         .map_err(|e| Fail::Setup(e.to_string()))?;
@@ -131,13 +150,75 @@ fn run_plan(plan: &Plan, args: &RunArgs) -> Result<RunSummary, Fail> {
     let mut sim = Simulation::new(plan, args.seed).map_err(|e| Fail::Setup(e.to_string()))?;
     let steps = (args.duration / plan.dt).round().max(1.0) as u64;
     let mut progress = Progress::new(steps, plan.dt);
-    let r = if args.realtime {
-        run_realtime(&mut sim, world.as_mut(), &binding, steps, &mut progress)
-    } else {
-        run_lockstep(&mut sim, world.as_mut(), &binding, steps, &mut progress)
+    let mut recorder = match &args.out {
+        Some(out) => {
+            let options = Options {
+                select: args.record.clone(),
+                encoding,
+                every: args.every.max(1),
+                ..Options::default()
+            };
+            let scenario = args.scenario.clone().unwrap_or_default();
+            Some(
+                RunRecorder::create(out, plan, &args.world, &scenario, args.seed, options)
+                    .map_err(|e| Fail::Setup(e.to_string()))?,
+            )
+        }
+        None => None,
+    };
+    let r = {
+        let mut obs = Tee(&mut progress, recorder.as_mut());
+        if args.realtime {
+            run_realtime(&mut sim, world.as_mut(), &binding, steps, &mut obs)
+        } else {
+            run_lockstep(&mut sim, world.as_mut(), &binding, steps, &mut obs)
+        }
     };
     progress.finish();
+    // The trace is finished whether the run completed or stopped with an error.
+    if let (Some(rec), Some(out)) = (recorder, &args.out) {
+        match rec.finish() {
+            Ok(n) => eprintln!("trace: {} ({n} steps recorded)", out.display()),
+            Err(e) => eprintln!("error: trace {}: {e}", out.display()),
+        }
+        if let Some(plot) = &args.plot {
+            draw(out, plot);
+        }
+    }
     r.map_err(|f| Fail::Run(f.error.to_string(), f.summary))
+}
+
+/// Draw the trace at `out` with the default layout into `plot`.
+fn draw(out: &Path, plot: &Path) {
+    let drawn = crate::trace::Trace::open(out)
+        .map_err(|e| e.to_string())
+        .and_then(|t| {
+            let panels =
+                crate::trace::layout::figure(&t, &crate::trace::layout::LayoutOptions::default());
+            crate::plot::save_figure(plot, &panels, 1100, 220).map_err(|e| e.to_string())
+        });
+    match drawn {
+        Ok(()) => eprintln!("plot: {}", plot.display()),
+        Err(e) => eprintln!("error: plot {}: {e}", plot.display()),
+    }
+}
+
+/// Two observers as one.
+struct Tee<'a>(&'a mut Progress, Option<&'a mut RunRecorder>);
+
+impl Observer for Tee<'_> {
+    fn on_step(&mut self, sim: &Simulation, world: &dyn World) {
+        self.0.on_step(sim, world);
+        if let Some(r) = self.1.as_mut() {
+            r.on_step(sim, world);
+        }
+    }
+    fn on_events(&mut self, events: &[crate::world::WorldEvent]) {
+        self.0.on_events(events);
+        if let Some(r) = self.1.as_mut() {
+            r.on_events(events);
+        }
+    }
 }
 
 /// One line of progress on stderr for runs longer than a second.

@@ -1207,4 +1207,3 @@ mod tests {
         assert_eq!(guessed, super::MAX_SUGGESTIONS);
     }
 }
-

@@ -766,8 +766,9 @@ impl Simulation {
         Ok(())
     }
 
+    /// Value of variable `v` of timing system `i`.
     #[inline]
-    fn timing_var(&self, i: usize, v: TimingVar) -> f64 {
+    pub fn timing_var(&self, i: usize, v: TimingVar) -> f64 {
         let s = &self.timings[i];
         match v {
             TimingVar::X => s.x,

@@ -33,10 +33,12 @@ pub mod golden;
 pub mod layout;
 mod read;
 mod record;
+mod run;
 
 pub use glob::Selector;
 pub use read::{ChannelData, Trace, TruncationInfo};
 pub use record::Recorder;
+pub use run::RunRecorder;
 
 use crate::plan::{Plan, TimingVar};
 

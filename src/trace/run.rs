@@ -1,0 +1,94 @@
+//! Recording a run: a [`Recorder`] plugged into the runtime's observer hook.
+
+use std::path::Path;
+
+use super::{ChannelSource, ChannelSpec, Metadata, Options, Recorder, TraceError};
+use crate::plan::Plan;
+use crate::runtime::Simulation;
+use crate::runtime::driver::Observer;
+use crate::world::{World, WorldEvent};
+
+/// Records every step of a simulation (channels of [`ChannelSpec::for_plan`]) and
+/// the world's events. A recording error stops recording, is kept, and is returned
+/// by [`finish`](RunRecorder::finish); the run itself goes on.
+pub struct RunRecorder {
+    rec: Option<Recorder>,
+    sources: Vec<ChannelSource>,
+    /// Values computed for the step (timing variables), one slot per channel.
+    scratch: Vec<f64>,
+    error: Option<TraceError>,
+}
+
+impl RunRecorder {
+    /// Create `path` for `plan`; `world`, `scenario` and `seed` go into the metadata.
+    pub fn create(
+        path: &Path,
+        plan: &Plan,
+        world: &str,
+        scenario: &str,
+        seed: u64,
+        options: Options,
+    ) -> Result<Self, TraceError> {
+        let (specs, sources): (Vec<_>, Vec<_>) = ChannelSpec::for_plan(plan).into_iter().unzip();
+        let mut meta = Metadata::for_plan(plan);
+        meta.world = world.to_string();
+        meta.scenario = scenario.to_string();
+        meta.seed = Some(seed);
+        let rec = Recorder::create(path, &meta, specs, options)?;
+        Ok(Self {
+            rec: Some(rec),
+            scratch: vec![0.0; sources.len()],
+            sources,
+            error: None,
+        })
+    }
+
+    /// Finish the file; the first recording error, if any, comes back here.
+    pub fn finish(mut self) -> Result<u64, TraceError> {
+        let rec = self.rec.take();
+        match (self.error.take(), rec) {
+            (Some(e), _) => Err(e),
+            (None, Some(r)) => r.finish(),
+            (None, None) => Ok(0),
+        }
+    }
+}
+
+impl Observer for RunRecorder {
+    fn on_step(&mut self, sim: &Simulation, _world: &dyn World) {
+        let Some(rec) = self.rec.as_mut() else { return };
+        if rec.due() {
+            for (slot, src) in self.scratch.iter_mut().zip(&self.sources) {
+                if let ChannelSource::Timing(i, v) = *src {
+                    *slot = sim.timing_var(i, v);
+                }
+            }
+        }
+        let (sources, scratch) = (&self.sources, &self.scratch);
+        let r = rec.record(sim.time(), |i| match sources[i] {
+            ChannelSource::Node(j) => &sim.node_activations()[j..j + 1],
+            ChannelSource::Field { offset, len, .. } => {
+                &sim.field_activations()[offset..offset + len]
+            }
+            ChannelSource::Readout(j) => &sim.readouts()[j..j + 1],
+            ChannelSource::Sensor(j) => &sim.sensors()[j..j + 1],
+            ChannelSource::Motor(j) => &sim.motors()[j..j + 1],
+            ChannelSource::Timing(..) => &scratch[i..i + 1],
+        });
+        if let Err(e) = r {
+            self.error = Some(e);
+            self.rec = None;
+        }
+    }
+
+    fn on_events(&mut self, events: &[WorldEvent]) {
+        let Some(rec) = self.rec.as_mut() else { return };
+        for e in events {
+            if let Err(err) = rec.world_event(e) {
+                self.error = Some(err);
+                self.rec = None;
+                return;
+            }
+        }
+    }
+}
