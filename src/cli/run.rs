@@ -353,8 +353,44 @@ mod tests {
             duration: 1.0,
             seed: 3,
             out: None,
+            record: Vec::new(),
+            encoding: "json".into(),
+            every: 1,
+            plot: None,
             realtime: false,
         }
+    }
+
+    #[test]
+    fn out_writes_a_readable_trace_even_for_a_stopped_run() {
+        let dir = std::env::temp_dir().join(format!("dfc-run-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("t.mcap");
+        let mut a = args("null", None);
+        a.out = Some(out.clone());
+        let s = run_plan(&plan(), &a).expect("run");
+        let t = crate::trace::Trace::open(&out).expect("trace");
+        assert!(t.truncated().is_none());
+        let n = t
+            .channels
+            .iter()
+            .find(|c| c.spec.name == "n")
+            .expect("node channel");
+        assert_eq!(n.len() as u64, s.steps);
+        // A scenario whose sensor goes NaN for good stops the run; the trace stays.
+        let scen = dir.join("nan.toml");
+        std::fs::write(
+            &scen,
+            "[s]\npoints = [[0.0, 1.0], [0.5, 1.0], [0.51, nan]]\n",
+        )
+        .unwrap();
+        let mut a = args("null", Some(scen.display().to_string()));
+        a.out = Some(dir.join("stopped.mcap"));
+        assert!(matches!(run_plan(&plan(), &a), Err(Fail::Run(..))));
+        let t =
+            crate::trace::Trace::open(&dir.join("stopped.mcap")).expect("trace of a stopped run");
+        let n = t.channels.iter().find(|c| c.spec.name == "n").unwrap();
+        assert!(n.len() > 40 && n.len() < 100, "{} samples", n.len());
     }
 
     #[test]
