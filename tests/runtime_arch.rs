@@ -34,6 +34,10 @@ fn dfc_run_exit_codes() {
         duration: 1.0,
         seed: 0,
         out: None,
+        record: Vec::new(),
+        encoding: "json".into(),
+        every: 1,
+        plot: None,
         realtime: false,
     };
     assert_eq!(
