@@ -66,3 +66,97 @@ fn scripted_run_matches_its_golden_reference() {
     };
     assert_golden("scripted-run", &scripted_run(), &opts);
 }
+
+/// Run `arch` (a path) against the catching world's `scenario` for 2.5 s with noise
+/// seed 1, recording nodes and ports, and read the trace back.
+fn catching_run(arch: &std::path::Path, scenario: &str, tag: &str) -> Trace {
+    use dfc::runtime::Simulation;
+    use dfc::runtime::bind::bind;
+    use dfc::runtime::driver::run_lockstep;
+    use dfc::trace::RunRecorder;
+    let plan = dfc::compile(arch).unwrap_or_else(|d| panic!("{}", d.render()));
+    let mut world = dfc::world::catching::open(Some(scenario), 1).unwrap();
+    let binding = bind(&plan, &world).unwrap();
+    let mut sim = Simulation::new(&plan, 1).unwrap();
+    let path = std::env::temp_dir().join(format!(
+        "dfc-golden-{tag}-{scenario}-{}.mcap",
+        std::process::id()
+    ));
+    let options = Options {
+        // Nodes and ports: the fields are summarised by the events they cause.
+        select: vec![
+            "task".into(),
+            "mtc.*".into(),
+            "mtb.*".into(),
+            "mm.*.int".into(),
+            "mm.*.cos".into(),
+            "mm.*.prec".into(),
+            "mm.*.sup".into(),
+            "ball.*".into(),
+            "arm.*".into(),
+        ],
+        ..Options::default()
+    };
+    let mut rec = RunRecorder::create(&path, &plan, "catching", scenario, 1, options).unwrap();
+    run_lockstep(&mut sim, &mut world, &binding, 125, &mut rec).unwrap();
+    rec.finish().unwrap();
+    let trace = Trace::open(&path).unwrap();
+    let _ = std::fs::remove_file(&path);
+    trace
+}
+
+fn catching_opts() -> GoldenOptions {
+    GoldenOptions {
+        every: 5,
+        atol: 1e-6,
+        rtol: 1e-6,
+        ..GoldenOptions::default()
+    }
+}
+
+fn shipped_catching() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("architectures/catching.toml")
+}
+
+#[test]
+fn catching_scenarios_match_their_golden_references() {
+    for scenario in ["success", "reflect", "reactivate", "deviate"] {
+        let trace = catching_run(&shipped_catching(), scenario, "shipped");
+        assert_golden(&format!("catching-{scenario}"), &trace, &catching_opts());
+    }
+}
+
+#[test]
+fn changing_one_weight_fails_the_regression_test_readably() {
+    // A copy of architectures/ with the perceptual precondition's release weight
+    // changed from -2 to -1.
+    let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("architectures");
+    let dir = std::env::temp_dir().join(format!("dfc-golden-weight-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("lib")).unwrap();
+    for e in std::fs::read_dir(src.join("lib")).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, dir.join("lib").join(p.file_name().unwrap())).unwrap();
+    }
+    let text = std::fs::read_to_string(src.join("catching.toml")).unwrap();
+    assert!(text.contains("release = -2.0"));
+    std::fs::write(
+        dir.join("catching.toml"),
+        text.replacen("release = -2.0", "release = -1.0", 1),
+    )
+    .unwrap();
+    let trace = catching_run(&dir.join("catching.toml"), "success", "changed");
+    let err = dfc::trace::golden::check_with(
+        &dfc::trace::golden::golden_path("catching-success"),
+        &trace,
+        &catching_opts(),
+        false,
+    )
+    .expect_err("a changed weight must change the run");
+    let report = err.to_string();
+    assert!(
+        report.contains("mtc.perc"),
+        "the report names the channel that moved:\n{report}"
+    );
+    assert!(report.lines().count() >= 2, "{report}");
+    eprintln!("{report}");
+}
