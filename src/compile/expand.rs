@@ -61,6 +61,43 @@ enum Bound {
     Name(String),
 }
 
+/// A partner of a constraint node as written: its name (absent when optional and
+/// not given), the link, and the weight if the file gives one.
+type SugarLink<'a> = (Option<&'a Spanned<String>>, Link, Option<&'a Spanned<Num>>);
+
+/// How a constraint node is coupled to one of its partners.
+#[derive(Debug, Clone, Copy)]
+struct Link {
+    /// Weight when the file gives none (Tables A.5, A.6).
+    default: f64,
+    sign: Sign,
+    /// From the constraint node to the partner (else from the partner).
+    outgoing: bool,
+}
+
+impl Link {
+    /// The partner excites the constraint node.
+    const fn excite(default: f64) -> Self {
+        Self {
+            default,
+            sign: Sign::Excitatory,
+            outgoing: false,
+        }
+    }
+    /// The partner switches the constraint node off (c_CoS,p = −6).
+    const RELEASE: Link = Link {
+        default: -6.0,
+        sign: Sign::Inhibitory,
+        outgoing: false,
+    };
+    /// The constraint node holds the partner off (c_p,i = c_s,i = −6).
+    const INHIBIT: Link = Link {
+        default: -6.0,
+        sign: Sign::Inhibitory,
+        outgoing: true,
+    };
+}
+
 /// One file being expanded under one scope.
 struct Ctx<'a> {
     file: FileId,
@@ -937,42 +974,53 @@ impl Expander {
         name
     }
 
-    #[allow(clippy::too_many_arguments)]
-    fn sugar_edge(
+    /// Add the coupling between a constraint node `node` and `other`, with the
+    /// link's direction, sign and default weight (Table A.5).
+    fn sugar_link(
         &mut self,
         cx: &Ctx<'_>,
-        from: Ref,
-        to: Ref,
+        node: &str,
+        other: Ref,
+        link: Link,
         weight: Option<&Spanned<Num>>,
-        default: f64,
-        fallback_at: &Origin,
-        sign: Sign,
-        silences: bool,
-        role: String,
+        role: &str,
     ) {
         let (w, weight_at) = match weight {
             Some(w) => match self.num(cx, w) {
                 Some(v) => (v, cx.origin(w.span())),
                 None => return,
             },
-            None => (default, fallback_at.clone()),
+            None => (link.default, other.at.clone()),
+        };
+        let me = Ref {
+            name: node.to_string(),
+            scope: cx.scope.clone(),
+            at: other.at.clone(),
+        };
+        let (from, to) = if link.outgoing {
+            (me, other)
+        } else {
+            (other, me)
         };
         self.ir.couples.push(CoupleIr {
             from,
             to,
             weight: w,
             weight_at,
-            sign: Some(sign),
-            silences,
-            role,
+            sign: Some(link.sign),
+            silences: link.sign == Sign::Inhibitory,
+            role: role.to_string(),
         });
     }
 
-    fn local_ref(cx: &Ctx<'_>, name: &str, at: Origin) -> Ref {
-        Ref {
-            name: name.to_string(),
-            scope: cx.scope.clone(),
-            at,
+    /// Resolve each `(name, link, weight)` and add its coupling to `node`.
+    fn sugar_links(&mut self, cx: &Ctx<'_>, node: &str, role: &str, links: [SugarLink<'_>; 4]) {
+        for (other, link, weight) in links {
+            if let Some(o) = other
+                && let Some(r) = self.name_ref(cx, o)
+            {
+                self.sugar_link(cx, node, r, link, weight, role);
+            }
         }
     }
 
@@ -986,67 +1034,21 @@ impl Expander {
             s.init.as_ref(),
         );
         let role = format!("precondition '{name}'");
-        let me = |at: &Origin| Self::local_ref(cx, &name, at.clone());
-        if let Some(ab) = &s.activated_by
-            && let Some(a) = self.name_ref(cx, ab)
-        {
-            let a_at = a.at.clone();
-            self.sugar_edge(
-                cx,
-                a,
-                me(&a_at),
-                s.activation.as_ref(),
-                6.0,
-                &a_at,
-                Sign::Excitatory,
-                false,
-                role.clone(),
-            );
-        }
-        if let Some(bb) = &s.boosted_by
-            && let Some(b) = self.name_ref(cx, bb)
-        {
-            let b_at = b.at.clone();
-            self.sugar_edge(
-                cx,
-                b,
-                me(&b_at),
-                s.boost.as_ref(),
-                3.0,
-                &b_at,
-                Sign::Excitatory,
-                false,
-                role.clone(),
-            );
-        }
-        if let Some(r) = self.name_ref(cx, &s.released_by) {
-            let r_at = r.at.clone();
-            self.sugar_edge(
-                cx,
-                r,
-                me(&r_at),
-                s.release.as_ref(),
-                -6.0,
-                &r_at,
-                Sign::Inhibitory,
-                true,
-                role.clone(),
-            );
-        }
-        if let Some(i) = self.name_ref(cx, &s.inhibits) {
-            let i_at = i.at.clone();
-            self.sugar_edge(
-                cx,
-                me(&i_at),
-                i,
-                s.inhibition.as_ref(),
-                -6.0,
-                &i_at,
-                Sign::Inhibitory,
-                true,
-                role,
-            );
-        }
+        self.sugar_links(
+            cx,
+            &name,
+            &role,
+            [
+                (
+                    s.activated_by.as_ref(),
+                    Link::excite(6.0),
+                    s.activation.as_ref(),
+                ),
+                (s.boosted_by.as_ref(), Link::excite(3.0), s.boost.as_ref()),
+                (Some(&s.released_by), Link::RELEASE, s.release.as_ref()),
+                (Some(&s.inhibits), Link::INHIBIT, s.inhibition.as_ref()),
+            ],
+        );
     }
 
     fn suppression(&mut self, cx: &Ctx<'_>, c: &Item<spec::SuppressionSpec>) {
@@ -1059,51 +1061,17 @@ impl Expander {
             s.init.as_ref(),
         );
         let role = format!("suppression '{name}'");
-        let me = |at: &Origin| Self::local_ref(cx, &name, at.clone());
-        if let Some(b) = self.name_ref(cx, &s.by) {
-            let at = b.at.clone();
-            self.sugar_edge(
-                cx,
-                b,
-                me(&at),
-                s.activation.as_ref(),
-                3.0,
-                &at,
-                Sign::Excitatory,
-                false,
-                role.clone(),
-            );
-        }
-        if let Some(bb) = &s.boosted_by
-            && let Some(b) = self.name_ref(cx, bb)
-        {
-            let at = b.at.clone();
-            self.sugar_edge(
-                cx,
-                b,
-                me(&at),
-                s.boost.as_ref(),
-                3.0,
-                &at,
-                Sign::Excitatory,
-                false,
-                role.clone(),
-            );
-        }
-        if let Some(i) = self.name_ref(cx, &s.inhibits) {
-            let at = i.at.clone();
-            self.sugar_edge(
-                cx,
-                me(&at),
-                i,
-                s.inhibition.as_ref(),
-                -6.0,
-                &at,
-                Sign::Inhibitory,
-                true,
-                role,
-            );
-        }
+        self.sugar_links(
+            cx,
+            &name,
+            &role,
+            [
+                (Some(&s.by), Link::excite(3.0), s.activation.as_ref()),
+                (s.boosted_by.as_ref(), Link::excite(3.0), s.boost.as_ref()),
+                (None, Link::RELEASE, None),
+                (Some(&s.inhibits), Link::INHIBIT, s.inhibition.as_ref()),
+            ],
+        );
     }
 
     fn competition(&mut self, cx: &Ctx<'_>, c: &Item<spec::CompetitionSpec>) {
@@ -1131,6 +1099,9 @@ impl Expander {
             return;
         };
         let boost = s.boosted_by.as_ref().and_then(|bb| self.name_ref(cx, bb));
+        let role = format!("competition '{}'", cx.qualify(&c.name));
+        // Two suppressions, each switched on by one intention node and inhibiting
+        // the other (Fig. 2.9).
         for (k, (own, other)) in [(a.clone(), b.clone()), (b, a)].into_iter().enumerate() {
             let local = format!("{}.sup_{k}", c.name);
             let name = self.sugar_node(
@@ -1140,44 +1111,31 @@ impl Expander {
                 s.self_exc.as_ref(),
                 None,
             );
-            let role = format!("competition '{}'", cx.qualify(&c.name));
-            let at = own.at.clone();
-            let me = Self::local_ref(cx, &name, at.clone());
-            self.sugar_edge(
+            self.sugar_link(
                 cx,
+                &name,
                 own,
-                me.clone(),
+                Link::excite(3.0),
                 s.activation.as_ref(),
-                3.0,
-                &at,
-                Sign::Excitatory,
-                false,
-                role.clone(),
+                &role,
             );
             if let Some(bst) = &boost {
-                self.sugar_edge(
+                self.sugar_link(
                     cx,
+                    &name,
                     bst.clone(),
-                    me.clone(),
+                    Link::excite(3.0),
                     s.boost.as_ref(),
-                    3.0,
-                    &bst.at.clone(),
-                    Sign::Excitatory,
-                    false,
-                    role.clone(),
+                    &role,
                 );
             }
-            let oat = other.at.clone();
-            self.sugar_edge(
+            self.sugar_link(
                 cx,
-                me,
+                &name,
                 other,
+                Link::INHIBIT,
                 s.inhibition.as_ref(),
-                -6.0,
-                &oat,
-                Sign::Inhibitory,
-                true,
-                role,
+                &role,
             );
         }
     }
