@@ -396,8 +396,9 @@ pub struct SourceFile {
     pub text: String,
 }
 
-/// The compiled architecture.
-#[derive(Debug, Clone, PartialEq)]
+/// The compiled architecture (`Default`: an empty plan, for opening a world only to
+/// read its ports).
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Plan {
     /// Architecture name.
     pub name: String,

@@ -111,23 +111,15 @@ pub trait World {
 }
 
 /// The ports of a known world, by name, for `dfc check --world NAME`:
-/// `(name, sensors, motors)`.
+/// `(name, sensors, motors)`. Opens the world through [`registry`], so every world
+/// it knows can be checked against.
 pub fn ports_of(name: &str) -> Result<(String, Vec<PortDecl>, Vec<PortDecl>), WorldError> {
-    match name {
+    if name == "null" {
         // The null world provides whatever the architecture declares.
-        "null" => Err(WorldError::new(
+        return Err(WorldError::new(
             "the null world offers exactly the ports an architecture declares; there is nothing to check",
-        )),
-        "catching" => {
-            let w = catching::open(None, 0)?;
-            Ok((name.to_string(), w.sensors().to_vec(), w.motors().to_vec()))
-        }
-        "plane" => {
-            let w = plane::open(None, 0)?;
-            Ok((name.to_string(), w.sensors().to_vec(), w.motors().to_vec()))
-        }
-        other => Err(WorldError::new(format!(
-            "unknown world '{other}' (known: null, catching, plane)"
-        ))),
+        ));
     }
+    let w = registry::open(name, None, 0, &crate::plan::Plan::default())?;
+    Ok((name.to_string(), w.sensors().to_vec(), w.motors().to_vec()))
 }
