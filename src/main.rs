@@ -59,6 +59,8 @@ enum Command {
     Diff(dfc::cli::diff::DiffArgs),
     /// Draw a trace to PNG or SVG.
     Plot(dfc::cli::plot::PlotArgs),
+    /// Print a trace's scalar channels as CSV (one row per recorded step).
+    Export(dfc::cli::export::ExportArgs),
 }
 
 fn main() -> ExitCode {
@@ -78,6 +80,7 @@ fn main() -> ExitCode {
         Command::Run(a) => dfc::cli::run::run(&a),
         Command::Events(a) => dfc::cli::events::run(&a),
         Command::Diff(a) => dfc::cli::diff::run(&a),
+        Command::Export(a) => dfc::cli::export::run(&a),
         Command::Plot(a) => dfc::cli::plot::run(&a),
     }
 }

@@ -1,4 +1,4 @@
-//! `dfc events`, `dfc diff`, `dfc plot` on synthetic recordings, and the sizes of
+//! `dfc events`, `dfc diff`, `dfc plot`, `dfc export` on synthetic recordings, and the sizes of
 //! a catching-sized trace in both encodings.
 
 use std::path::{Path, PathBuf};
@@ -293,4 +293,31 @@ fn catching_plan_default_figure() {
     let out = tmp("catching.png");
     let (code, _, err) = dfc(&["plot", p.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
+}
+
+#[test]
+fn export_prints_the_selected_scalar_channels_as_csv() {
+    let path = tmp("export.mcap");
+    catch_like(&path, 0.0, "caught");
+    let p = path.to_str().unwrap();
+    let (code, out, err) = dfc(&["export", p, "--channels", "mtc.*,timer.x", "--to", "0.5"]);
+    assert_eq!(code, 0, "{err}");
+    let mut lines = out.lines();
+    // Fields (perc.field) are left out even when a glob would match them.
+    assert_eq!(lines.next(), Some("t,mtc.int,mtc.cos,mtc.perc,timer.x"));
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 51, "t = 0.00 ..= 0.50 at 0.01 s");
+    let last = &rows[50];
+    assert!(
+        (last[0] - 0.5).abs() < 1e-9 && (last[4] - 0.05).abs() < 1e-6,
+        "{last:?}"
+    );
+    // mtc.int has turned on by 0.5 s, mtc.cos not yet.
+    assert!(last[1] > 1.0 && last[2] < -1.0, "{last:?}");
+
+    let (code, _, err) = dfc(&["export", p, "--channels", "nothing.*"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("no scalar channel"), "{err}");
 }

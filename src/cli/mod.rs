@@ -5,6 +5,7 @@
 
 pub mod diff;
 pub mod events;
+pub mod export;
 pub mod plot;
 pub mod run;
 
