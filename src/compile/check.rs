@@ -332,9 +332,16 @@ pub fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Dia
         } else {
             let ratio = dt / (p.tau * f64::from(p.substeps));
             c.euler(ratio, &t.at, &t.name, "dt / (tau · substeps)");
+            // The postural pull (eq. 3.1) and the update (eq. 3.8) are rates too.
+            let rate = p.a.max(p.update_rate);
+            if rate.is_finite() && rate > 0.0 {
+                let what = "dt · max(a, update_rate) / (tau · substeps)";
+                c.euler(ratio * rate, &t.at, &t.name, what);
+            }
         }
         for (what, v) in [
             ("a", p.a),
+            ("update_rate", p.update_rate),
             ("arrive", p.arrive),
             ("min_half_cycle", p.min_half_cycle),
             ("noise", p.noise),

@@ -800,9 +800,11 @@ impl Expander {
                 "here",
             ));
         }
+        let a = self.opt_num(cx, s.a.as_ref()).unwrap_or(d.a);
         let params = TimingParams {
             tau: self.opt_num(cx, s.tau.as_ref()).unwrap_or(d.tau),
-            a: self.opt_num(cx, s.a.as_ref()).unwrap_or(d.a),
+            a,
+            update_rate: self.opt_num(cx, s.update_rate.as_ref()).unwrap_or(a),
             noise: self.opt_num(cx, s.noise.as_ref()).unwrap_or(d.noise),
             rule,
             coupling: self.opt_num(cx, s.coupling.as_ref()).unwrap_or(d.coupling),

@@ -62,8 +62,13 @@ pub enum TimeRule {
 pub struct TimingParams {
     /// Time scale τ, s.
     pub tau: f64,
-    /// Fixation strength `a` of the postural regime and of eq. 3.8.
+    /// Fixation strength `a` of the postural regime (eq. 3.1).
     pub a: f64,
+    /// Rate of the initial-state update, eq. 3.8 (the thesis's form uses `a`).
+    /// `x_init` is internal, so nothing physical bounds it: at `a = 3 /s` a
+    /// 0.2 m update takes a second, where the thesis's return update took 0.2 s
+    /// ("the update duration can be tuned", sec. 3.5.1).
+    pub update_rate: f64,
     /// Noise standard deviation on `x` and `y`.
     pub noise: f64,
     /// Movement-time rule.
@@ -89,6 +94,7 @@ impl Default for TimingParams {
         Self {
             tau: 1.0,
             a: 3.0,
+            update_rate: 3.0,
             noise: 0.0,
             rule: TimeRule::Frequency,
             coupling: 3.0,
@@ -298,8 +304,13 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
             s.phase += h * omega / p.tau;
             s.departed |= s.phase >= std::f64::consts::FRAC_PI_2;
         }
-        // Initial-state update, eq. 3.8.
-        s.x_init += -h * inp.c_up * p.a * (s.x_init - inp.current);
+        // Initial-state update, eq. 3.8, at its own rate. The state a half
+        // cycle starts from is (x_init, 0) (eqs. 3.4-3.5 at φ = 0): the update
+        // also brings y to rest, which a movement aborted mid-cycle leaves
+        // moving (the postural pull on y, eq. 3.1, is slow at a = 3 /s).
+        let up = h * inp.c_up * p.update_rate;
+        s.x_init += -up * (s.x_init - inp.current);
+        s.y += -up * s.y;
         // The guard is checked after every sub-step, and crossing the target counts
         // as reaching it: under eq. 3.3 the oscillator may turn by more than a
         // radian in one plan step near the end of a movement.
@@ -466,5 +477,41 @@ mod tests {
             step(&p, &mut s, &inp, 0.02, [0.0; 2]);
         }
         assert!((s.x_init - 0.3).abs() < 1e-4, "x_init = {}", s.x_init);
+    }
+
+    #[test]
+    fn update_runs_at_its_own_rate_and_brings_y_to_rest() {
+        // An update of 0.2 m: at `a = 3 /s` (the thesis's form) x_init is still
+        // ~0.11 m short after 0.2 s; at `update_rate = 25 /s` it is within 2 mm.
+        let run = |rate: f64| {
+            let p = TimingParams {
+                update_rate: rate,
+                ..TimingParams::default()
+            };
+            let mut s = TimingState::at_rest(0.45);
+            s.y = -0.07; // left moving by an aborted movement
+            let inp = TimingInputs {
+                c_post: 0.0,
+                c_hopf: 0.0,
+                c_up: 1.0,
+                current: 0.25,
+                ..moving(0.25, 0.8)
+            };
+            for _ in 0..10 {
+                step(&p, &mut s, &inp, 0.02, [0.0; 2]);
+            }
+            s
+        };
+        let slow = run(3.0);
+        let fast = run(25.0);
+        assert!((slow.x_init - 0.25).abs() > 0.09, "a = 3: {}", slow.x_init);
+        assert!((fast.x_init - 0.25).abs() < 2e-3, "25 /s: {}", fast.x_init);
+        assert!(fast.y.abs() < 1e-3, "y = {}", fast.y);
+        assert!(
+            fast.y.abs() < slow.y.abs() / 50.0,
+            "y: {} vs {}",
+            fast.y,
+            slow.y
+        );
     }
 }

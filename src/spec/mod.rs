@@ -416,6 +416,9 @@ pub struct TimingSpec {
     /// Fixation strength a (Table A.2: 3).
     #[schemars(with = "Option<Num>")]
     pub a: Option<Spanned<Num>>,
+    /// Rate of the initial-state update, eq. 3.8, /s (default: a).
+    #[schemars(with = "Option<Num>")]
+    pub update_rate: Option<Spanned<Num>>,
     /// Noise standard deviation (Table A.2: 0).
     #[schemars(with = "Option<Num>")]
     pub noise: Option<Spanned<Num>>,
