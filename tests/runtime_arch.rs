@@ -31,7 +31,7 @@ fn dfc_run_exit_codes() {
         file: file.into(),
         world: world.into(),
         scenario: None,
-        duration: 1.0,
+        duration: Some(1.0),
         seed: 0,
         out: None,
         record: Vec::new(),

@@ -34,9 +34,9 @@ pub struct RunArgs {
     /// World-specific scenario (for `null`: a TOML file of scripted sensor values).
     #[arg(long, value_name = "S")]
     pub scenario: Option<String>,
-    /// Simulated duration, s.
-    #[arg(long, value_name = "T", default_value_t = 10.0)]
-    pub duration: f64,
+    /// Simulated duration, s [default: the scenario's own length, else 10].
+    #[arg(long, value_name = "T")]
+    pub duration: Option<f64>,
     /// Noise seed (runtime and world).
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub seed: u64,
@@ -125,11 +125,15 @@ fn plural(n: u64) -> &'static str {
     if n == 1 { "" } else { "s" }
 }
 
+/// Simulated seconds when neither `--duration` nor the world's scenario says.
+const DEFAULT_DURATION: f64 = 10.0;
+
 fn run_plan(plan: &Plan, args: &RunArgs) -> Result<RunSummary, Fail> {
-    if !(args.duration.is_finite() && args.duration > 0.0) {
+    if let Some(d) = args.duration
+        && !(d.is_finite() && d > 0.0)
+    {
         return Err(Fail::Setup(format!(
-            "--duration must be a positive number of seconds, got {}",
-            args.duration
+            "--duration must be a positive number of seconds, got {d}"
         )));
     }
     let encoding = match args.encoding.as_str() {
@@ -148,7 +152,11 @@ fn run_plan(plan: &Plan, args: &RunArgs) -> Result<RunSummary, Fail> {
         .map_err(|e| Fail::Setup(e.to_string()))?;
     let binding = bind(plan, world.as_ref()).map_err(|e| Fail::Setup(e.to_string()))?;
     let mut sim = Simulation::new(plan, args.seed).map_err(|e| Fail::Setup(e.to_string()))?;
-    let steps = (args.duration / plan.dt).round().max(1.0) as u64;
+    let duration = args
+        .duration
+        .or_else(|| world.duration())
+        .unwrap_or(DEFAULT_DURATION);
+    let steps = (duration / plan.dt).round().max(1.0) as u64;
     let mut progress = Progress::new(steps, plan.dt);
     let mut recorder = match &args.out {
         Some(out) => {
@@ -350,7 +358,7 @@ mod tests {
             file: "x.toml".into(),
             world: world.into(),
             scenario,
-            duration: 1.0,
+            duration: Some(1.0),
             seed: 3,
             out: None,
             record: Vec::new(),
@@ -406,7 +414,7 @@ mod tests {
             matches!(run_plan(&plan(), &args("nowhere", None)), Err(Fail::Setup(m)) if m.contains("known worlds: null"))
         );
         let mut a = args("null", None);
-        a.duration = -1.0;
+        a.duration = Some(-1.0);
         assert!(matches!(run_plan(&plan(), &a), Err(Fail::Setup(_))));
         let dir = std::env::temp_dir().join(format!("dfc-run-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("tmp");
@@ -428,7 +436,7 @@ mod tests {
     #[test]
     fn realtime_paces_on_the_wall_clock() {
         let mut a = args("null", None);
-        a.duration = 0.2;
+        a.duration = Some(0.2);
         a.realtime = true;
         let s = run_plan(&plan(), &a).expect("run");
         assert_eq!(s.steps, 20);

@@ -765,6 +765,10 @@ impl World for CatchingWorld {
         self.t
     }
 
+    fn duration(&self) -> Option<f64> {
+        Some(self.scenario.duration)
+    }
+
     fn drain_events(&mut self, out: &mut Vec<WorldEvent>) {
         out.append(&mut self.events);
     }

@@ -99,6 +99,11 @@ pub trait World {
     fn advance(&mut self, dt: f64) -> Result<(), WorldError>;
     /// Current world time, s.
     fn time(&self) -> f64;
+    /// How long the scenario takes to play out, s, when it says (`dfc run`
+    /// runs this long unless told `--duration`).
+    fn duration(&self) -> Option<f64> {
+        None
+    }
     /// Move the events that happened since the last call into `out`.
     fn drain_events(&mut self, out: &mut Vec<WorldEvent>) {
         let _ = out;
