@@ -38,7 +38,7 @@ fn plan_summary_counts_elements() {
     let (code, out, _) = dfc(&["check", "--plan", "architectures/catching.toml"]);
     assert_eq!(code, 0);
     assert!(
-        out.contains("16 nodes") && out.contains("8 fields") && out.contains("couplings"),
+        out.contains("17 nodes") && out.contains("8 fields") && out.contains("couplings"),
         "{out}"
     );
 }

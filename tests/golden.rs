@@ -67,13 +67,14 @@ fn scripted_run_matches_its_golden_reference() {
     assert_golden("scripted-run", &scripted_run(), &opts);
 }
 
-/// Run `arch` (a path) against the catching world's `scenario` for 2.5 s with noise
-/// seed 1, recording nodes and ports, and read the trace back.
+/// Run `arch` (a path) against the catching world's `scenario` for the scenario's
+/// duration with noise seed 1, recording nodes and ports, and read the trace back.
 fn catching_run(arch: &std::path::Path, scenario: &str, tag: &str) -> Trace {
     use dfc::runtime::Simulation;
     use dfc::runtime::bind::bind;
     use dfc::runtime::driver::run_lockstep;
     use dfc::trace::RunRecorder;
+    use dfc::world::World as _;
     let plan = dfc::compile(arch).unwrap_or_else(|d| panic!("{}", d.render()));
     let mut world = dfc::world::catching::open(Some(scenario), 1).unwrap();
     let binding = bind(&plan, &world).unwrap();
@@ -98,7 +99,8 @@ fn catching_run(arch: &std::path::Path, scenario: &str, tag: &str) -> Trace {
         ..Options::default()
     };
     let mut rec = RunRecorder::create(&path, &plan, "catching", scenario, 1, options).unwrap();
-    run_lockstep(&mut sim, &mut world, &binding, 125, &mut rec).unwrap();
+    let steps = (world.duration().unwrap() / plan.dt).round() as u64;
+    run_lockstep(&mut sim, &mut world, &binding, steps, &mut rec).unwrap();
     rec.finish().unwrap();
     let trace = Trace::open(&path).unwrap();
     let _ = std::fs::remove_file(&path);
