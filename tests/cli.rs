@@ -114,3 +114,39 @@ fn schema_is_json() {
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["title"], "dfc architecture");
 }
+
+#[test]
+fn run_lasts_the_scenario_and_records_the_worlds_truth() {
+    let dir = std::env::temp_dir().join(format!("dfc-cli-truth-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let trace = dir.join("success.mcap");
+    let t = trace.to_str().unwrap();
+    let (code, _, err) = dfc(&[
+        "run",
+        "architectures/catching.toml",
+        "--world",
+        "catching",
+        "--scenario",
+        "success",
+        "--out",
+        t,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    // No --duration: the scenario's own 2.5 s (worlds/catching/success.toml).
+    assert!(err.contains("2.500 s simulated"), "{err}");
+    let (code, csv, err) = dfc(&["export", t, "--channels", "world.ball.z,arm.x"]);
+    assert_eq!(code, 0, "{err}");
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(csv.lines().next(), Some("t,arm.x,world.ball.z"));
+    // Released from 2 m; caught at 0.675 s, then carried in the basket 0.235 m
+    // below the shoulder.
+    assert!((rows[0][2] - 2.0).abs() < 0.01, "{:?}", rows[0]);
+    let end = rows.last().unwrap();
+    assert!((end[0] - 2.5).abs() < 1e-9, "{end:?}");
+    assert!((end[2] + 0.235).abs() < 1e-6, "{end:?}");
+    std::fs::remove_dir_all(&dir).ok();
+}

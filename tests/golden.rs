@@ -98,7 +98,7 @@ fn catching_run(arch: &std::path::Path, scenario: &str, tag: &str) -> Trace {
         ],
         ..Options::default()
     };
-    let mut rec = RunRecorder::create(&path, &plan, "catching", scenario, 1, options).unwrap();
+    let mut rec = RunRecorder::create(&path, &plan, &world, scenario, 1, options).unwrap();
     let steps = (world.duration().unwrap() / plan.dt).round() as u64;
     run_lockstep(&mut sim, &mut world, &binding, steps, &mut rec).unwrap();
     rec.finish().unwrap();

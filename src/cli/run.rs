@@ -168,7 +168,7 @@ fn run_plan(plan: &Plan, args: &RunArgs) -> Result<RunSummary, Fail> {
             };
             let scenario = args.scenario.clone().unwrap_or_default();
             Some(
-                RunRecorder::create(out, plan, &args.world, &scenario, args.seed, options)
+                RunRecorder::create(out, plan, world.as_ref(), &scenario, args.seed, options)
                     .map_err(|e| Fail::Setup(e.to_string()))?,
             )
         }

@@ -258,6 +258,9 @@ pub enum ChannelSource {
     Sensor(usize),
     /// Motor port `i` (the command sent this step).
     Motor(usize),
+    /// Entry `i` of the world's [`truth`](crate::world::World::truth) (ball
+    /// position, joint angles): what happened, beside what was sensed.
+    Truth(usize),
 }
 
 /// How a trace says how to reproduce itself.

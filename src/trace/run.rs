@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use super::{ChannelSource, ChannelSpec, Metadata, Options, Recorder, TraceError};
+use super::{ChannelSource, ChannelSpec, Group, Metadata, Options, Recorder, TraceError};
 use crate::plan::Plan;
 use crate::runtime::Simulation;
 use crate::runtime::driver::Observer;
@@ -14,30 +14,43 @@ use crate::world::{World, WorldEvent};
 pub struct RunRecorder {
     rec: Option<Recorder>,
     sources: Vec<ChannelSource>,
-    /// Values computed for the step (timing variables), one slot per channel.
+    /// Values computed for the step (timing variables, truth), one slot per channel.
     scratch: Vec<f64>,
+    has_truth: bool,
     error: Option<TraceError>,
 }
 
 impl RunRecorder {
-    /// Create `path` for `plan`; `world`, `scenario` and `seed` go into the metadata.
+    /// Create `path` for `plan` run against `world`: the plan's channels, then the
+    /// world's ground truth as `world.NAME` channels; the world's name, `scenario`
+    /// and `seed` go into the metadata.
     pub fn create(
         path: &Path,
         plan: &Plan,
-        world: &str,
+        world: &dyn World,
         scenario: &str,
         seed: u64,
         options: Options,
     ) -> Result<Self, TraceError> {
-        let (specs, sources): (Vec<_>, Vec<_>) = ChannelSpec::for_plan(plan).into_iter().unzip();
+        let (mut specs, mut sources): (Vec<_>, Vec<_>) =
+            ChannelSpec::for_plan(plan).into_iter().unzip();
+        for (j, (name, _)) in world.truth().into_iter().enumerate() {
+            specs.push(ChannelSpec::scalar(
+                format!("world.{name}"),
+                "",
+                Group::World,
+            ));
+            sources.push(ChannelSource::Truth(j));
+        }
         let mut meta = Metadata::for_plan(plan);
-        meta.world = world.to_string();
+        meta.world = world.name().to_string();
         meta.scenario = scenario.to_string();
         meta.seed = Some(seed);
         let rec = Recorder::create(path, &meta, specs, options)?;
         Ok(Self {
             rec: Some(rec),
             scratch: vec![0.0; sources.len()],
+            has_truth: sources.iter().any(|s| matches!(s, ChannelSource::Truth(_))),
             sources,
             error: None,
         })
@@ -55,12 +68,19 @@ impl RunRecorder {
 }
 
 impl Observer for RunRecorder {
-    fn on_step(&mut self, sim: &Simulation, _world: &dyn World) {
+    fn on_step(&mut self, sim: &Simulation, world: &dyn World) {
         let Some(rec) = self.rec.as_mut() else { return };
         if rec.due() {
+            let truth = if self.has_truth {
+                world.truth()
+            } else {
+                Vec::new()
+            };
             for (slot, src) in self.scratch.iter_mut().zip(&self.sources) {
-                if let ChannelSource::Timing(i, v) = *src {
-                    *slot = sim.timing_var(i, v);
+                match *src {
+                    ChannelSource::Timing(i, v) => *slot = sim.timing_var(i, v),
+                    ChannelSource::Truth(j) => *slot = truth.get(j).map_or(f64::NAN, |t| t.1),
+                    _ => {}
                 }
             }
         }
@@ -73,7 +93,7 @@ impl Observer for RunRecorder {
             ChannelSource::Readout(j) => &sim.readouts()[j..j + 1],
             ChannelSource::Sensor(j) => &sim.sensors()[j..j + 1],
             ChannelSource::Motor(j) => &sim.motors()[j..j + 1],
-            ChannelSource::Timing(..) => &scratch[i..i + 1],
+            ChannelSource::Timing(..) | ChannelSource::Truth(_) => &scratch[i..i + 1],
         });
         if let Err(e) = r {
             self.error = Some(e);
