@@ -336,7 +336,8 @@ pub fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Dia
             let rate = p.a.max(p.update_rate);
             if rate.is_finite() && rate > 0.0 {
                 let what = "dt · max(a, update_rate) / (tau · substeps)";
-                c.euler(ratio * rate, &t.at, &t.name, what);
+                let fix = "lower a or update_rate, or raise substeps";
+                c.euler_hint(ratio * rate, &t.at, &t.name, what, fix);
             }
         }
         for (what, v) in [
@@ -608,9 +609,23 @@ impl Checker<'_> {
     }
 
     fn euler(&mut self, ratio: f64, at: &Origin, name: &str, what: &str) {
+        self.euler_hint(ratio, at, name, what, "make tau larger or dt smaller");
+    }
+
+    /// Euler stability of a rate: an error when `ratio` (step × rate) ≥ 2, a
+    /// warning above 1; `fix` says which knobs lower it.
+    fn euler_hint(&mut self, ratio: f64, at: &Origin, name: &str, what: &str, fix: &str) {
         if ratio >= 2.0 {
-            self.diags.push(at.error("dfc::euler-unstable", format!("'{name}' is unstable under Euler: {what} = {ratio:.3} ≥ 2"), "this element")
-                .hint("make tau larger or dt smaller (dt/tau must stay below 2, and should stay at or below 1)"));
+            self.diags.push(
+                at.error(
+                    "dfc::euler-unstable",
+                    format!("'{name}' is unstable under Euler: {what} = {ratio:.3} ≥ 2"),
+                    "this element",
+                )
+                .hint(format!(
+                    "{fix} ({what} must stay below 2, and should stay at or below 1)"
+                )),
+            );
         } else if ratio > 1.0 {
             self.diags.push(
                 at.warning(
@@ -618,7 +633,7 @@ impl Checker<'_> {
                     format!("'{name}' overshoots under Euler: {what} = {ratio:.3} > 1"),
                     "this element",
                 )
-                .hint("make tau larger or dt smaller so that dt/tau ≤ 1"),
+                .hint(format!("{fix} so that {what} ≤ 1")),
             );
         }
     }
