@@ -156,7 +156,13 @@ struct Checker<'w> {
     world: Option<WorldPorts<'w>>,
     /// Did-you-mean searches done for unknown elements.
     suggested: usize,
+    /// Nodes and fields with dt/tau > 1: (dt/tau, where, name), reported
+    /// together by [`Checker::euler_elements`].
+    euler: Vec<(f64, Origin, String)>,
 }
+
+/// More elements than this over the Euler limit are reported as one problem of `dt`.
+const EULER_GROUP: usize = 3;
 
 /// Unknown elements that get a did-you-mean search; later ones get none.
 const MAX_SUGGESTIONS: usize = 100;
@@ -170,6 +176,7 @@ pub fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Dia
         origins: HashMap::new(),
         world,
         suggested: 0,
+        euler: Vec::new(),
     };
     c.declare_all(&ir);
     let mut graph = Graph::default();
@@ -271,6 +278,7 @@ pub fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Dia
             c.input(i, &mut graph, &f.name, dim, &ir);
         }
     }
+    c.euler_elements(dt, ir.dt_at.as_ref());
     let mut couple_ends = Vec::new();
     for cp in &ir.couples {
         let from = c.end(&cp.from, "from");
@@ -638,6 +646,68 @@ impl Checker<'_> {
         }
     }
 
+    /// The nodes and fields over the Euler limit: one problem each, or — when a
+    /// `dt` too large for many of them is the cause (say, after changing it) — one
+    /// problem at `dt` naming them, per severity.
+    fn euler_elements(&mut self, dt: f64, dt_at: Option<&Origin>) {
+        let all = std::mem::take(&mut self.euler);
+        let (unstable, overshoot): (Vec<_>, Vec<_>) = all.into_iter().partition(|e| e.0 >= 2.0);
+        for (group, limit) in [(unstable, 2.0), (overshoot, 1.0)] {
+            let Some(dt_at) = dt_at.filter(|_| group.len() > EULER_GROUP) else {
+                for (ratio, at, name) in &group {
+                    self.euler(*ratio, at, name, "dt/tau");
+                }
+                continue;
+            };
+            let worst = group.iter().map(|e| e.0).fold(0.0, f64::max);
+            let min_tau = group.iter().map(|e| dt / e.0).fold(f64::INFINITY, f64::min);
+            let names: Vec<&str> = group.iter().map(|e| e.2.as_str()).collect();
+            let listed = if names.len() > 5 {
+                format!("{} and {} more", names[..4].join(", "), names.len() - 4)
+            } else {
+                names.join(", ")
+            };
+            let (mut d, fix) = if limit >= 2.0 {
+                let d = dt_at.error(
+                    "dfc::euler-unstable",
+                    format!(
+                        "dt = {dt} s is unstable under Euler for {} elements (dt/tau up to {worst:.3} ≥ 2): {listed}",
+                        group.len()
+                    ),
+                    "this dt",
+                );
+                let fix = format!(
+                    "dt must stay below 2·tau = {:.4} s for every element, and should stay at or below tau = {min_tau:.4} s; or make those taus larger",
+                    2.0 * min_tau
+                );
+                (d, fix)
+            } else {
+                let d = dt_at.warning(
+                    "dfc::euler-stability",
+                    format!(
+                        "dt = {dt} s overshoots under Euler for {} elements (dt/tau up to {worst:.3} > 1): {listed}",
+                        group.len()
+                    ),
+                    "this dt",
+                );
+                (
+                    d,
+                    format!(
+                        "make dt at most the smallest tau, {min_tau:.4} s, or make those taus larger"
+                    ),
+                )
+            };
+            for (ratio, at, name) in group.iter().take(3) {
+                d = d.related(
+                    at.file,
+                    at.span.clone(),
+                    format!("'{name}': dt/tau = {ratio:.3}"),
+                );
+            }
+            self.diags.push(d.hint(fix));
+        }
+    }
+
     fn dynamics(&mut self, d: &DynIr, dt: f64, at: &Origin, name: &str) {
         if !(d.tau > 0.0) {
             self.diags.push(at.error(
@@ -645,8 +715,8 @@ impl Checker<'_> {
                 format!("tau of '{name}' must be positive, not {}", d.tau),
                 "this element",
             ));
-        } else if dt > 0.0 {
-            self.euler(dt / d.tau, at, name, "dt/tau");
+        } else if dt > 0.0 && dt / d.tau > 1.0 {
+            self.euler.push((dt / d.tau, at.clone(), name.to_owned()));
         }
         if d.noise < 0.0 {
             self.diags.push(at.error(
