@@ -165,6 +165,35 @@ fn plot_png_and_svg() {
     assert!(part * 2 < full, "one panel of four: {part} vs {full} bytes");
     let (code, _, err) = dfc(&["plot", p.to_str().unwrap(), "--out", "x.gif"]);
     assert_eq!(code, 2, "{err}");
+
+    // --against draws a second run's lines, dashed: more to draw, same panels.
+    let q = tmp("plot-late.mcap");
+    catch_like(&q, 0.2, "missed");
+    let (one, two) = (tmp("one.svg"), tmp("two.svg"));
+    let args = |out: &Path| {
+        vec![
+            "plot".to_string(),
+            p.display().to_string(),
+            "--out".into(),
+            out.display().to_string(),
+            "--channels".into(),
+            "mtc.*".into(),
+        ]
+    };
+    let run = |a: Vec<String>| dfc(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(run(args(&one)).0, 0);
+    let mut with = args(&two);
+    with.extend(["--against".into(), q.display().to_string()]);
+    let (code, _, err) = run(with);
+    assert_eq!(code, 0, "{err}");
+    let (a, b) = (
+        std::fs::metadata(&one).unwrap().len(),
+        std::fs::metadata(&two).unwrap().len(),
+    );
+    assert!(b > a + a / 4, "three more lines: {a} vs {b} bytes");
+    let mut bad = args(&two);
+    bad.extend(["--against".into(), "no-such.mcap".into()]);
+    assert_eq!(run(bad).0, 2);
 }
 
 /// Sizes of a catching-sized run: 16 nodes, 8 fields × 80 samples, 6 ports,

@@ -15,12 +15,17 @@ for s in success reflect reactivate deviate; do
     --out "$tmp/$s.mcap" >/dev/null 2>&1
 done
 
-# plot SCENARIO FIGURE CHANNELS
+# plot SCENARIO FIGURE CHANNELS [EXTRA ARGS]
 plot() {
-  "$dfc" plot "$tmp/$1.mcap" --out "$out/$2.png" --channels "$3" --width 900 --panel-height 170
+  s=$1 f=$2 c=$3
+  shift 3
+  "$dfc" plot "$tmp/$s.mcap" --out "$out/$f.png" --channels "$c" --width 900 --panel-height 170 "$@"
 }
 
 trajectory='arm.x,ball.catch_point,mm.timing.x_target,world.ball.z'
+# The perturbed runs' trajectories are drawn over the unperturbed one (dashed).
+unperturbed="--against $tmp/success.mcap"
+
 perception='ball.catchable,perception'
 higher='task,mtc.*,mtb.*,interrupt'
 module='mm.up.*,mm.move.*,mm.fix.*'
@@ -33,17 +38,17 @@ plot success fig3_15_success_update 'mm.up.*,mm.timing.x_init'
 plot success fig3_16_success_move 'mm.move.*,mm.timing.x'
 plot success fig3_17_success_fix 'mm.fix.*,mm.post'
 # 3.5.2 the catch aborted after a reflection (Figs. 3.18-3.21)
-plot reflect fig3_18_reflect_trajectory "$trajectory"
+plot reflect fig3_18_reflect_trajectory "$trajectory" $unperturbed
 plot reflect fig3_19_reflect_perception "$perception"
 plot reflect fig3_20_reflect_higher "$higher"
 plot reflect fig3_21_reflect_module "$module"
 # 3.5.3 a catching sequence reactivated (Figs. 3.22-3.25)
-plot reactivate fig3_22_reactivate_trajectory "$trajectory"
+plot reactivate fig3_22_reactivate_trajectory "$trajectory" $unperturbed
 plot reactivate fig3_23_reactivate_perception "$perception"
 plot reactivate fig3_24_reactivate_higher "$higher"
 plot reactivate fig3_25_reactivate_module "$module"
 # 3.5.4 the catch point deviated (Figs. 3.26-3.29)
-plot deviate fig3_26_deviate_trajectory "$trajectory"
+plot deviate fig3_26_deviate_trajectory "$trajectory" $unperturbed
 plot deviate fig3_27_deviate_perception "$perception"
 plot deviate fig3_28_deviate_higher "$higher"
 plot deviate fig3_29_deviate_module "$module"

@@ -1,9 +1,9 @@
-//! `dfc plot TRACE --out FILE.png|.svg [--channels GLOB] [--from T] [--to T]`.
+//! `dfc plot TRACE --out FILE.png|.svg [--channels GLOB] [--from T] [--to T] [--against TRACE]`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::plot::save_figure;
+use crate::plot::{Plot, save_figure};
 use crate::trace::Selector;
 use crate::trace::layout::{LayoutOptions, figure};
 
@@ -31,6 +31,10 @@ pub struct PlotArgs {
     /// Height of each panel, pixels.
     #[arg(long, default_value_t = 220)]
     pub panel_height: u32,
+    /// Also draw the line plots of this trace, dashed, for comparison (say, the
+    /// unperturbed run under a perturbed one, as the thesis's Figs. 3.18 and 3.26).
+    #[arg(long, value_name = "TRACE")]
+    pub against: Option<PathBuf>,
 }
 
 /// Run `dfc plot`.
@@ -59,10 +63,21 @@ pub fn run(args: &PlotArgs) -> ExitCode {
         from: args.from,
         to: args.to,
     };
-    let panels = figure(&trace, &opts);
+    let mut panels = figure(&trace, &opts);
     if panels.is_empty() {
         eprintln!("error: no channel to draw (check --channels)");
         return ExitCode::from(2);
+    }
+    if let Some(path) = &args.against {
+        let other = match super::open_trace(path) {
+            Ok(t) => t,
+            Err(code) => return code,
+        };
+        let name = path.file_stem().map_or_else(
+            || path.display().to_string(),
+            |s| s.to_string_lossy().into_owned(),
+        );
+        overlay(&mut panels, &figure(&other, &opts), &name);
     }
     match save_figure(
         &args.out,
@@ -75,5 +90,63 @@ pub fn run(args: &PlotArgs) -> ExitCode {
             eprintln!("error: {e}");
             ExitCode::from(2)
         }
+    }
+}
+
+/// Add the series of `other`'s line panels, dashed and labelled with `name`, to
+/// the panels of the same title in `panels` (heat maps are left alone: two
+/// kymographs do not overlay).
+fn overlay(panels: &mut [Plot], other: &[Plot], name: &str) {
+    for p in panels.iter_mut() {
+        let Plot::Lines(panel) = p else { continue };
+        let twin = other.iter().find_map(|o| match o {
+            Plot::Lines(q) if q.title == panel.title => Some(q),
+            _ => None,
+        });
+        for series in twin.map(|q| q.series.as_slice()).unwrap_or_default() {
+            let mut s = series.clone().dashed();
+            s.label = format!("{} ({name})", s.label);
+            panel.series.push(s);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plot::{Panel, Series, Stroke};
+
+    fn lines(title: &str, labels: &[&str]) -> Plot {
+        Plot::Lines(Panel {
+            title: title.into(),
+            series: labels
+                .iter()
+                .map(|l| Series::new(*l, vec![(0.0, 1.0)]))
+                .collect(),
+            ..Panel::default()
+        })
+    }
+
+    #[test]
+    fn overlay_adds_the_other_runs_lines_dashed_to_panels_of_the_same_title() {
+        let mut panels = vec![lines("ports (m)", &["arm.x"]), lines("mtc", &["int"])];
+        let other = vec![lines("ports (m)", &["arm.x", "ball.catch_point"])];
+        overlay(&mut panels, &other, "success");
+        let Plot::Lines(p) = &panels[0] else { panic!() };
+        let labels: Vec<_> = p
+            .series
+            .iter()
+            .map(|s| (s.label.as_str(), s.stroke))
+            .collect();
+        assert_eq!(
+            labels,
+            [
+                ("arm.x", Stroke::Solid),
+                ("arm.x (success)", Stroke::Dashed),
+                ("ball.catch_point (success)", Stroke::Dashed)
+            ]
+        );
+        let Plot::Lines(q) = &panels[1] else { panic!() };
+        assert_eq!(q.series.len(), 1, "no twin panel: unchanged");
     }
 }
