@@ -134,6 +134,12 @@ fn run_lasts_the_scenario_and_records_the_worlds_truth() {
     assert_eq!(code, 0, "{err}");
     // No --duration: the scenario's own 2.5 s (worlds/catching/success.toml).
     assert!(err.contains("2.500 s simulated"), "{err}");
+    // What happened, at a glance.
+    assert!(
+        err.contains("world: 0.225 s detected")
+            && err.contains("world: 0.675 s caught (ball at x = 0.450 m"),
+        "{err}"
+    );
     let (code, csv, err) = dfc(&["export", t, "--channels", "world.ball.z,arm.x"]);
     assert_eq!(code, 0, "{err}");
     let rows: Vec<Vec<f64>> = csv

@@ -183,6 +183,7 @@ fn run_plan(plan: &Plan, args: &RunArgs) -> Result<RunSummary, Fail> {
         }
     };
     progress.finish();
+    progress.print_events();
     // The trace is finished whether the run completed or stopped with an error.
     if let (Some(rec), Some(out)) = (recorder, &args.out) {
         match rec.finish() {
@@ -238,7 +239,14 @@ struct Progress {
     tty: bool,
     shown: bool,
     count: u64,
+    /// The world's first events, printed after the run (what happened, at a glance).
+    events: Vec<crate::world::WorldEvent>,
+    /// Events beyond those kept.
+    more: u64,
 }
+
+/// World events `dfc run` prints; the rest are in the trace (`dfc events`).
+const EVENTS_SHOWN: usize = 12;
 
 impl Progress {
     fn new(total: u64, dt: f64) -> Self {
@@ -250,6 +258,25 @@ impl Progress {
             tty: std::io::stderr().is_terminal(),
             shown: false,
             count: 0,
+            events: Vec::new(),
+            more: 0,
+        }
+    }
+
+    fn print_events(&self) {
+        for e in &self.events {
+            let detail = if e.detail.is_empty() {
+                String::new()
+            } else {
+                format!(" ({})", e.detail)
+            };
+            eprintln!("world: {:.3} s {}{detail}", e.t, e.name);
+        }
+        if self.more > 0 {
+            eprintln!(
+                "world: ... {} more (dfc events TRACE lists them all)",
+                self.more
+            );
         }
     }
 
@@ -261,6 +288,16 @@ impl Progress {
 }
 
 impl Observer for Progress {
+    fn on_events(&mut self, events: &[crate::world::WorldEvent]) {
+        for e in events {
+            if self.events.len() < EVENTS_SHOWN {
+                self.events.push(e.clone());
+            } else {
+                self.more += 1;
+            }
+        }
+    }
+
     fn on_step(&mut self, sim: &Simulation, _world: &dyn World) {
         self.count += 1;
         // Reading the clock every step would cost more than a small plan's step.
