@@ -2,14 +2,16 @@
 //! against the catching world with the architecture's noise on, for 20 seeds
 //! each: the order of events and the outcome must hold for every seed.
 //!
-//! Events are read off the run the way `dfc events` reads them off a trace: a
+//! Events are what `dfc events` reads off the run's trace (`trace::events`): a
 //! node is "on" above +0.5 and "off" below −0.5; world events come from the world.
 
 use dfc::plan::Plan;
 use dfc::runtime::Simulation;
 use dfc::runtime::bind::bind;
-use dfc::runtime::driver::{Observer, run_lockstep};
-use dfc::world::{World, WorldEvent, catching};
+use dfc::runtime::driver::run_lockstep;
+use dfc::trace::events::{EventOptions, extract};
+use dfc::trace::{Encoding, Options, RunRecorder, Trace};
+use dfc::world::{World, catching};
 
 const SEEDS: std::ops::RangeInclusive<u64> = 1..=20;
 /// The base station, m (`worlds/catching.toml`).
@@ -18,38 +20,35 @@ const BASE: f64 = 0.25;
 const BACK_AT_BASE: f64 = 0.02;
 
 /// What one run did.
-#[derive(Default)]
 struct Log {
-    names: Vec<String>,
-    on: Vec<bool>,
-    /// (time, "mtc.int on" | "world caught" | ...), in order.
+    /// (time, "mtc.int on" | "world caught" | ...), in time order.
     events: Vec<(f64, String)>,
-    arm: usize,
     arm_x: f64,
     arm_max: f64,
 }
 
 impl Log {
-    fn new(plan: &Plan) -> Self {
-        Self {
-            names: plan.nodes.iter().map(|n| n.name.clone()).collect(),
-            on: vec![false; plan.nodes.len()],
-            arm: plan.sensors.iter().position(|s| s.name == "arm.x").unwrap(),
-            arm_max: f64::NEG_INFINITY,
-            ..Self::default()
-        }
-    }
-
     fn count(&self, what: &str) -> usize {
         self.events.iter().filter(|(_, e)| e == what).count()
+    }
+
+    /// `what` happened exactly `n` times.
+    fn assert_count(&self, what: &str, n: usize, run: &str) {
+        assert_eq!(self.count(what), n, "{run}: '{what}':\n{}", self.render());
     }
 
     fn first(&self, what: &str) -> Option<f64> {
         self.events.iter().find(|(_, e)| e == what).map(|(t, _)| *t)
     }
 
+    /// Whether `node` is on at the end of the run.
     fn is_on(&self, node: &str) -> bool {
-        self.on[self.names.iter().position(|n| n == node).unwrap()]
+        let (on, off) = (format!("{node} on"), format!("{node} off"));
+        self.events
+            .iter()
+            .rev()
+            .find(|(_, e)| *e == on || *e == off)
+            .is_some_and(|(_, e)| *e == on)
     }
 
     fn render(&self) -> String {
@@ -85,43 +84,46 @@ impl Log {
     }
 }
 
-impl Observer for Log {
-    fn on_step(&mut self, sim: &Simulation, _world: &dyn World) {
-        let t = sim.time();
-        for (i, &u) in sim.node_activations().iter().enumerate() {
-            if !self.on[i] && u > 0.5 {
-                self.on[i] = true;
-                self.events.push((t, format!("{} on", self.names[i])));
-            } else if self.on[i] && u < -0.5 {
-                self.on[i] = false;
-                self.events.push((t, format!("{} off", self.names[i])));
-            }
-        }
-        self.arm_x = sim.sensors()[self.arm];
-        self.arm_max = self.arm_max.max(self.arm_x);
-    }
-
-    fn on_events(&mut self, events: &[WorldEvent]) {
-        for e in events {
-            self.events.push((e.t, format!("world {}", e.name)));
-        }
-    }
-}
-
 fn plan() -> Plan {
     let arch = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("architectures/catching.toml");
     dfc::compile(&arch).unwrap_or_else(|d| panic!("{}", d.render()))
 }
 
-/// Run `scenario` for its own duration with noise seed `seed`.
+/// Run `scenario` for its own duration with noise seed `seed`, record it as
+/// `dfc run --out` would, and read its events back.
 fn run(plan: &Plan, scenario: &str, seed: u64) -> Log {
     let mut world = catching::open(Some(scenario), seed).unwrap();
     let binding = bind(plan, &world).unwrap();
     let mut sim = Simulation::new(plan, seed).unwrap();
     let steps = (world.duration().unwrap() / plan.dt).round() as u64;
-    let mut log = Log::new(plan);
-    run_lockstep(&mut sim, &mut world, &binding, steps, &mut log).unwrap();
-    log
+    let path = std::env::temp_dir().join(format!(
+        "dfc-scenario-{scenario}-{seed}-{}.mcap",
+        std::process::id()
+    ));
+    let options = Options {
+        encoding: Encoding::Binary,
+        ..Options::default()
+    };
+    let mut rec = RunRecorder::create(&path, plan, &world, scenario, seed, options).unwrap();
+    run_lockstep(&mut sim, &mut world, &binding, steps, &mut rec).unwrap();
+    rec.finish().unwrap();
+    let trace = Trace::open(&path).unwrap();
+    let _ = std::fs::remove_file(&path);
+    let events = extract(&trace, &EventOptions::default())
+        .into_iter()
+        .map(|e| (e.t, format!("{} {}", e.source, e.name)))
+        .collect();
+    let arm = trace
+        .channels
+        .iter()
+        .find(|c| c.spec.name == "arm.x")
+        .unwrap();
+    let xs: Vec<f64> = arm.points().into_iter().map(|(_, x)| x).collect();
+    Log {
+        events,
+        arm_x: *xs.last().unwrap(),
+        arm_max: xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+    }
 }
 
 /// Back at base, remembered by the offset node, and no 'move to base' pending.
@@ -173,10 +175,10 @@ fn success_catches_and_returns_to_base_for_20_seeds() {
             ],
             &r,
         );
-        assert_eq!(log.count("world caught"), 1, "{r}:\n{}", log.render());
-        assert_eq!(log.count("world missed"), 0, "{r}");
-        assert_eq!(log.count("mtc.int on"), 1, "{r}:\n{}", log.render());
-        assert_eq!(log.count("mtb.int on"), 1, "{r}:\n{}", log.render());
+        log.assert_count("world caught", 1, &r);
+        log.assert_count("world missed", 0, &r);
+        log.assert_count("mtc.int on", 1, &r);
+        log.assert_count("mtb.int on", 1, &r);
         // Thesis sec. 3.5.1: mtc.int 0.34 s, caught 0.675 s, mtb back 1.87 s.
         assert!(
             near(log.first("mtc.int on"), 0.34, 0.04),
@@ -219,15 +221,15 @@ fn reflect_aborts_the_catch_and_returns_to_base_for_20_seeds() {
             &r,
         );
         // Aborted: never done, never at the catch point, nothing caught.
-        assert_eq!(log.count("mtc.cos on"), 0, "{r}:\n{}", log.render());
-        assert_eq!(log.count("world caught"), 0, "{r}");
+        log.assert_count("mtc.cos on", 0, &r);
+        log.assert_count("world caught", 0, &r);
         assert!(
             log.arm_max < 0.40,
             "{r}: the arm reached {:.3} m",
             log.arm_max
         );
         // One return, and it stays done.
-        assert_eq!(log.count("mtb.int on"), 1, "{r}:\n{}", log.render());
+        log.assert_count("mtb.int on", 1, &r);
         assert_back_at_base(&log, &r);
     }
 }
@@ -276,9 +278,9 @@ fn reactivate_starts_a_new_catch_from_the_current_position_for_20_seeds() {
             &r,
         );
         // Sec. 3.5.3: the module runs four times, each time after an update.
-        assert_eq!(log.count("mm.move.int on"), 4, "{r}:\n{}", log.render());
-        assert_eq!(log.count("mm.up.int on"), 4, "{r}:\n{}", log.render());
-        assert_eq!(log.count("world caught"), 1, "{r}");
+        log.assert_count("mm.move.int on", 4, &r);
+        log.assert_count("mm.up.int on", 4, &r);
+        log.assert_count("world caught", 1, &r);
         assert!(near(log.first("world caught"), 1.82, 0.01), "{r}");
         assert_back_at_base(&log, &r);
     }
@@ -305,14 +307,14 @@ fn deviate_accelerates_and_still_catches_for_20_seeds() {
             &r,
         );
         // Caught at the shifted point (0.51 m), at the unperturbed time.
-        assert_eq!(log.count("world caught"), 1, "{r}:\n{}", log.render());
+        log.assert_count("world caught", 1, &r);
         assert!(near(log.first("world caught"), 0.675, 0.01), "{r}");
         assert!(
             log.arm_max > 0.49,
             "{r}: the arm reached only {:.3} m",
             log.arm_max
         );
-        assert_eq!(log.count("mtc.int on"), 1, "{r}");
+        log.assert_count("mtc.int on", 1, &r);
         assert_back_at_base(&log, &r);
     }
 }

@@ -16,7 +16,6 @@ pub struct RunRecorder {
     sources: Vec<ChannelSource>,
     /// Values computed for the step (timing variables, truth), one slot per channel.
     scratch: Vec<f64>,
-    has_truth: bool,
     error: Option<TraceError>,
 }
 
@@ -50,7 +49,6 @@ impl RunRecorder {
         Ok(Self {
             rec: Some(rec),
             scratch: vec![0.0; sources.len()],
-            has_truth: sources.iter().any(|s| matches!(s, ChannelSource::Truth(_))),
             sources,
             error: None,
         })
@@ -71,11 +69,8 @@ impl Observer for RunRecorder {
     fn on_step(&mut self, sim: &Simulation, world: &dyn World) {
         let Some(rec) = self.rec.as_mut() else { return };
         if rec.due() {
-            let truth = if self.has_truth {
-                world.truth()
-            } else {
-                Vec::new()
-            };
+            // Empty (and allocation-free) for a world that reports no truth.
+            let truth = world.truth();
             for (slot, src) in self.scratch.iter_mut().zip(&self.sources) {
                 match *src {
                     ChannelSource::Timing(i, v) => *slot = sim.timing_var(i, v),
