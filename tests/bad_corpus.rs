@@ -6,8 +6,8 @@
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
-use dfc::compile::diag::FileId;
 use dfc::compile::{Diagnostics, Severity, WorldPorts, check_file, check_source};
+use dfc::diag::{Code, FileId};
 use dfc::world::PortDecl;
 use serde::Deserialize;
 
@@ -90,7 +90,7 @@ fn verify(c: &Case, world: &TestWorld) -> Result<(), String> {
             diags.items.len()
         ));
     };
-    if d.code != c.code {
+    if d.code.as_str() != c.code {
         return Err(format!("expected {}, got:\n{rendered}", c.code));
     }
     let severity = match d.severity {
@@ -195,9 +195,10 @@ fn every_case_file_is_in_the_manifest() {
     );
 }
 
-/// Every `"dfc::..."` string in the compiler's source.
+/// Every [`Code`] that the parser or the compiler names somewhere (a variant that
+/// nothing raises is dead and has no business in the catalogue).
 fn emitted_codes() -> BTreeSet<String> {
-    let mut codes = BTreeSet::new();
+    let mut text = String::new();
     let mut dirs = vec![
         Path::new(ROOT).join("src/compile"),
         Path::new(ROOT).join("src/spec"),
@@ -207,26 +208,28 @@ fn emitted_codes() -> BTreeSet<String> {
             let p = e.unwrap().path();
             if p.is_dir() {
                 dirs.push(p);
-                continue;
-            }
-            if p.extension().is_none_or(|x| x != "rs") {
-                continue;
-            }
-            let text = std::fs::read_to_string(&p).unwrap();
-            for (i, _) in text.match_indices("\"dfc::") {
-                let rest = &text[i + 1..];
-                let end = rest.find('"').unwrap();
-                codes.insert(rest[..end].to_string());
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                text += &std::fs::read_to_string(&p).unwrap();
             }
         }
     }
-    codes
+    Code::ALL
+        .iter()
+        .filter(|c| {
+            let name = format!("Code::{c:?}");
+            text.match_indices(&name)
+                .any(|(i, _)| !text[i + name.len()..].starts_with(|ch: char| ch.is_alphanumeric()))
+        })
+        .map(|c| c.as_str().to_string())
+        .collect()
 }
 
 #[test]
 fn every_code_has_a_case() {
     let emitted = emitted_codes();
-    assert!(emitted.len() > 30, "found only {emitted:?}");
+    let all: BTreeSet<String> = Code::ALL.iter().map(|c| c.as_str().to_string()).collect();
+    let dead: Vec<&String> = all.difference(&emitted).collect();
+    assert!(dead.is_empty(), "codes nothing raises: {dead:?}");
     let covered: BTreeSet<String> = manifest().case.into_iter().map(|c| c.code).collect();
     let missing: Vec<&String> = emitted.difference(&covered).collect();
     assert!(missing.is_empty(), "codes without a case: {missing:?}");
@@ -261,7 +264,7 @@ fn assert_once_per_use(module: &str, code: &str, line_in_module: usize) {
     assert_eq!(diags.items.len(), 2, "{rendered}");
     let mut use_lines = Vec::new();
     for d in &diags.items {
-        assert_eq!(d.code, code, "{rendered}");
+        assert_eq!(d.code.as_str(), code, "{rendered}");
         let p = d.primary.as_ref().expect("placed");
         assert!(diags.sources.path(p.file).ends_with(module));
         assert_eq!(

@@ -169,7 +169,6 @@ fn assert_well_placed(d: &Diagnostics) -> Result<(), TestCaseError> {
                 d.sources.path(l.file)
             );
         }
-        prop_assert!(!item.code.is_empty() && item.code.starts_with("dfc::"));
     }
     let _ = d.render();
     let _ = d.to_json();
@@ -249,7 +248,7 @@ fn scratch_once(name: &'static str) -> PathBuf {
 
 /// Whether a file is a module file rather than an architecture.
 fn is_module(text: &str) -> bool {
-    let (parsed, _) = dfc::spec::parse_file(dfc::compile::diag::FileId(0), text);
+    let (parsed, _) = dfc::spec::parse_file(dfc::diag::FileId(0), text);
     parsed.module.is_some()
 }
 

@@ -10,8 +10,8 @@ use std::collections::HashMap;
 
 use petgraph::graph::{DiGraph, NodeIndex};
 
-use super::diag::{Diagnostic, did_you_mean, show};
 use super::ir::*;
+use crate::diag::{Code, Diagnostic, did_you_mean, show};
 use crate::plan::{Signal, TimingVar};
 use crate::world::PortDecl;
 
@@ -221,7 +221,7 @@ pub fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Dia
                     f.over
                         .at
                         .error(
-                            "dfc::wrong-kind",
+                            Code::WrongKind,
                             format!("'{}' is {}, not a dimension", f.over.name, other.what()),
                             "needs a dimension",
                         )
@@ -241,7 +241,7 @@ pub fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Dia
     if total > MAX_TOTAL_SAMPLES {
         let at = ir.fields.first().map(|f| f.at.clone());
         let mut d = Diagnostic::error(
-            "dfc::absurd-size",
+            Code::AbsurdSize,
             format!("the fields hold {total} samples in all; the limit is {MAX_TOTAL_SAMPLES}"),
         )
         .hint("use fewer samples per dimension");
@@ -307,7 +307,7 @@ pub fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Dia
             Some(Sym::Field(i)) => i,
             Some(other) => {
                 c.diags.push(r.field.at.error(
-                    "dfc::wrong-kind",
+                    Code::WrongKind,
                     format!(
                         "'{}' is {}; a readout reads a field",
                         r.field.name,
@@ -321,7 +321,7 @@ pub fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Dia
         };
         if !(r.tau.is_finite() && r.tau > 0.0) {
             c.diags.push(r.at.error(
-                "dfc::bad-tau",
+                Code::BadTau,
                 format!("readout tau must be positive, not {}", r.tau),
                 "this readout",
             ));
@@ -333,7 +333,7 @@ pub fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Dia
         let p = &t.params;
         if !(p.tau > 0.0) {
             c.diags.push(t.at.error(
-                "dfc::bad-tau",
+                Code::BadTau,
                 format!("timing tau must be positive, not {}", p.tau),
                 "this timing system",
             ));
@@ -358,7 +358,7 @@ pub fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Dia
         ] {
             if v < 0.0 || ((what == "arrive" || what == "min_half_cycle") && v <= 0.0) {
                 c.diags.push(t.at.error(
-                    "dfc::bad-timing",
+                    Code::BadTiming,
                     format!("timing '{what}' must be positive, not {v}"),
                     "this timing system",
                 ));
@@ -388,7 +388,7 @@ pub fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Dia
     for s in &ir.sensors {
         if !(0.0..=1e6).contains(&s.hold) || s.hold.fract() != 0.0 {
             c.diags.push(s.at.error(
-                "dfc::bad-port",
+                Code::BadPort,
                 format!(
                     "hold must be a whole number of steps from 0 to 1000000, not {}",
                     s.hold
@@ -467,7 +467,7 @@ impl Checker<'_> {
             let prev_what = self.syms[name].what();
             self.diags.push(
                 at.error(
-                    "dfc::duplicate-name",
+                    Code::DuplicateName,
                     format!("'{name}' is defined twice"),
                     format!("{} named '{name}'", sym.what()),
                 )
@@ -535,7 +535,7 @@ impl Checker<'_> {
             .keys()
             .filter_map(|k| k.strip_prefix(prefix.as_str()));
         let mut d = r.at.error(
-            "dfc::unknown-element",
+            Code::UnknownElement,
             format!("unknown element '{written}'"),
             "not defined",
         );
@@ -561,7 +561,7 @@ impl Checker<'_> {
             self.diags.push(
                 d.samples_at
                     .error(
-                        "dfc::bad-dimension",
+                        Code::BadDimension,
                         format!(
                             "samples must be a whole number ≥ 2, not {}",
                             show(d.samples)
@@ -574,7 +574,7 @@ impl Checker<'_> {
             self.diags.push(
                 d.samples_at
                     .error(
-                        "dfc::absurd-size",
+                        Code::AbsurdSize,
                         format!(
                             "{} samples is absurd for one dimension; the limit is {MAX_SAMPLES}",
                             show(d.samples)
@@ -586,7 +586,7 @@ impl Checker<'_> {
         }
         if !(d.min < d.max) {
             self.diags.push(d.range_at.error(
-                "dfc::bad-dimension",
+                Code::BadDimension,
                 format!(
                     "range [{}, {}] is empty: min must be below max",
                     show(d.min),
@@ -601,7 +601,7 @@ impl Checker<'_> {
             self.diags.push(
                 d.range_at
                     .error(
-                        "dfc::bad-dimension",
+                        Code::BadDimension,
                         format!(
                             "range [{}, {}] over {} samples gives a sample spacing of {}, which is not a usable number",
                             show(d.min),
@@ -626,7 +626,7 @@ impl Checker<'_> {
         if ratio >= 2.0 {
             self.diags.push(
                 at.error(
-                    "dfc::euler-unstable",
+                    Code::EulerUnstable,
                     format!("'{name}' is unstable under Euler: {what} = {ratio:.3} ≥ 2"),
                     "this element",
                 )
@@ -637,7 +637,7 @@ impl Checker<'_> {
         } else if ratio > 1.0 {
             self.diags.push(
                 at.warning(
-                    "dfc::euler-stability",
+                    Code::EulerStability,
                     format!("'{name}' overshoots under Euler: {what} = {ratio:.3} > 1"),
                     "this element",
                 )
@@ -669,7 +669,7 @@ impl Checker<'_> {
             };
             let (mut d, fix) = if limit >= 2.0 {
                 let d = dt_at.error(
-                    "dfc::euler-unstable",
+                    Code::EulerUnstable,
                     format!(
                         "dt = {dt} s is unstable under Euler for {} elements (dt/tau up to {worst:.3} ≥ 2): {listed}",
                         group.len()
@@ -683,7 +683,7 @@ impl Checker<'_> {
                 (d, fix)
             } else {
                 let d = dt_at.warning(
-                    "dfc::euler-stability",
+                    Code::EulerStability,
                     format!(
                         "dt = {dt} s overshoots under Euler for {} elements (dt/tau up to {worst:.3} > 1): {listed}",
                         group.len()
@@ -711,7 +711,7 @@ impl Checker<'_> {
     fn dynamics(&mut self, d: &DynIr, dt: f64, at: &Origin, name: &str) {
         if !(d.tau > 0.0) {
             self.diags.push(at.error(
-                "dfc::bad-tau",
+                Code::BadTau,
                 format!("tau of '{name}' must be positive, not {}", d.tau),
                 "this element",
             ));
@@ -720,7 +720,7 @@ impl Checker<'_> {
         }
         if d.noise < 0.0 {
             self.diags.push(at.error(
-                "dfc::bad-noise",
+                Code::BadNoise,
                 format!(
                     "noise of '{name}' is a standard deviation and cannot be negative ({})",
                     d.noise
@@ -731,7 +731,7 @@ impl Checker<'_> {
         if !(d.beta > 0.0) {
             self.diags.push(
                 at.error(
-                    "dfc::bad-sigmoid",
+                    Code::BadSigmoid,
                     format!("sigmoid beta of '{name}' must be positive, not {}", d.beta),
                     "this element",
                 )
@@ -755,7 +755,7 @@ impl Checker<'_> {
         if !bias.is_finite() {
             self.diags.push(
                 at.error(
-                    "dfc::non-finite",
+                    Code::NonFinite,
                     format!(
                         "the resting level plus the constant inputs of '{name}' overflow to {bias}"
                     ),
@@ -770,7 +770,7 @@ impl Checker<'_> {
         if k.c_inh < 0.0 {
             self.diags.push(
                 k.at.warning(
-                    "dfc::sign-mismatch",
+                    Code::SignMismatch,
                     format!(
                         "c_inh = {} is negative: global inhibition would excite",
                         k.c_inh
@@ -787,7 +787,7 @@ impl Checker<'_> {
         if !usable_width(sigma) {
             self.diags.push(
                 k.at.error(
-                    "dfc::bad-kernel",
+                    Code::BadKernel,
                     format!(
                         "kernel width must be a positive number of samples, not {}",
                         show(sigma)
@@ -805,7 +805,7 @@ impl Checker<'_> {
         if !(half >= 0.0) || half > MAX_SAMPLES {
             self.diags.push(
                 k.at.error(
-                    "dfc::bad-kernel",
+                    Code::BadKernel,
                     format!(
                         "kernel half-width of {} samples is out of range",
                         show(half)
@@ -836,7 +836,7 @@ impl Checker<'_> {
                 };
                 self.diags.push(
                     r.at.error(
-                        "dfc::not-a-signal",
+                        Code::NotASignal,
                         format!(
                             "'{}' is {}, which cannot be read as a signal",
                             r.name,
@@ -877,7 +877,7 @@ impl Checker<'_> {
                     && !(*beta > 0.0)
                 {
                     self.diags.push(i.at.error(
-                        "dfc::bad-sigmoid",
+                        Code::BadSigmoid,
                         format!("sigmoid beta must be positive, not {beta}"),
                         "this input",
                     ));
@@ -901,7 +901,7 @@ impl Checker<'_> {
                 if !usable_width(w) {
                     self.diags.push(
                         i.at.error(
-                            "dfc::bad-input",
+                            Code::BadInput,
                             format!(
                                 "a Gaussian's width must be a positive number of samples, not {}",
                                 show(w)
@@ -917,7 +917,7 @@ impl Checker<'_> {
                     && (*c < d.min || *c > d.max)
                 {
                     self.diags.push(i.at.warning(
-                        "dfc::out-of-range",
+                        Code::OutOfRange,
                         format!(
                             "Gaussian centre {c} lies outside the dimension [{}, {}]",
                             d.min, d.max
@@ -931,7 +931,7 @@ impl Checker<'_> {
                 self.signal(b, graph, reader);
                 if !(*within > 0.0) {
                     self.diags.push(i.at.error(
-                        "dfc::bad-input",
+                        Code::BadInput,
                         format!("'within' must be positive, not {within}"),
                         "this input",
                     ));
@@ -953,7 +953,7 @@ impl Checker<'_> {
                 };
                 self.diags.push(
                     r.at.error(
-                        "dfc::bad-coupling-end",
+                        Code::BadCouplingEnd,
                         format!(
                             "'{}' is {} and cannot be the '{which}' end of a coupling",
                             r.name,
@@ -976,7 +976,7 @@ impl Checker<'_> {
         let (x, y) = (&ir.dims[da as usize], &ir.dims[db as usize]);
         if x.unit != y.unit {
             self.diags.push(
-                cp.to.at.error("dfc::dimension-mismatch", format!("'{}' spans '{}' ({}) but '{}' spans '{}' ({})", cp.from.name, x.name, x.unit, cp.to.name, y.name, y.unit), "different dimensions")
+                cp.to.at.error(Code::DimensionMismatch, format!("'{}' spans '{}' ({}) but '{}' spans '{}' ({})", cp.from.name, x.name, x.unit, cp.to.name, y.name, y.unit), "different dimensions")
                     .hint("field→field couplings follow a shared dimension; give both dimensions the same unit to resample, or couple through a node"),
             );
         } else if x.max < y.min || y.max < x.min {
@@ -984,7 +984,7 @@ impl Checker<'_> {
                 cp.to
                     .at
                     .warning(
-                        "dfc::dimension-mismatch",
+                        Code::DimensionMismatch,
                         format!(
                             "'{}' and '{}' do not overlap: [{}, {}] vs [{}, {}]",
                             x.name, y.name, x.min, x.max, y.min, y.max
@@ -1010,7 +1010,7 @@ impl Checker<'_> {
             self.diags.push(
                 cp.weight_at
                     .error(
-                        "dfc::sign-mismatch",
+                        Code::SignMismatch,
                         format!("{} is {role} but its weight is {}", describe(cp), cp.weight),
                         format!("needs {need}"),
                     )
@@ -1069,7 +1069,7 @@ impl Checker<'_> {
             if cp.weight.abs() <= bound {
                 self.diags.push(
                     cp.weight_at
-                        .error("dfc::weak-inhibition", format!("{} cannot switch '{}' off", describe(cp), node.name), "too weak")
+                        .error(Code::WeakInhibition, format!("{} cannot switch '{}' off", describe(cp), node.name), "too weak")
                         .hint(format!(
                             "sec. 2.2.2 needs |c| > c_exc + c_in + c_task + I − |h|: {} > {} + {} + {} + {} − {} = {} fails; make the weight below {}",
                             cp.weight.abs(), node.self_exc, strongest, tonic, constant, node.dynp.h.abs(), bound, -bound
@@ -1140,13 +1140,13 @@ impl Checker<'_> {
         }
         for (n, m) in ir.nodes.iter().zip(&node_max) {
             if *m <= 0.0 {
-                self.diags.push(n.at.warning("dfc::never-active", format!("node '{}' can never reach threshold: its largest possible input is {m}", n.name), "never turns on")
+                self.diags.push(n.at.warning(Code::NeverActive, format!("node '{}' can never reach threshold: its largest possible input is {m}", n.name), "never turns on")
                     .hint(format!("h = {} and no input or coupling can lift it above 0; add an excitatory coupling or input", n.dynp.h)));
             }
         }
         for (f, m) in ir.fields.iter().zip(&field_max) {
             if *m <= 0.0 {
-                self.diags.push(f.at.warning("dfc::never-active", format!("field '{}' can never reach threshold: its largest possible input is {m}", f.name), "never forms a peak")
+                self.diags.push(f.at.warning(Code::NeverActive, format!("field '{}' can never reach threshold: its largest possible input is {m}", f.name), "never forms a peak")
                     .hint(format!("h = {} and no input or coupling can lift it above 0", f.dynp.h)));
             }
         }
@@ -1159,7 +1159,7 @@ impl Checker<'_> {
                 None => {
                     let names: Vec<&str> = w.sensors.iter().map(|p| p.name.as_str()).collect();
                     let mut d = s.at.error(
-                        "dfc::missing-port",
+                        Code::MissingPort,
                         format!("world '{}' has no sensor '{}'", w.name, s.name),
                         "not provided by the world",
                     );
@@ -1172,7 +1172,7 @@ impl Checker<'_> {
                 Some(p) if p.unit != s.unit => {
                     self.diags.push(
                         s.at.error(
-                            "dfc::port-unit",
+                            Code::PortUnit,
                             format!(
                                 "sensor '{}' is declared in '{}' but world '{}' gives it in '{}'",
                                 s.name, s.unit, w.name, p.unit
@@ -1190,7 +1190,7 @@ impl Checker<'_> {
                 None => {
                     let names: Vec<&str> = w.motors.iter().map(|p| p.name.as_str()).collect();
                     let mut d = m.at.error(
-                        "dfc::extra-port",
+                        Code::ExtraPort,
                         format!("world '{}' accepts no motor '{}'", w.name, m.name),
                         "the world has no such motor",
                     );
@@ -1210,7 +1210,7 @@ impl Checker<'_> {
                 Some(p) if p.unit != m.unit => {
                     self.diags.push(
                         m.at.error(
-                            "dfc::port-unit",
+                            Code::PortUnit,
                             format!(
                                 "motor '{}' is declared in '{}' but world '{}' takes '{}'",
                                 m.name, m.unit, w.name, p.unit
@@ -1246,7 +1246,7 @@ impl Checker<'_> {
             Ok(order) => order.into_iter().map(|n| g[n]).collect(),
             Err(cycle) => {
                 let s = &ir.selects[g[cycle.node_id()] as usize];
-                self.diags.push(s.at.error("dfc::algebraic-loop", format!("select '{}' depends on itself through other selects", s.name), "in a loop")
+                self.diags.push(s.at.error(Code::AlgebraicLoop, format!("select '{}' depends on itself through other selects", s.name), "in a loop")
                     .hint("selects are computed, not integrated; a loop among them has no solution. Break it with a node or readout"));
                 Vec::new()
             }
@@ -1286,7 +1286,11 @@ mod tests {
         let (c, d) = crate::compile::check_source(Path::new("t.toml"), text, None);
         assert!(c.is_none());
         assert_eq!(d.items.len(), 150);
-        assert!(d.items.iter().all(|d| d.code == "dfc::unknown-element"));
+        assert!(
+            d.items
+                .iter()
+                .all(|d| d.code == crate::diag::Code::UnknownElement)
+        );
         let guessed = d
             .items
             .iter()

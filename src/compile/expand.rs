@@ -16,8 +16,8 @@ use std::rc::Rc;
 
 use toml::Spanned;
 
-use super::diag::{Diagnostic, FileId, Label, Sources, did_you_mean};
 use super::ir::*;
+use crate::diag::{Code, Diagnostic, FileId, Label, Sources, did_you_mean};
 use crate::runtime::timing::{TimeRule, TimingParams};
 use crate::spec::{self, Item, Num, ParamKind, ParsedFile, Sig};
 
@@ -200,7 +200,7 @@ impl Expander {
                 if !(dt.is_finite() && dt > 0.0) {
                     ex.diags.push(
                         at.error(
-                            "dfc::bad-dt",
+                            Code::BadDt,
                             format!("dt must be a positive number of seconds, not {dt}"),
                             "here",
                         )
@@ -210,7 +210,7 @@ impl Expander {
             }
             None if ex.diags.is_empty() => {
                 let mut d = Diagnostic::error(
-                    "dfc::missing-header",
+                    Code::MissingHeader,
                     "no [architecture] section: this is not an architecture file",
                 )
                 .hint("start the file with [architecture] name = \"...\" and dt = 0.02");
@@ -228,7 +228,7 @@ impl Expander {
         if let (Some(_), Some((_, span))) = (&parsed.architecture, &parsed.module) {
             ex.diags.push(
                 Diagnostic::error(
-                    "dfc::missing-header",
+                    Code::MissingHeader,
                     "a file is either an architecture or a module, not both",
                 )
                 .at(file, span.clone(), "remove this [module] section"),
@@ -319,7 +319,7 @@ impl Expander {
                     Bound::Num(v) => v,
                     Bound::Name(name) => {
                         self.diags.push(
-                        at.error("dfc::param-kind", format!("'{s}' is bound to the name '{name}', but a number is needed here"), "needs a number")
+                        at.error(Code::ParamKind, format!("'{s}' is bound to the name '{name}', but a number is needed here"), "needs a number")
                             .hint("bind this parameter to a number at the use site"),
                     );
                         return None;
@@ -330,7 +330,7 @@ impl Expander {
         if !v.is_finite() {
             self.diags.push(
                 at.error(
-                    "dfc::non-finite",
+                    Code::NonFinite,
                     format!("{v} is not a finite number"),
                     "not finite",
                 )
@@ -349,7 +349,7 @@ impl Expander {
         let Some(name) = written.strip_prefix('$') else {
             self.diags.push(
                 at.error(
-                    "dfc::type-mismatch",
+                    Code::TypeMismatch,
                     format!("expected a number, found the string \"{written}\""),
                     "not a number",
                 )
@@ -364,7 +364,7 @@ impl Expander {
             return None;
         }
         let mut d = at.error(
-            "dfc::unknown-param",
+            Code::UnknownParam,
             format!("unknown parameter '${name}'"),
             "not declared",
         );
@@ -388,7 +388,7 @@ impl Expander {
                 Bound::Num(v) => {
                     self.diags.push(
                         at.error(
-                            "dfc::param-kind",
+                            Code::ParamKind,
                             format!(
                                 "'{written}' is bound to the number {v}, but a name is needed here"
                             ),
@@ -404,7 +404,7 @@ impl Expander {
         } else {
             self.diags.push(
                 at.error(
-                    "dfc::bad-name",
+                    Code::BadName,
                     format!("'{written}' is not a valid name"),
                     "here",
                 )
@@ -426,7 +426,7 @@ impl Expander {
             Sig::Lit(v) => {
                 self.diags.push(
                     at.error(
-                        "dfc::non-finite",
+                        Code::NonFinite,
                         format!("{v} is not a finite number"),
                         "not finite",
                     )
@@ -498,7 +498,7 @@ impl Expander {
             .count();
             if kinds != 1 {
                 self.diags.push(
-                    at.error("dfc::bad-input", "an input needs exactly one of 'constant', 'gauss', 'boost' or 'near'", "this input")
+                    at.error(Code::BadInput, "an input needs exactly one of 'constant', 'gauss', 'boost' or 'near'", "this input")
                         .hint("e.g. { boost = \"ball.catchable\", weight = 3.0 } or { gauss = \"arm.x\", amplitude = 3.0, sigma = 5.0 }"),
                 );
                 continue;
@@ -510,7 +510,7 @@ impl Expander {
                 if !field {
                     self.diags.push(
                         at.error(
-                            "dfc::bad-input",
+                            Code::BadInput,
                             "a Gaussian input needs a field; nodes have no dimension",
                             "gauss on a node",
                         )
@@ -523,7 +523,7 @@ impl Expander {
                     (None, Some(w)) => self.num(cx, w).map(Width::Units),
                     _ => {
                         self.diags.push(
-                            at.error("dfc::bad-input", "a Gaussian input needs its width as 'sigma' (samples) or 'width' (dimension unit), not both", "this input")
+                            at.error(Code::BadInput, "a Gaussian input needs its width as 'sigma' (samples) or 'width' (dimension unit), not both", "this input")
                                 .hint("add sigma = 5.0 (samples) or width = 0.02 (in the dimension's unit)"),
                         );
                         None
@@ -535,7 +535,7 @@ impl Expander {
                     None => {
                         self.diags.push(
                             at.error(
-                                "dfc::missing-key",
+                                Code::MissingKey,
                                 "a Gaussian input needs an 'amplitude'",
                                 "this input",
                             )
@@ -581,7 +581,7 @@ impl Expander {
                 };
                 let (Some(to), Some(within)) = (&i.to, &i.within) else {
                     self.diags.push(
-                        at.error("dfc::missing-key", "a 'near' input needs 'to' (the other signal) and 'within' (the distance)", "this input")
+                        at.error(Code::MissingKey, "a 'near' input needs 'to' (the other signal) and 'within' (the distance)", "this input")
                             .hint("e.g. { near = \"mm.timing.x\", to = \"base\", within = 0.01, weight = 3.0 }"),
                     );
                     continue;
@@ -615,7 +615,7 @@ impl Expander {
             self.diags.push(
                 range_at
                     .error(
-                        "dfc::bad-dimension",
+                        Code::BadDimension,
                         format!("a range has two values [min, max], not {}", vals.len()),
                         "here",
                     )
@@ -697,7 +697,7 @@ impl Expander {
                 (None, Some(w)) => Width::Units(self.num(cx, w)?),
                 _ => {
                     self.diags.push(
-                        at.error("dfc::bad-kernel", "a kernel needs its width as 'sigma' (samples) or 'width' (dimension unit), not both", "this kernel")
+                        at.error(Code::BadKernel, "a kernel needs its width as 'sigma' (samples) or 'width' (dimension unit), not both", "this kernel")
                             .hint("Table A.4 uses sigma = 5.0 (samples)"),
                     );
                     return None;
@@ -709,7 +709,7 @@ impl Expander {
                 (None, None) => Truncate::Widths(5.0),
                 (Some(_), Some(_)) => {
                     self.diags.push(
-                        at.error("dfc::bad-kernel", "give 'truncate' (in widths) or 'half_width' (in samples), not both", "this kernel"),
+                        at.error(Code::BadKernel, "give 'truncate' (in widths) or 'half_width' (in samples), not both", "this kernel"),
                     );
                     return None;
                 }
@@ -795,7 +795,7 @@ impl Expander {
                 .as_ref()
                 .map_or_else(|| cx.origin(t.name_span.clone()), |v| cx.origin(v.span()));
             self.diags.push(at.error(
-                "dfc::bad-timing",
+                Code::BadTiming,
                 format!("substeps must be a whole number from 1 to 1000, not {substeps}"),
                 "here",
             ));
@@ -847,7 +847,7 @@ impl Expander {
             self.diags.push(
                 cx.origin(t.name_span.clone())
                     .error(
-                        "dfc::missing-key",
+                        Code::MissingKey,
                         "the frequency rule (eq. 3.3) needs 'time_to_impact'",
                         "this timing system",
                     )
@@ -895,7 +895,7 @@ impl Expander {
         let at = cx.origin(s.name_span.clone());
         if !cx.scope.is_empty() {
             self.diags.push(
-                at.error("dfc::port-in-module", "ports are declared in the architecture file, not in a module", "sensor in a module")
+                at.error(Code::PortInModule, "ports are declared in the architecture file, not in a module", "sensor in a module")
                     .hint("declare the sensor in the architecture and pass it to the module as a signal parameter"),
             );
             return;
@@ -922,7 +922,7 @@ impl Expander {
         if !cx.scope.is_empty() {
             self.diags.push(
                 at.error(
-                    "dfc::port-in-module",
+                    Code::PortInModule,
                     "ports are declared in the architecture file, not in a module",
                     "motor in a module",
                 )
@@ -1083,7 +1083,7 @@ impl Expander {
             self.diags.push(
                 cx.origin(s.between.span())
                     .error(
-                        "dfc::bad-constraint",
+                        Code::BadConstraint,
                         format!(
                             "a competition is between two intention nodes, not {}",
                             between.len()
@@ -1153,7 +1153,7 @@ impl Expander {
             self.diags.push(
                 mod_at
                     .error(
-                        "dfc::module-depth",
+                        Code::ModuleDepth,
                         format!("modules nest deeper than {MAX_DEPTH} levels"),
                         "here",
                     )
@@ -1164,25 +1164,25 @@ impl Expander {
         let canon = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
         if self.stack.contains(&canon) {
             self.diags.push(
-                mod_at.error("dfc::module-cycle", format!("module '{rel}' uses itself"), "this use closes a cycle")
+                mod_at.error(Code::ModuleCycle, format!("module '{rel}' uses itself"), "this use closes a cycle")
                     .hint("a module cannot contain an instance of itself, directly or through other modules"),
             );
             return;
         }
-        let loaded = match self.load(&path, &canon) {
-            Ok(l) => l,
-            Err(msg) => {
-                self.diags.push(
-                    mod_at
-                        .error("dfc::module-not-found", msg, "this module")
-                        .hint(format!(
-                            "module paths are relative to the file that uses them ({})",
-                            cx.dir.display()
-                        )),
-                );
-                return;
-            }
-        };
+        let loaded =
+            match self.load(&path, &canon) {
+                Ok(l) => l,
+                Err(msg) => {
+                    self.diags
+                        .push(mod_at.error(Code::ModuleNotFound, msg, "this module").hint(
+                            format!(
+                                "module paths are relative to the file that uses them ({})",
+                                cx.dir.display()
+                            ),
+                        ));
+                    return;
+                }
+            };
         let (file, parsed, parse_diags) = loaded;
         let frame = Label::new(
             cx.file,
@@ -1201,7 +1201,7 @@ impl Expander {
                 self.diags.push(
                     mod_at
                         .error(
-                            "dfc::not-a-module",
+                            Code::NotAModule,
                             format!("'{rel}' is an architecture, not a module file"),
                             "not a module",
                         )
@@ -1217,7 +1217,7 @@ impl Expander {
             let at = cx.origin(value.span());
             let Some(decl) = m.params.get(key) else {
                 let mut d = at.error(
-                    "dfc::unknown-param",
+                    Code::UnknownParam,
                     format!("module '{rel}' has no parameter '{key}'"),
                     "not a parameter of this module",
                 );
@@ -1273,7 +1273,7 @@ impl Expander {
                     self.diags.push(
                         use_at
                             .error(
-                                "dfc::unbound-param",
+                                Code::UnboundParam,
                                 format!("parameter '{key}' of module '{rel}' is not bound"),
                                 "this instance",
                             )
@@ -1310,7 +1310,7 @@ impl Expander {
             Sig::Lit(v) => {
                 if !v.is_finite() {
                     self.diags.push(at.error(
-                        "dfc::non-finite",
+                        Code::NonFinite,
                         format!("{v} is not a finite number"),
                         "not finite",
                     ));
@@ -1322,7 +1322,7 @@ impl Expander {
             Sig::Name(n) => {
                 if !spec::read::valid_name(n) {
                     self.diags.push(at.error(
-                        "dfc::bad-name",
+                        Code::BadName,
                         format!("'{n}' is not a valid name"),
                         "here",
                     ));
@@ -1344,7 +1344,7 @@ impl Expander {
             };
             self.diags.push(
                 at.error(
-                    "dfc::param-kind",
+                    Code::ParamKind,
                     format!(
                         "parameter '{key}' takes {} {}, not {found}",
                         if kind == ParamKind::Element {

@@ -6,7 +6,7 @@
 use std::ops::Range;
 use std::rc::Rc;
 
-use crate::compile::diag::{Diagnostic, FileId, Label};
+use crate::diag::{Code, Diagnostic, FileId, Label};
 
 /// Where an element or value was written, and the `use` sites that brought it in.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -23,7 +23,7 @@ impl Origin {
     /// Start a diagnostic pointing here.
     pub fn error(
         &self,
-        code: &'static str,
+        code: Code,
         message: impl Into<String>,
         label: impl Into<String>,
     ) -> Diagnostic {
@@ -34,7 +34,7 @@ impl Origin {
     /// Start a warning pointing here.
     pub fn warning(
         &self,
-        code: &'static str,
+        code: Code,
         message: impl Into<String>,
         label: impl Into<String>,
     ) -> Diagnostic {

@@ -9,7 +9,6 @@
 //! architecture.
 
 pub mod check;
-pub mod diag;
 mod expand;
 pub mod graph;
 pub mod ir;
@@ -17,8 +16,9 @@ mod lower;
 
 use std::path::Path;
 
+use crate::diag::Code;
+pub use crate::diag::{Diagnostic, Diagnostics, Severity};
 pub use check::WorldPorts;
-pub use diag::{Diagnostic, Diagnostics, Severity};
 
 use crate::plan::{Plan, SourceFile};
 
@@ -47,7 +47,7 @@ pub fn check_file(path: &Path, world: Option<WorldPorts<'_>>) -> (Option<Compile
         Err(msg) => {
             let mut d = Diagnostics::default();
             d.items.push(
-                Diagnostic::error("dfc::io", msg)
+                Diagnostic::error(Code::Io, msg)
                     .hint("give the path of an architecture .toml file"),
             );
             return (None, d);
@@ -99,5 +99,5 @@ pub fn check_source(
 /// Whether `path`'s diagnostics are an I/O failure rather than problems in the file
 /// (for exit code 2).
 pub fn is_io_failure(d: &Diagnostics) -> bool {
-    d.items.iter().any(|d| d.code == "dfc::io")
+    d.items.iter().any(|d| d.code == Code::Io)
 }

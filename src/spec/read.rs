@@ -7,7 +7,7 @@ use toml::Spanned;
 use toml::de::{DeTable, DeValue, ValueDeserializer};
 
 use super::*;
-use crate::compile::diag::{Diagnostic, FileId, did_you_mean};
+use crate::diag::{Code, Diagnostic, FileId, did_you_mean};
 
 /// An element as written: its name, the span of the name, the span of its table.
 #[derive(Debug, Clone)]
@@ -91,7 +91,7 @@ pub fn parse_file(file: FileId, text: &str) -> (ParsedFile, Vec<Diagnostic>) {
     let mut diags = Vec::new();
     if text.trim().is_empty() {
         diags.push(
-            Diagnostic::error("dfc::empty-file", "the file is empty")
+            Diagnostic::error(Code::EmptyFile, "the file is empty")
                 .at(file, 0..0, "nothing here")
                 .hint(
                     "an architecture file starts with [architecture] name = \"...\" and dt = ...",
@@ -102,7 +102,7 @@ pub fn parse_file(file: FileId, text: &str) -> (ParsedFile, Vec<Diagnostic>) {
     if let Some(at) = text.find('\0') {
         diags.push(
             Diagnostic::error(
-                "dfc::binary-file",
+                Code::BinaryFile,
                 "the file contains NUL bytes: not a TOML text file",
             )
             .at(file, at..at + 1, "NUL byte")
@@ -116,7 +116,7 @@ pub fn parse_file(file: FileId, text: &str) -> (ParsedFile, Vec<Diagnostic>) {
             let span = e.span().unwrap_or(0..0);
             diags.push(
                 Diagnostic::error(
-                    "dfc::toml-syntax",
+                    Code::TomlSyntax,
                     format!("TOML syntax: {}", first_line(e.message())),
                 )
                 .at(file, span, "here")
@@ -174,7 +174,7 @@ impl Reader<'_> {
                 "couple" => out.couples = self.array(value),
                 other => {
                     let mut d = Diagnostic::error(
-                        "dfc::unknown-section",
+                        Code::UnknownSection,
                         format!("unknown section '{other}'"),
                     )
                     .at(self.file, key_span, "not a section dfc knows");
@@ -197,7 +197,7 @@ impl Reader<'_> {
         let DeValue::Table(table) = value.into_inner() else {
             self.diags.push(
                 Diagnostic::error(
-                    "dfc::type-mismatch",
+                    Code::TypeMismatch,
                     format!("'{section}' must be a table of named elements"),
                 )
                 .at(self.file, span, "not a table")
@@ -215,7 +215,7 @@ impl Reader<'_> {
             if !valid_name(&name) {
                 self.diags.push(
                     Diagnostic::error(
-                        "dfc::bad-name",
+                        Code::BadName,
                         format!("'{name}' is not a valid element name"),
                     )
                     .at(self.file, name_span.clone(), "here")
@@ -239,7 +239,7 @@ impl Reader<'_> {
         let span = value.span();
         let DeValue::Array(arr) = value.into_inner() else {
             self.diags.push(
-                Diagnostic::error("dfc::type-mismatch", "'couple' must be an array of tables")
+                Diagnostic::error(Code::TypeMismatch, "'couple' must be an array of tables")
                     .at(self.file, span, "not an array")
                     .hint("write each coupling as [[couple]] with from, to and weight"),
             );
@@ -290,7 +290,7 @@ fn serde_diag(file: FileId, span: Range<usize>, message: &str) -> Diagnostic {
     if let Some(rest) = msg.strip_prefix("unknown field `") {
         let (field, tail) = rest.split_once('`').unwrap_or((rest, ""));
         let expected: Vec<&str> = tail.split('`').skip(1).step_by(2).collect();
-        let d = Diagnostic::error("dfc::unknown-key", format!("unknown key '{field}'")).at(
+        let d = Diagnostic::error(Code::UnknownKey, format!("unknown key '{field}'")).at(
             file,
             span,
             "not a key of this element",
@@ -305,22 +305,21 @@ fn serde_diag(file: FileId, span: Range<usize>, message: &str) -> Diagnostic {
     }
     if let Some(rest) = msg.strip_prefix("missing field `") {
         let field = rest.split('`').next().unwrap_or(rest);
-        return Diagnostic::error("dfc::missing-key", format!("missing key '{field}'"))
+        return Diagnostic::error(Code::MissingKey, format!("missing key '{field}'"))
             .at(file, span, format!("needs '{field}'"))
             .hint(format!("add {field} = ... to this table"));
     }
     if msg.contains("untagged enum Num") {
-        return Diagnostic::error("dfc::type-mismatch", "expected a number")
+        return Diagnostic::error(Code::TypeMismatch, "expected a number")
             .at(file, span, "not a number")
             .hint("write a number, or \"$param\" in a module file");
     }
     if msg.contains("untagged enum Sig") {
-        return Diagnostic::error(
-            "dfc::type-mismatch",
-            "expected a signal: a number or a name",
-        )
-        .at(file, span, "not a signal")
-        .hint("write a number or the name of a sensor, node, readout, select or timing variable");
+        return Diagnostic::error(Code::TypeMismatch, "expected a signal: a number or a name")
+            .at(file, span, "not a signal")
+            .hint(
+                "write a number or the name of a sensor, node, readout, select or timing variable",
+            );
     }
     if let Some(rest) = msg.strip_prefix("invalid type: ")
         && let Some((found, expected)) = rest.rsplit_once(", expected ")
@@ -333,12 +332,12 @@ fn serde_diag(file: FileId, span: Range<usize>, message: &str) -> Diagnostic {
             other => other,
         };
         return Diagnostic::error(
-            "dfc::type-mismatch",
+            Code::TypeMismatch,
             format!("expected {expected}, found {found}"),
         )
         .at(file, span, format!("needs {expected}"));
     }
-    Diagnostic::error("dfc::type-mismatch", msg.to_string()).at(file, span, "here")
+    Diagnostic::error(Code::TypeMismatch, msg.to_string()).at(file, span, "here")
 }
 
 #[cfg(test)]
@@ -364,9 +363,9 @@ tau = 0.1
         assert_eq!(p.nodes.len(), 1);
         assert_eq!(p.nodes[0].name, "b");
         assert_eq!(d.len(), 2, "{d:#?}");
-        assert_eq!(d[0].code, "dfc::unknown-key");
+        assert_eq!(d[0].code, Code::UnknownKey);
         assert_eq!(d[0].hint.as_deref(), Some("did you mean 'tau'?"));
-        assert_eq!(d[1].code, "dfc::missing-key");
+        assert_eq!(d[1].code, Code::MissingKey);
         let span = d[0].primary.as_ref().unwrap().span.clone();
         assert_eq!(&text[span], "tua");
     }
@@ -375,7 +374,7 @@ tau = 0.1
     fn wrong_types_say_what_to_write() {
         let (_, d) = parse_file(FileId(0), "[architecture]\nname = \"t\"\ndt = \"fast\"\n");
         assert_eq!(d.len(), 1, "{d:#?}");
-        assert_eq!(d[0].code, "dfc::type-mismatch");
+        assert_eq!(d[0].code, Code::TypeMismatch);
         assert_eq!(d[0].message, "expected a number, found string \"fast\"");
         let (_, d) = parse_file(FileId(0), "[architecture]\nname = 3\ndt = 0.02\n");
         assert_eq!(d[0].message, "expected a quoted string, found integer `3`");
@@ -384,7 +383,7 @@ tau = 0.1
     #[test]
     fn syntax_errors_have_spans() {
         let (_, d) = parse_file(FileId(0), "[node.a\nx = 1");
-        assert_eq!(d[0].code, "dfc::toml-syntax");
+        assert_eq!(d[0].code, Code::TomlSyntax);
         assert!(d[0].primary.is_some());
     }
 }

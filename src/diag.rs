@@ -1,11 +1,104 @@
-//! Diagnostics: every problem with its file, line, column, a stable code and a hint.
+//! Diagnostics: every problem with its file, line, column, a stable [`Code`] and a
+//! hint — shared by the parser (`spec`) and the compiler (`compile`).
 //!
 //! A [`Diagnostic`] points at a byte span of a source file held by a [`Sources`]
 //! table; module expansion adds "while expanding" frames that point at the `use`
 //! site, so a mistake inside a module file used twice is reported once per use.
+//! Every code is a variant of [`Code`], with its stable string and a one-line
+//! summary; `docs/diagnostics.md` is generated from them and the bad corpus.
 
 use std::fmt::Write as _;
 use std::ops::Range;
+
+/// Defines [`Code`]: each variant with its stable name and a one-line summary.
+macro_rules! codes {
+    ($($(#[$doc:meta])* $v:ident = $name:literal, $summary:literal;)*) => {
+        /// A stable diagnostic code (`dfc::NAME`).
+        #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        pub enum Code {
+            $($(#[$doc])* #[doc = $summary] $v,)*
+        }
+
+        impl Code {
+            /// Every code, in the order of the table.
+            pub const ALL: &'static [Code] = &[$(Code::$v),*];
+
+            /// The stable string, e.g. `dfc::unknown-element`.
+            pub fn as_str(self) -> &'static str {
+                match self {
+                    $(Code::$v => concat!("dfc::", $name),)*
+                }
+            }
+
+            /// What triggers it, in one line.
+            pub fn summary(self) -> &'static str {
+                match self {
+                    $(Code::$v => $summary,)*
+                }
+            }
+
+            /// The code whose string is `s`.
+            pub fn parse(s: &str) -> Option<Code> {
+                Code::ALL.iter().copied().find(|c| c.as_str() == s)
+            }
+        }
+    };
+}
+
+codes! {
+    Io = "io", "A file cannot be read: missing, a directory, too large, or not UTF-8.";
+    EmptyFile = "empty-file", "The file is empty or only whitespace.";
+    BinaryFile = "binary-file", "The file contains NUL bytes: not a TOML text file.";
+    TomlSyntax = "toml-syntax", "The text is not valid TOML.";
+    UnknownSection = "unknown-section", "A top-level table is not one of the sections dfc knows.";
+    UnknownKey = "unknown-key", "A key that the element's table does not have.";
+    MissingKey = "missing-key", "A key the element needs is absent.";
+    TypeMismatch = "type-mismatch", "A value of the wrong type: a string where a number is needed, and the like.";
+    BadName = "bad-name", "A name that is not letters, digits, '_' and '-' joined by '.'.";
+    MissingHeader = "missing-header", "The entry file has no [architecture] section, or has both [architecture] and [module].";
+    BadDt = "bad-dt", "dt is not a positive number of seconds.";
+    NonFinite = "non-finite", "NaN or an infinite number in the file, or a sum of values that overflows.";
+    UnknownParam = "unknown-param", "A \"$param\" no module declares, or a binding of a parameter the module does not have.";
+    UnboundParam = "unbound-param", "A module parameter without a default that the use site does not bind.";
+    ParamKind = "param-kind", "A module parameter bound to a value of the wrong kind (a number for a name, or the reverse).";
+    ModuleNotFound = "module-not-found", "The module file of a [use.NAME] cannot be read.";
+    NotAModule = "not-a-module", "A [use.NAME] names an architecture file, not a module file.";
+    ModuleCycle = "module-cycle", "A module uses itself, directly or through other modules.";
+    ModuleDepth = "module-depth", "Module instances nest deeper than the limit.";
+    PortInModule = "port-in-module", "A sensor or motor declared in a module file (ports belong to the architecture).";
+    BadConstraint = "bad-constraint", "Constraint sugar with the wrong number of partners.";
+    DuplicateName = "duplicate-name", "Two elements of any kind share one full name.";
+    UnknownElement = "unknown-element", "A reference to a name that nothing defines.";
+    WrongKind = "wrong-kind", "A name of one kind where another is needed (a node where a dimension is expected).";
+    NotASignal = "not-a-signal", "A field, dimension or timing system used where a signal is read.";
+    BadCouplingEnd = "bad-coupling-end", "A coupling end that is not a node or a field.";
+    BadDimension = "bad-dimension", "A dimension with an empty range, a sample count below 2 or not whole, or an unusable spacing.";
+    AbsurdSize = "absurd-size", "A dimension or the fields in all with more samples than the limit.";
+    BadTau = "bad-tau", "A time constant that is not positive.";
+    BadNoise = "bad-noise", "A negative noise standard deviation.";
+    BadSigmoid = "bad-sigmoid", "A sigmoid steepness that is not positive.";
+    BadKernel = "bad-kernel", "A lateral kernel whose width or truncation is unusable.";
+    BadInput = "bad-input", "An input with no kind or two, a Gaussian on a node or with an unusable width, a non-positive 'within'.";
+    OutOfRange = "out-of-range", "A constant Gaussian centre outside its dimension's range.";
+    BadTiming = "bad-timing", "A timing parameter out of range (negative rates, substeps not a whole number from 1 to 1000).";
+    BadPort = "bad-port", "A sensor's hold is not a whole number of steps in range.";
+    EulerUnstable = "euler-unstable", "dt is at least twice an element's time scale: explicit Euler diverges.";
+    EulerStability = "euler-stability", "dt exceeds an element's time scale: explicit Euler overshoots.";
+    SignMismatch = "sign-mismatch", "A coupling declared excitatory or inhibitory with a weight of the other sign, or a negative c_inh.";
+    WeakInhibition = "weak-inhibition", "An inhibitory coupling too weak to switch its target off (the inequality of sec. 2.2.2).";
+    NeverActive = "never-active", "A node or field that no input can ever bring above threshold.";
+    DimensionMismatch = "dimension-mismatch", "A field-to-field coupling between dimensions of different units, or that do not overlap.";
+    AlgebraicLoop = "algebraic-loop", "Selects that read each other in a cycle.";
+    MissingPort = "missing-port", "A sensor the chosen world does not provide.";
+    ExtraPort = "extra-port", "A motor the chosen world does not accept.";
+    PortUnit = "port-unit", "A port declared in a unit other than the world's.";
+}
+
+impl std::fmt::Display for Code {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
 
 /// Index of a file in [`Sources`].
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -118,7 +211,7 @@ pub struct Diagnostic {
     /// Error or warning.
     pub severity: Severity,
     /// Stable code, e.g. `dfc::unknown-element`.
-    pub code: &'static str,
+    pub code: Code,
     /// One-line description.
     pub message: String,
     /// Where (absent for problems with no place, e.g. an unreadable file).
@@ -133,7 +226,7 @@ pub struct Diagnostic {
 
 impl Diagnostic {
     /// An error.
-    pub fn error(code: &'static str, message: impl Into<String>) -> Self {
+    pub fn error(code: Code, message: impl Into<String>) -> Self {
         Self {
             severity: Severity::Error,
             code,
@@ -145,7 +238,7 @@ impl Diagnostic {
         }
     }
     /// A warning.
-    pub fn warning(code: &'static str, message: impl Into<String>) -> Self {
+    pub fn warning(code: Code, message: impl Into<String>) -> Self {
         Self {
             severity: Severity::Warning,
             ..Self::error(code, message)
@@ -252,7 +345,7 @@ impl Diagnostics {
             .map(|d| {
                 let mut v = serde_json::json!({
                     "severity": match d.severity { Severity::Error => "error", Severity::Warning => "warning" },
-                    "code": d.code,
+                    "code": d.code.as_str(),
                     "message": d.message,
                     "hint": d.hint,
                     "related": d.related.iter().map(label).collect::<Vec<_>>(),
@@ -423,6 +516,18 @@ mod tests {
         let e = s.add("e.toml".into(), String::new());
         assert_eq!(s.line_col(e, 0), (1, 1));
         assert_eq!(s.line_text(e, 1), Some(""));
+    }
+
+    #[test]
+    fn codes_are_unique_and_parse_back() {
+        let mut seen = std::collections::HashSet::new();
+        for &c in Code::ALL {
+            assert!(seen.insert(c.as_str()), "{c} twice");
+            assert!(c.as_str().starts_with("dfc::"), "{c}");
+            assert_eq!(Code::parse(c.as_str()), Some(c));
+            assert!(c.summary().ends_with('.'), "{c}: {}", c.summary());
+        }
+        assert_eq!(Code::parse("dfc::nonsense"), None);
     }
 
     #[test]
