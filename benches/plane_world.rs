@@ -6,8 +6,9 @@
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use dfc::thesis::scripted_hitter::ScriptedHitter;
 use dfc::world::World;
-use dfc::world::plane::{PlaneConfig, PlaneWorld, default_world_file, scripted::ScriptedHitter};
+use dfc::world::plane::{PlaneConfig, PlaneWorld, default_world_file};
 
 fn plan_steps(c: &mut Criterion) {
     let mut group = c.benchmark_group("plane_world/plan_step_0.02s");

@@ -8,8 +8,8 @@ use std::process::ExitCode;
 
 use clap::Parser;
 use dfc::plot::{Panel, Series, save_panels};
+use dfc::thesis::scripted_hitter::{Sample, play};
 use dfc::world::World;
-use dfc::world::plane::scripted::{Sample, play};
 use dfc::world::plane::{PlaneConfig, PlaneWorld, default_world_file, port};
 
 #[derive(Parser)]
@@ -36,17 +36,11 @@ fn world(scenario: Option<&str>, seed: u64, inclination: f64) -> Result<PlaneWor
 /// One throw with the racket parked in a corner; samples until the ball is lost.
 fn throw(seed: u64, inclination: f64) -> Result<Vec<Sample>, String> {
     let mut w = world(Some("throw"), seed, inclination)?;
-    let mut s = vec![0.0; w.sensors().len()];
     let mut out = Vec::new();
     let mut ev = Vec::new();
     while w.time() < 10.0 {
         w.act(&[0.38, -0.15, 1.66]);
-        w.sense(&mut s);
-        out.push(Sample {
-            t: w.time(),
-            sensors: s.clone(),
-            truth: w.truth(),
-        });
+        out.push(Sample::now(&mut w));
         w.advance(DT).map_err(|e| e.to_string())?;
         w.drain_events(&mut ev);
         if ev.iter().any(|e| e.name == "lost") {

@@ -8,7 +8,8 @@ use std::io::Write;
 use std::process::ExitCode;
 
 use clap::Parser;
-use dfc::world::plane::{PlaneConfig, PlaneWorld, default_world_file, scripted};
+use dfc::thesis::scripted_hitter as scripted;
+use dfc::world::plane::{PlaneConfig, PlaneWorld, default_world_file};
 
 #[derive(Parser)]
 struct Args {

@@ -6,7 +6,7 @@
 use std::path::PathBuf;
 
 use dfc::plot::save_panels;
-use dfc::runtime::timing::experiments::{figures, panels, run_figure};
+use dfc::thesis::timing_experiments::{figures, panels, run_figure};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = std::env::args()

@@ -46,7 +46,7 @@ fn main() -> ExitCode {
     for ch in trace
         .channels
         .iter()
-        .filter(|c| c.spec.group == Group::Node)
+        .filter(|c| c.spec.group == Group::NODE)
     {
         let first = events
             .iter()

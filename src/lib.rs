@@ -11,6 +11,7 @@ pub mod plan;
 pub mod plot;
 pub mod runtime;
 pub mod spec;
+pub mod thesis;
 pub mod trace;
 pub mod world;
 

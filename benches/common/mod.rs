@@ -48,7 +48,7 @@ pub fn single_fields() -> Vec<(String, Plan)> {
             for method in [ConvMethod::Direct, ConvMethod::Fft] {
                 let mut p = plan.clone();
                 if let Some(k) = p.fields[0].kernel.as_mut() {
-                    k.method = method;
+                    k.method = Some(method);
                 }
                 v.push((format!("field/n{n}/taps{t}/{method:?}"), p));
             }

@@ -342,52 +342,22 @@ impl Observer for Progress {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::{
-        Couplings, Dynamics, MotorPlan, NodePlan, SensorPlan, Sigmoid, Signal, StalePolicy,
-    };
+    use crate::plan::{Dynamics, InputPlan, Signal};
 
     fn plan() -> Plan {
-        Plan {
-            name: "p".into(),
-            dt: 0.01,
-            nodes: vec![NodePlan {
-                name: "n".into(),
-                dyn_: Dynamics {
-                    tau: 0.1,
-                    bias: -1.0,
-                    sigmoid: Sigmoid { beta: 4.0, x0: 0.0 },
-                    noise: 0.0,
-                },
-                u0: -1.0,
-            }],
-            fields: vec![],
-            field_len: 0,
-            node_inputs: vec![crate::plan::TargetedInput {
-                target: 0,
-                input: crate::plan::InputPlan::Boost {
-                    signal: Signal::Sensor(0),
-                    weight: 1.0,
-                    sigmoid: None,
-                },
-            }],
-            field_inputs: vec![],
-            couplings: Couplings::default(),
-            readouts: vec![],
-            timings: vec![],
-            selects: vec![],
-            sensors: vec![SensorPlan {
-                name: "s".into(),
-                unit: "m".into(),
-                stale: StalePolicy { hold_steps: 3 },
-                init: 2.0,
-            }],
-            motors: vec![MotorPlan {
-                name: "m".into(),
-                unit: "1".into(),
-                source: Signal::NodeOutput(0),
-            }],
-            sources: vec![],
-        }
+        let mut b = Plan::builder("p", 0.01);
+        let n = b.node("n", Dynamics::new(0.1, -1.0, 4.0, 0.0));
+        let s = b.sensor("s", "m", 2.0, 3);
+        b.node_input(
+            n,
+            InputPlan::Boost {
+                signal: Signal::Sensor(s),
+                weight: 1.0,
+                sigmoid: None,
+            },
+        );
+        b.motor("m", "1", Signal::NodeOutput(n));
+        b.finish()
     }
 
     fn args(world: &str, scenario: Option<String>) -> RunArgs {

@@ -1,11 +1,171 @@
-//! Graphviz DOT of the flattened dependency graph, clustered by instance.
+//! The flattened dependency graph (petgraph): every element and what flows
+//! between them, built from the checked architecture, and its Graphviz DOT
+//! rendering, clustered by instance.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::fmt::Write as _;
 
+use petgraph::graph::{DiGraph, NodeIndex};
 use petgraph::visit::EdgeRef;
 
-use super::check::{EdgeKind, Graph};
+use super::check::{Checked, End};
+use super::ir::{InputIr, InputKind, SigId};
+use crate::plan::{ElementKind, Signal};
+
+/// Kind of an edge of the dependency graph.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EdgeKind {
+    /// A weighted coupling (or self-excitation) between dynamic elements.
+    Coupling(f64),
+    /// A signal read (gate, target, boost source, ...).
+    Signal,
+}
+
+/// The flattened dependency graph: elements and what flows between them.
+#[derive(Debug, Clone, Default)]
+pub struct Graph {
+    /// Nodes are `(full name, kind)`.
+    pub graph: DiGraph<(String, ElementKind), EdgeKind>,
+}
+
+/// The graph nodes of each kind of element, by position in its table.
+#[derive(Default)]
+struct Index {
+    by_kind: HashMap<ElementKind, Vec<NodeIndex>>,
+}
+
+impl Index {
+    fn of(&self, kind: ElementKind, i: usize) -> NodeIndex {
+        self.by_kind[&kind][i]
+    }
+    /// The element a signal comes from (none for a constant).
+    fn source(&self, s: Signal) -> Option<NodeIndex> {
+        Some(match s {
+            Signal::Const(_) => return None,
+            Signal::Sensor(i) => self.of(ElementKind::Sensor, i.index()),
+            Signal::NodeOutput(i) | Signal::NodeActivation(i) => {
+                self.of(ElementKind::Node, i.index())
+            }
+            Signal::Readout(i) => self.of(ElementKind::Readout, i.index()),
+            // A timing variable is drawn as an edge from its timing system.
+            Signal::Timing(i, _) => self.of(ElementKind::Timing, i.index()),
+            Signal::Select(i) => self.of(ElementKind::Select, i.index()),
+        })
+    }
+}
+
+/// Build the graph of a checked architecture: one node per element (dimensions
+/// excepted), coupling edges with their weights (self-excitation as a loop), and
+/// a signal edge from each signal's source to each element reading it.
+pub(crate) fn build(c: &Checked) -> Graph {
+    let ir = &c.ir;
+    let mut g = Graph::default();
+    let mut idx = Index::default();
+    let names = [
+        (
+            ElementKind::Node,
+            ir.nodes.iter().map(|e| &e.name).collect::<Vec<_>>(),
+        ),
+        (
+            ElementKind::Field,
+            ir.fields.iter().map(|e| &e.name).collect(),
+        ),
+        (
+            ElementKind::Readout,
+            ir.readouts.iter().map(|e| &e.name).collect(),
+        ),
+        (
+            ElementKind::Timing,
+            ir.timings.iter().map(|e| &e.name).collect(),
+        ),
+        (
+            ElementKind::Select,
+            ir.selects.iter().map(|e| &e.name).collect(),
+        ),
+        (
+            ElementKind::Sensor,
+            ir.sensors.iter().map(|e| &e.name).collect(),
+        ),
+        (
+            ElementKind::Motor,
+            ir.motors.iter().map(|e| &e.name).collect(),
+        ),
+    ];
+    for (kind, list) in names {
+        let nodes = list
+            .into_iter()
+            .map(|n| g.graph.add_node((n.clone(), kind)))
+            .collect();
+        idx.by_kind.insert(kind, nodes);
+    }
+    let reads = |g: &mut Graph, reader: NodeIndex, s: SigId| {
+        if let Some(src) = idx.source(c.signal(s)) {
+            g.graph.add_edge(src, reader, EdgeKind::Signal);
+        }
+    };
+    let input_reads = |i: &InputIr| -> Vec<SigId> {
+        match &i.kind {
+            InputKind::Constant(_) => vec![],
+            InputKind::Boost { signal, .. } => vec![*signal],
+            InputKind::Gauss { center, gain, .. } => {
+                std::iter::once(*center).chain(*gain).collect()
+            }
+            InputKind::Near { a, b, .. } => vec![*a, *b],
+        }
+    };
+    for (i, n) in ir.nodes.iter().enumerate() {
+        let me = idx.of(ElementKind::Node, i);
+        if n.self_exc != 0.0 {
+            g.graph.add_edge(me, me, EdgeKind::Coupling(n.self_exc));
+        }
+    }
+    for (i, n) in ir.nodes.iter().enumerate() {
+        let me = idx.of(ElementKind::Node, i);
+        for s in n.inputs.iter().flat_map(input_reads) {
+            reads(&mut g, me, s);
+        }
+    }
+    for (i, f) in ir.fields.iter().enumerate() {
+        let me = idx.of(ElementKind::Field, i);
+        for s in f.inputs.iter().flat_map(input_reads) {
+            reads(&mut g, me, s);
+        }
+    }
+    let end = |e: End| match e {
+        End::Node(i) => idx.of(ElementKind::Node, i.index()),
+        End::Field(i) => idx.of(ElementKind::Field, i.index()),
+    };
+    for (cp, &(a, b)) in ir.couples.iter().zip(&c.couple_ends) {
+        g.graph
+            .add_edge(end(a), end(b), EdgeKind::Coupling(cp.weight));
+    }
+    for (i, f) in c.readout_fields.iter().enumerate() {
+        let (src, me) = (
+            idx.of(ElementKind::Field, f.index()),
+            idx.of(ElementKind::Readout, i),
+        );
+        g.graph.add_edge(src, me, EdgeKind::Signal);
+    }
+    for (i, t) in ir.timings.iter().enumerate() {
+        let me = idx.of(ElementKind::Timing, i);
+        for &s in t.reads.each() {
+            reads(&mut g, me, s);
+        }
+    }
+    for (i, s) in ir.selects.iter().enumerate() {
+        let me = idx.of(ElementKind::Select, i);
+        for (w, v) in &s.cases {
+            reads(&mut g, me, *w);
+            reads(&mut g, me, *v);
+        }
+        reads(&mut g, me, s.default);
+    }
+    for (i, m) in ir.motors.iter().enumerate() {
+        let me = idx.of(ElementKind::Motor, i);
+        reads(&mut g, me, m.from);
+    }
+    g
+}
 
 #[derive(Default)]
 struct Cluster {
@@ -63,17 +223,19 @@ fn write_cluster(g: &Graph, c: &Cluster, name: &str, depth: usize, out: &mut Str
         let (full, kind) = &g.graph[petgraph::graph::NodeIndex::new(m)];
         let label = full.rsplit_once('.').map_or(full.as_str(), |(_, l)| l);
         let shape = match *kind {
-            "node" => "shape=circle, style=filled, fillcolor=\"#fdebd0\"",
-            "field" => "shape=box, style=filled, fillcolor=\"#d6eaf8\"",
-            "timing" => "shape=doubleoctagon, style=filled, fillcolor=\"#e8daef\"",
-            "sensor" | "motor" => "shape=cds, style=filled, fillcolor=\"#d5f5e3\"",
-            _ => "shape=ellipse",
+            ElementKind::Node => "shape=circle, style=filled, fillcolor=\"#fdebd0\"",
+            ElementKind::Field => "shape=box, style=filled, fillcolor=\"#d6eaf8\"",
+            ElementKind::Timing => "shape=doubleoctagon, style=filled, fillcolor=\"#e8daef\"",
+            ElementKind::Sensor | ElementKind::Motor => {
+                "shape=cds, style=filled, fillcolor=\"#d5f5e3\""
+            }
+            ElementKind::Readout | ElementKind::Select | ElementKind::Dimension => "shape=ellipse",
         };
         let _ = writeln!(
             out,
             "{pad}n{m} [label=\"{}\", tooltip=\"{} {}\", {shape}];",
             esc(label),
-            kind,
+            kind.name(),
             esc(full)
         );
     }

@@ -2,11 +2,16 @@
 //! constraint sugar turned into nodes and couplings, defaults applied, parameters
 //! bound, numbers checked finite. Names are full (`instance.element`); references
 //! are full names not yet looked up.
+//!
+//! Every signal an element reads is an entry of one arena, [`Ir::signals`],
+//! addressed by [`SigId`]: the checker resolves each entry once, and lowering
+//! reads the resolved table by index, never by name.
 
 use std::ops::Range;
 use std::rc::Rc;
 
 use crate::diag::{Code, Diagnostic, FileId, Label};
+use crate::plan::{TimingParams, TimingReads};
 
 /// Where an element or value was written, and the `use` sites that brought it in.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -55,6 +60,33 @@ pub struct Ref {
     pub at: Origin,
 }
 
+/// A signal of [`Ir::signals`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub(crate) struct SigId(u32);
+
+impl SigId {
+    /// Position in [`Ir::signals`].
+    pub(crate) fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
+/// A dimension of [`Ir::dims`] (dimensions exist only in the compiler: the plan
+/// copies each into the fields over it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub(crate) struct DimId(u32);
+
+impl DimId {
+    /// The id of `Ir::dims[i]`.
+    pub(crate) fn new(i: usize) -> Self {
+        Self(i as u32)
+    }
+    /// Position in [`Ir::dims`].
+    pub(crate) fn index(self) -> usize {
+        self.0 as usize
+    }
+}
+
 /// A signal before lookup.
 #[derive(Debug, Clone, PartialEq)]
 pub enum SigIr {
@@ -96,7 +128,7 @@ pub enum InputKind {
     /// Homogeneous boost.
     Boost {
         /// Signal.
-        signal: SigIr,
+        signal: SigId,
         /// Weight.
         weight: f64,
         /// Optional sigmoid (β, x0).
@@ -105,20 +137,20 @@ pub enum InputKind {
     /// Gaussian (fields).
     Gauss {
         /// Centre.
-        center: SigIr,
+        center: SigId,
         /// Amplitude.
         amplitude: f64,
         /// Width.
         width: Width,
         /// Optional gain.
-        gain: Option<SigIr>,
+        gain: Option<SigId>,
     },
     /// Boost while two signals are close.
     Near {
         /// First signal.
-        a: SigIr,
+        a: SigId,
         /// Second signal.
-        b: SigIr,
+        b: SigId,
         /// Distance.
         within: f64,
         /// Weight.
@@ -271,25 +303,9 @@ pub struct TimingIr {
     /// Where.
     pub at: Origin,
     /// Parameters.
-    pub params: crate::runtime::timing::TimingParams,
-    /// Postural gate.
-    pub c_post: SigIr,
-    /// Hopf gate.
-    pub c_hopf: SigIr,
-    /// Update gate.
-    pub c_up: SigIr,
-    /// Target.
-    pub target: SigIr,
-    /// Current state.
-    pub current: SigIr,
-    /// Postural fixed point.
-    pub post: SigIr,
-    /// Half-cycle time.
-    pub half_cycle: SigIr,
-    /// Time-to-impact.
-    pub time_to_impact: SigIr,
-    /// Rule gate.
-    pub rule_gate: SigIr,
+    pub params: TimingParams,
+    /// Its inputs.
+    pub reads: TimingReads<SigId>,
     /// Initial x.
     pub init: f64,
 }
@@ -302,9 +318,9 @@ pub struct SelectIr {
     /// Where.
     pub at: Origin,
     /// `(gate, value)`.
-    pub cases: Vec<(SigIr, SigIr)>,
+    pub cases: Vec<(SigId, SigId)>,
     /// Default.
-    pub default: SigIr,
+    pub default: SigId,
 }
 
 /// A sensor port.
@@ -330,7 +346,7 @@ pub struct MotorIr {
     /// Where.
     pub at: Origin,
     /// Source.
-    pub from: SigIr,
+    pub from: SigId,
     /// Unit.
     pub unit: String,
 }
@@ -362,4 +378,14 @@ pub struct Ir {
     pub sensors: Vec<SensorIr>,
     /// Motors.
     pub motors: Vec<MotorIr>,
+    /// Every signal read by the elements above.
+    pub signals: Vec<SigIr>,
+}
+
+impl Ir {
+    /// Add a signal to the arena.
+    pub(crate) fn signal(&mut self, s: SigIr) -> SigId {
+        self.signals.push(s);
+        SigId(self.signals.len() as u32 - 1)
+    }
 }

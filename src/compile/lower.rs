@@ -7,11 +7,19 @@
 use super::check::{Checked, End};
 use super::ir::*;
 use crate::plan::*;
-use crate::runtime::conv;
 
 /// Lower a checked architecture. `sources` are the files it came from.
-pub fn lower(c: &Checked, sources: Vec<SourceFile>) -> Plan {
+pub(crate) fn lower(c: &Checked, sources: Vec<SourceFile>) -> Plan {
     let ir = &c.ir;
+    // Selects are numbered in evaluation order in the plan.
+    let mut renumber = vec![SelectId::new(0); ir.selects.len()];
+    for (pos, &i) in c.select_order.iter().enumerate() {
+        renumber[i.index()] = SelectId::new(pos);
+    }
+    let sig = |s: SigId| match c.signal(s) {
+        Signal::Select(i) => Signal::Select(renumber[i.index()]),
+        other => other,
+    };
     let dims: Vec<DimPlan> = ir
         .dims
         .iter()
@@ -47,6 +55,7 @@ pub fn lower(c: &Checked, sources: Vec<SourceFile>) -> Plan {
     let mut nodes = Vec::new();
     let mut node_inputs = Vec::new();
     for (i, n) in ir.nodes.iter().enumerate() {
+        let i = NodeId::new(i);
         nodes.push(NodePlan {
             name: n.name.clone(),
             dyn_: dyn_of(&n.dynp, &n.inputs),
@@ -54,15 +63,15 @@ pub fn lower(c: &Checked, sources: Vec<SourceFile>) -> Plan {
         });
         if n.self_exc != 0.0 {
             couplings.node_node.push(Coupling {
-                from: i as u32,
-                to: i as u32,
+                from: i,
+                to: i,
                 weight: n.self_exc,
             });
         }
         for inp in &n.inputs {
-            if let Some(p) = lower_input(c, inp, None) {
+            if let Some(p) = lower_input(&sig, inp, None) {
                 node_inputs.push(TargetedInput {
-                    target: i as u32,
+                    target: i,
                     input: p,
                 });
             }
@@ -73,12 +82,12 @@ pub fn lower(c: &Checked, sources: Vec<SourceFile>) -> Plan {
     let mut field_inputs = Vec::new();
     let mut offset = 0;
     for (i, f) in ir.fields.iter().enumerate() {
-        let dim = dims[c.field_dims[i] as usize].clone();
+        let dim = dims[c.field_dims[i].index()].clone();
         let kernel = f.kernel.as_ref().map(|k| kernel(k, &dim, f.circular));
         for inp in &f.inputs {
-            if let Some(p) = lower_input(c, inp, Some((&dim, f.circular))) {
+            if let Some(p) = lower_input(&sig, inp, Some((&dim, f.circular))) {
                 field_inputs.push(TargetedInput {
-                    target: i as u32,
+                    target: FieldId::new(i),
                     input: p,
                 });
             }
@@ -114,7 +123,7 @@ pub fn lower(c: &Checked, sources: Vec<SourceFile>) -> Plan {
                 weight: w,
             }),
             (End::Field(f), End::Field(t)) => {
-                let (src, dst) = (&fields[f as usize].dim, &fields[t as usize].dim);
+                let (src, dst) = (&fields[f.index()].dim, &fields[t.index()].dim);
                 let resample = (src != dst).then(|| resample(src, dst));
                 couplings.field_field.push(FieldCoupling {
                     from: f,
@@ -131,7 +140,7 @@ pub fn lower(c: &Checked, sources: Vec<SourceFile>) -> Plan {
         .iter()
         .enumerate()
         .map(|(i, r)| {
-            let dim = &fields[c.readout_fields[i] as usize].dim;
+            let dim = &fields[c.readout_fields[i].index()].dim;
             ReadoutPlan {
                 name: r.name.clone(),
                 field: c.readout_fields[i],
@@ -146,40 +155,19 @@ pub fn lower(c: &Checked, sources: Vec<SourceFile>) -> Plan {
         .map(|t| TimingPlan {
             name: t.name.clone(),
             params: t.params.clone(),
-            c_post: c.signal(&t.c_post),
-            c_hopf: c.signal(&t.c_hopf),
-            c_up: c.signal(&t.c_up),
-            target: c.signal(&t.target),
-            current: c.signal(&t.current),
-            post: c.signal(&t.post),
-            half_cycle: c.signal(&t.half_cycle),
-            time_to_impact: c.signal(&t.time_to_impact),
-            rule_gate: c.signal(&t.rule_gate),
+            reads: t.reads.map(|&s| sig(s)),
             x0: t.init,
         })
         .collect();
-    // Selects are renumbered into evaluation order.
-    let mut renumber = vec![0u32; ir.selects.len()];
-    for (pos, &i) in c.select_order.iter().enumerate() {
-        renumber[i as usize] = pos as u32;
-    }
-    let fix = |s: Signal| match s {
-        Signal::Select(i) => Signal::Select(renumber[i as usize]),
-        s => s,
-    };
     let selects: Vec<SelectPlan> = c
         .select_order
         .iter()
         .map(|&i| {
-            let s = &ir.selects[i as usize];
+            let s = &ir.selects[i.index()];
             SelectPlan {
                 name: s.name.clone(),
-                cases: s
-                    .cases
-                    .iter()
-                    .map(|(g, v)| (fix(c.signal(g)), fix(c.signal(v))))
-                    .collect(),
-                default: fix(c.signal(&s.default)),
+                cases: s.cases.iter().map(|&(g, v)| (sig(g), sig(v))).collect(),
+                default: sig(s.default),
             }
         })
         .collect();
@@ -201,10 +189,10 @@ pub fn lower(c: &Checked, sources: Vec<SourceFile>) -> Plan {
         .map(|m| MotorPlan {
             name: m.name.clone(),
             unit: m.unit.clone(),
-            source: fix(c.signal(&m.from)),
+            source: sig(m.from),
         })
         .collect();
-    let mut plan = Plan {
+    Plan {
         name: ir.name.clone(),
         dt: ir.dt,
         nodes,
@@ -219,51 +207,6 @@ pub fn lower(c: &Checked, sources: Vec<SourceFile>) -> Plan {
         sensors,
         motors,
         sources,
-    };
-    renumber_selects(&mut plan, &renumber);
-    plan
-}
-
-/// Select indices in inputs and timing systems follow the evaluation order too.
-fn renumber_selects(plan: &mut Plan, renumber: &[u32]) {
-    let fix = |s: &mut Signal| {
-        if let Signal::Select(i) = s {
-            *i = renumber[*i as usize];
-        }
-    };
-    for t in plan
-        .node_inputs
-        .iter_mut()
-        .chain(plan.field_inputs.iter_mut())
-    {
-        match &mut t.input {
-            InputPlan::Boost { signal, .. } => fix(signal),
-            InputPlan::Gauss { center, gain, .. } => {
-                fix(center);
-                if let Some(g) = gain {
-                    fix(g);
-                }
-            }
-            InputPlan::Near { a, b, .. } => {
-                fix(a);
-                fix(b);
-            }
-        }
-    }
-    for t in &mut plan.timings {
-        for s in [
-            &mut t.c_post,
-            &mut t.c_hopf,
-            &mut t.c_up,
-            &mut t.target,
-            &mut t.current,
-            &mut t.post,
-            &mut t.half_cycle,
-            &mut t.time_to_impact,
-            &mut t.rule_gate,
-        ] {
-            fix(s);
-        }
     }
 }
 
@@ -274,7 +217,11 @@ fn width_in_samples(w: Width, dim: &DimPlan) -> f64 {
     }
 }
 
-fn lower_input(c: &Checked, i: &InputIr, dim: Option<(&DimPlan, bool)>) -> Option<InputPlan> {
+fn lower_input(
+    sig: &impl Fn(SigId) -> Signal,
+    i: &InputIr,
+    dim: Option<(&DimPlan, bool)>,
+) -> Option<InputPlan> {
     Some(match &i.kind {
         InputKind::Constant(_) => return None,
         InputKind::Boost {
@@ -282,7 +229,7 @@ fn lower_input(c: &Checked, i: &InputIr, dim: Option<(&DimPlan, bool)>) -> Optio
             weight,
             sigmoid,
         } => InputPlan::Boost {
-            signal: c.signal(signal),
+            signal: sig(*signal),
             weight: *weight,
             sigmoid: sigmoid.map(|(beta, x0)| Sigmoid { beta, x0 }),
         },
@@ -294,11 +241,11 @@ fn lower_input(c: &Checked, i: &InputIr, dim: Option<(&DimPlan, bool)>) -> Optio
         } => {
             let (dim, circular) = dim?;
             InputPlan::Gauss {
-                center: c.signal(center),
+                center: sig(*center),
                 amplitude: *amplitude,
                 sigma: width_in_samples(*width, dim),
                 circular,
-                gain: gain.as_ref().map(|g| c.signal(g)),
+                gain: gain.map(sig),
             }
         }
         InputKind::Near {
@@ -307,8 +254,8 @@ fn lower_input(c: &Checked, i: &InputIr, dim: Option<(&DimPlan, bool)>) -> Optio
             within,
             weight,
         } => InputPlan::Near {
-            a: c.signal(a),
-            b: c.signal(b),
+            a: sig(*a),
+            b: sig(*b),
             within: *within,
             weight: *weight,
         },
@@ -346,7 +293,6 @@ fn kernel(k: &KernelIr, dim: &DimPlan, circular: bool) -> KernelPlan {
     for t in &mut taps {
         *t *= scale;
     }
-    let method = conv::choose_method(n, taps.len());
     KernelPlan {
         taps,
         global: k.c_inh,
@@ -355,22 +301,22 @@ fn kernel(k: &KernelIr, dim: &DimPlan, circular: bool) -> KernelPlan {
         } else {
             Boundary::Zero
         },
-        method,
+        method: None,
     }
 }
 
 /// Linear interpolation of `src` samples at `dst` sample positions.
-fn resample(src: &DimPlan, dst: &DimPlan) -> Vec<(usize, f64)> {
+fn resample(src: &DimPlan, dst: &DimPlan) -> Vec<Option<(usize, f64)>> {
     let eps = 1e-9 * src.step().abs();
     (0..dst.samples)
         .map(|i| {
             let x = dst.position(i);
             let s = (x - src.min) / src.step();
             if x < src.min - eps || x > src.max + eps {
-                (usize::MAX, 0.0)
+                None
             } else {
                 let i0 = (s.floor().max(0.0) as usize).min(src.samples - 2);
-                (i0, (s - i0 as f64).clamp(0.0, 1.0))
+                Some((i0, (s - i0 as f64).clamp(0.0, 1.0)))
             }
         })
         .collect()
@@ -393,10 +339,11 @@ mod tests {
     #[test]
     fn resampling_interpolates_and_zeroes_outside() {
         let r = resample(&dim(0.0, 1.0, 11), &dim(-0.5, 1.0, 4));
-        assert_eq!(r[0].0, usize::MAX);
-        assert_eq!(r[1], (0, 0.0));
-        assert_eq!(r[2].0, 5);
-        assert!(r[2].1.abs() < 1e-9);
-        assert_eq!(r[3], (9, 1.0));
+        assert_eq!(r[0], None);
+        assert_eq!(r[1], Some((0, 0.0)));
+        let (i0, frac) = r[2].unwrap();
+        assert_eq!(i0, 5);
+        assert!(frac.abs() < 1e-9);
+        assert_eq!(r[3], Some((9, 1.0)));
     }
 }

@@ -5,13 +5,13 @@
 //!   → check (resolve names, validate, petgraph graph) → lower (Plan)
 //! ```
 //! Every stage returns all of its diagnostics and carries on where it safely can;
-//! lowering takes the [`check::Checked`] proof, so it cannot run on an invalid
+//! lowering takes the checker's `Checked` proof, so it cannot run on an invalid
 //! architecture.
 
-pub mod check;
+mod check;
 mod expand;
 pub mod graph;
-pub mod ir;
+mod ir;
 mod lower;
 
 use std::path::Path;
@@ -28,7 +28,7 @@ pub struct Compiled {
     /// The lowered plan.
     pub plan: Plan,
     /// The flattened dependency graph.
-    pub graph: check::Graph,
+    pub graph: graph::Graph,
 }
 
 /// Compile an architecture file into a [`Plan`]. Warnings are dropped; use
@@ -87,13 +87,8 @@ pub fn check_source(
         })
         .collect();
     let plan = lower::lower(&checked, sources);
-    (
-        Some(Compiled {
-            plan,
-            graph: checked.graph,
-        }),
-        diags,
-    )
+    let graph = graph::build(&checked);
+    (Some(Compiled { plan, graph }), diags)
 }
 
 /// Whether `path`'s diagnostics are an I/O failure rather than problems in the file

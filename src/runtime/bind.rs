@@ -9,7 +9,7 @@
 
 use std::fmt;
 
-use crate::plan::Plan;
+use crate::plan::{Plan, PortMatch, match_port};
 use crate::world::World;
 
 /// Which end of a port a binding problem concerns.
@@ -143,45 +143,40 @@ pub fn bind(plan: &Plan, world: &dyn World) -> Result<Binding, BindError> {
     let ws = world.sensors();
     let wm = world.motors();
     let mut sensors = Vec::with_capacity(plan.sensors.len());
-    for s in &plan.sensors {
-        match ws.iter().position(|p| p.name == s.name) {
-            None => issues.push(BindIssue::Missing {
-                kind: PortKind::Sensor,
-                name: s.name.clone(),
-                unit: s.unit.clone(),
-            }),
-            Some(j) => {
-                if ws[j].unit != s.unit {
-                    issues.push(BindIssue::UnitMismatch {
-                        kind: PortKind::Sensor,
-                        name: s.name.clone(),
-                        plan_unit: s.unit.clone(),
-                        world_unit: ws[j].unit.clone(),
-                    });
-                }
-                sensors.push(j);
-            }
-        }
-    }
     let mut motors = vec![None; wm.len()];
-    for (i, m) in plan.motors.iter().enumerate() {
-        match wm.iter().position(|p| p.name == m.name) {
-            None => issues.push(BindIssue::Missing {
-                kind: PortKind::Motor,
-                name: m.name.clone(),
-                unit: m.unit.clone(),
-            }),
-            Some(j) => {
-                if wm[j].unit != m.unit {
-                    issues.push(BindIssue::UnitMismatch {
-                        kind: PortKind::Motor,
-                        name: m.name.clone(),
-                        plan_unit: m.unit.clone(),
-                        world_unit: wm[j].unit.clone(),
-                    });
-                }
-                motors[j] = Some(i);
+    let declared = plan
+        .sensors
+        .iter()
+        .map(|s| (PortKind::Sensor, &s.name, &s.unit, ws))
+        .chain(
+            plan.motors
+                .iter()
+                .map(|m| (PortKind::Motor, &m.name, &m.unit, wm)),
+        );
+    for (k, (kind, name, unit, offered)) in declared.enumerate() {
+        let index = match match_port(name, unit, offered) {
+            PortMatch::Found(j) => j,
+            PortMatch::Missing => {
+                issues.push(BindIssue::Missing {
+                    kind,
+                    name: name.clone(),
+                    unit: unit.clone(),
+                });
+                continue;
             }
+            PortMatch::Unit { index, offered } => {
+                issues.push(BindIssue::UnitMismatch {
+                    kind,
+                    name: name.clone(),
+                    plan_unit: unit.clone(),
+                    world_unit: offered.unit.clone(),
+                });
+                index
+            }
+        };
+        match kind {
+            PortKind::Sensor => sensors.push(index),
+            PortKind::Motor => motors[index] = Some(k - plan.sensors.len()),
         }
     }
     if !issues.is_empty() {
@@ -213,7 +208,7 @@ pub fn bind(plan: &Plan, world: &dyn World) -> Result<Binding, BindError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::{Couplings, MotorPlan, SensorPlan, Signal, StalePolicy};
+    use crate::plan::Signal;
     use crate::world::{PortDecl, WorldError};
 
     struct Fake {
@@ -244,37 +239,14 @@ mod tests {
     }
 
     fn plan(sensors: &[(&str, &str)], motors: &[(&str, &str)]) -> Plan {
-        Plan {
-            name: "p".into(),
-            dt: 0.01,
-            nodes: vec![],
-            fields: vec![],
-            field_len: 0,
-            node_inputs: vec![],
-            field_inputs: vec![],
-            couplings: Couplings::default(),
-            readouts: vec![],
-            timings: vec![],
-            selects: vec![],
-            sensors: sensors
-                .iter()
-                .map(|(n, u)| SensorPlan {
-                    name: (*n).into(),
-                    unit: (*u).into(),
-                    stale: StalePolicy { hold_steps: 0 },
-                    init: 0.0,
-                })
-                .collect(),
-            motors: motors
-                .iter()
-                .map(|(n, u)| MotorPlan {
-                    name: (*n).into(),
-                    unit: (*u).into(),
-                    source: Signal::Const(2.0),
-                })
-                .collect(),
-            sources: vec![],
+        let mut b = Plan::builder("p", 0.01);
+        for (n, u) in sensors {
+            b.sensor(n, u, 0.0, 0);
         }
+        for (n, u) in motors {
+            b.motor(n, u, Signal::Const(2.0));
+        }
+        b.finish()
     }
 
     fn world() -> Fake {

@@ -16,4 +16,5 @@ pub mod normal;
 pub mod sim;
 pub mod timing;
 
-pub use sim::{ElementKind, Isa, PlanError, Simulation, StepError};
+pub use crate::plan::PlanError;
+pub use sim::{Isa, Simulation, StepError};

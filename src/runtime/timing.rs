@@ -44,90 +44,11 @@
 //!   at `dt = 0.02 s` a fast catch (`ω ≈ 10 rad/s`) inflates the cycle radius by
 //!   about 2 % per single Euler step.
 
-pub mod experiments;
-
-/// Which rule keeps the movement time (sec. 3.2).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TimeRule {
-    /// `T_hcycle` is the `half_cycle` input, unmodulated (Fig. 3.2).
-    Fixed,
-    /// Frequency update, eq. 3.3: `T_hcycle = 2 |r| b_tim / d(t)`.
-    Frequency,
-    /// Coupling to the analytic solution, eqs. 3.4–3.6, at the fixed `half_cycle`.
-    Coupling,
-}
-
-/// Constant parameters of one timing system (Table A.2).
-#[derive(Debug, Clone, PartialEq)]
-pub struct TimingParams {
-    /// Time scale τ, s.
-    pub tau: f64,
-    /// Fixation strength `a` of the postural regime (eq. 3.1).
-    pub a: f64,
-    /// Rate of the initial-state update, eq. 3.8 (the thesis's form uses `a`).
-    /// `x_init` is internal, so nothing physical bounds it: at `a = 3 /s` a
-    /// 0.2 m update takes a second, where the thesis's return update took 0.2 s
-    /// ("the update duration can be tuned", sec. 3.5.1).
-    pub update_rate: f64,
-    /// Noise standard deviation on `x` and `y`.
-    pub noise: f64,
-    /// Movement-time rule.
-    pub rule: TimeRule,
-    /// Coupling strength `c_w` of eq. 3.6 (only for [`TimeRule::Coupling`]).
-    pub coupling: f64,
-    /// Distance to the target under which the oscillation is switched off.
-    pub arrive: f64,
-    /// Lower bound on `T_hcycle`, s.
-    pub min_half_cycle: f64,
-    /// Euler sub-steps per plan step.
-    pub substeps: u32,
-    /// Length unit `L` in which eq. 3.2 is evaluated (1: the thesis's form).
-    /// `λ = r²` makes the oscillator's radial stiffness `2 r² / L²`: in metres a
-    /// 0.2 m catch (`r = 0.1`) recovers its amplitude at 0.02 /s, i.e. not at all
-    /// within the movement. Non-positive or non-finite values count as 1.
-    pub length_scale: f64,
-}
-
-impl Default for TimingParams {
-    /// Table A.2 (`a = 3`, `τ = 1 s`, noise 0) with the frequency rule.
-    fn default() -> Self {
-        Self {
-            tau: 1.0,
-            a: 3.0,
-            update_rate: 3.0,
-            noise: 0.0,
-            rule: TimeRule::Frequency,
-            coupling: 3.0,
-            arrive: 1e-3,
-            min_half_cycle: 0.05,
-            substeps: 10,
-            length_scale: 1.0,
-        }
-    }
-}
+use crate::plan::TimingReads;
+pub use crate::plan::{TimeRule, TimingParams};
 
 /// The values a timing system reads each step (from nodes, readouts and ports).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TimingInputs {
-    /// Postural gate `c_post ∈ [0, 1]` ('fix' intention node output).
-    pub c_post: f64,
-    /// Oscillatory gate `c_hopf ∈ [0, 1]` ('move' intention node output).
-    pub c_hopf: f64,
-    /// Update gate `c_up ∈ [0, 1]` ('update' intention node output), eq. 3.8.
-    pub c_up: f64,
-    /// Movement target `x_target` (peak readout of the 'move' intention field).
-    pub target: f64,
-    /// Current effector state `x_cur` (eq. 3.8).
-    pub current: f64,
-    /// Postural fixed point `x_post`.
-    pub post: f64,
-    /// Half-cycle time used when no update rule is active, s.
-    pub half_cycle: f64,
-    /// Time-to-impact `b_tim` for eq. 3.3, s.
-    pub time_to_impact: f64,
-    /// How much the update rule is in force, in [0, 1] (1 when always on).
-    pub rule_gate: f64,
-}
+pub type TimingInputs = TimingReads<f64>;
 
 /// State of one timing system.
 #[derive(Debug, Clone, Copy, PartialEq)]

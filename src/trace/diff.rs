@@ -246,9 +246,10 @@ fn at_time(e: &Event) -> String {
     }
 }
 
-/// Pair the k-th `(source, name)` occurrences of both lists; report shifts and
+/// Derived events (node on/off, field peaks) of two runs: pair the k-th
+/// `(source, name)` occurrences of both lists; report shifts and
 /// missing partners.
-pub(crate) fn compare_derived(a: &[Event], b: &[Event], out: &mut Vec<String>) {
+pub fn compare_derived(a: &[Event], b: &[Event], out: &mut Vec<String>) {
     let mut keys: Vec<(&str, &str)> = a
         .iter()
         .chain(b)
@@ -299,7 +300,7 @@ pub(crate) fn compare_derived(a: &[Event], b: &[Event], out: &mut Vec<String>) {
 }
 
 /// World events compared in order: a different name is "caught in A, missed in B".
-pub(crate) fn compare_world(a: &[Event], b: &[Event], out: &mut Vec<String>) {
+pub fn compare_world(a: &[Event], b: &[Event], out: &mut Vec<String>) {
     for k in 0..a.len().max(b.len()) {
         match (a.get(k), b.get(k)) {
             (Some(x), Some(y)) if x.name != y.name => out.push(format!(
@@ -362,7 +363,7 @@ mod tests {
     use crate::trace::{ChannelSpec, Group};
 
     fn trace(shift: f64, wiggle: Option<(usize, f64)>, world: &[(&str, f64)]) -> Trace {
-        let mut n = ChannelData::new(ChannelSpec::scalar("mtc.int", "1", Group::Node));
+        let mut n = ChannelData::new(ChannelSpec::scalar("mtc.int", "1", Group::NODE));
         let mut f = ChannelData::new(ChannelSpec::vector("perc.field", 3, 0.0, 1.0));
         for k in 0..100 {
             let t = k as f64 * 0.02;
@@ -443,7 +444,11 @@ mod tests {
         let a = trace(0.0, None, &[]);
         let mut b = a.clone();
         b.channels.remove(0);
-        let mut extra = ChannelData::new(ChannelSpec::scalar("ball.x", "m", Group::Port));
+        let mut extra = ChannelData::new(ChannelSpec::scalar(
+            "ball.x",
+            "m",
+            Group::Element(crate::plan::ElementKind::Sensor),
+        ));
         extra.push(0.0, &[1.0]);
         b.channels.push(extra);
         let r = diff(&a, &b, &DiffOptions::default());

@@ -131,9 +131,9 @@ pub fn extract(trace: &Trace, opts: &EventOptions) -> Vec<Event> {
     let mut out = Vec::new();
     for ch in &trace.channels {
         match ch.spec.group {
-            Group::Node => node_events(ch, opts.band, &mut out),
-            Group::Field => field_events(ch, opts, &mut out),
-            _ => {}
+            Group::NODE => node_events(ch, opts.band, &mut out),
+            Group::FIELD => field_events(ch, opts, &mut out),
+            Group::Element(_) | Group::World => {}
         }
     }
     out.extend(trace.events.iter().cloned());
@@ -194,7 +194,7 @@ mod tests {
     fn node_trace() -> Trace {
         // u rises from −2 to +2 over 1 s, stays, falls back at 2 s; noise ±0.3
         // around every crossing of 0.
-        let mut ch = ChannelData::new(ChannelSpec::scalar("mtc.int", "1", Group::Node));
+        let mut ch = ChannelData::new(ChannelSpec::scalar("mtc.int", "1", Group::NODE));
         for k in 0..=300 {
             let t = k as f64 * 0.01;
             let base = if t < 1.0 {

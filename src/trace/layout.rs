@@ -5,6 +5,7 @@
 //! variables and ports as line plots (one panel per instance and unit), and the
 //! world's events as vertical dotted lines in every panel.
 
+use crate::plan::ElementKind;
 use crate::plot::{Heatmap, Panel, Plot, Series};
 
 use super::{ChannelData, ChannelKind, Group, Selector, Trace};
@@ -34,15 +35,22 @@ fn split(name: &str) -> (&str, &str) {
     }
 }
 
-fn group_order(g: Group) -> u8 {
+/// A channel's panel group: its place in the figure and its name (sensors and
+/// motors share the port panels).
+fn panel_group(g: Group) -> (u8, &'static str) {
     match g {
-        Group::Node => 0,
-        Group::Field => 1,
-        Group::Readout => 2,
-        Group::Timing => 3,
-        Group::Port => 4,
-        Group::World => 5,
+        Group::Element(ElementKind::Node) => (0, "node"),
+        Group::Element(ElementKind::Field) => (1, "field"),
+        Group::Element(ElementKind::Readout) => (2, "readout"),
+        Group::Element(ElementKind::Timing) => (3, "timing"),
+        Group::Element(ElementKind::Sensor | ElementKind::Motor) => (4, "port"),
+        Group::Element(ElementKind::Select | ElementKind::Dimension) => (5, "select"),
+        Group::World => (6, "world"),
     }
+}
+
+fn group_order(g: Group) -> u8 {
+    panel_group(g).0
 }
 
 /// The panels of the default figure (in group order: nodes, fields, readouts,
@@ -61,7 +69,7 @@ pub fn figure(trace: &Trace, o: &LayoutOptions) -> Vec<Plot> {
         .collect();
     // (order, key) → panel, keeping first appearance within a group.
     let mut keyed: Vec<((u8, usize), Plot)> = Vec::new();
-    let mut line_keys: Vec<(Group, String, String)> = Vec::new();
+    let mut line_keys: Vec<(u8, String, String)> = Vec::new();
     for (n, ch) in chans.iter().enumerate() {
         let idx: Vec<usize> = (0..ch.len()).filter(|&i| o.within(ch.times[i])).collect();
         if let ChannelKind::Vector { min, max, .. } = ch.spec.kind {
@@ -84,19 +92,24 @@ pub fn figure(trace: &Trace, o: &LayoutOptions) -> Vec<Plot> {
         let (prefix, leaf) = split(&ch.spec.name);
         // Nodes and timing systems group by instance (and unit); ports, readouts
         // and world values by unit only.
-        let key = match ch.spec.group {
-            Group::Node | Group::Timing => {
-                (ch.spec.group, prefix.to_string(), ch.spec.unit.clone())
-            }
-            g => (g, String::new(), ch.spec.unit.clone()),
+        let by_instance = matches!(
+            ch.spec.group,
+            Group::Element(ElementKind::Node | ElementKind::Timing)
+        );
+        let order = group_order(ch.spec.group);
+        let key = if by_instance {
+            (order, prefix.to_string(), ch.spec.unit.clone())
+        } else {
+            (order, String::new(), ch.spec.unit.clone())
         };
         let points: Vec<(f64, f64)> = idx
             .iter()
             .map(|&i| (ch.times[i], ch.sample(i)[0]))
             .collect();
-        let label = match ch.spec.group {
-            Group::Node | Group::Timing if !prefix.is_empty() => leaf.to_string(),
-            _ => ch.spec.name.clone(),
+        let label = if by_instance && !prefix.is_empty() {
+            leaf.to_string()
+        } else {
+            ch.spec.name.clone()
         };
         let series = Series::new(label, points);
         if let Some(k) = line_keys.iter().position(|k| *k == key) {
@@ -113,13 +126,13 @@ pub fn figure(trace: &Trace, o: &LayoutOptions) -> Vec<Plot> {
             format!(" ({})", ch.spec.unit)
         };
         let title = match (ch.spec.group, prefix) {
-            (Group::Node, "") => "nodes".to_string(),
-            (Group::Node, p) => p.to_string(),
-            (Group::Timing, p) => format!("{p}{unit}"),
-            (g, _) => format!("{}s{unit}", g.name()),
+            (Group::NODE, "") => "nodes".to_string(),
+            (Group::NODE, p) => p.to_string(),
+            (Group::Element(ElementKind::Timing), p) => format!("{p}{unit}"),
+            (g, _) => format!("{}s{unit}", panel_group(g).1),
         };
         let y_label = match ch.spec.group {
-            Group::Node => "u".to_string(),
+            Group::NODE => "u".to_string(),
             _ => ch.spec.unit.clone(),
         };
         line_keys.push(key);
@@ -154,7 +167,7 @@ mod tests {
             chans.push(ChannelData::new(ChannelSpec::scalar(
                 name,
                 "1",
-                Group::Node,
+                Group::NODE,
             )));
         }
         chans.push(ChannelData::new(ChannelSpec::vector(
@@ -166,22 +179,22 @@ mod tests {
         chans.push(ChannelData::new(ChannelSpec::scalar(
             "ball.x",
             "m",
-            Group::Port,
+            Group::Element(ElementKind::Sensor),
         )));
         chans.push(ChannelData::new(ChannelSpec::scalar(
             "arm.q",
             "m",
-            Group::Port,
+            Group::Element(ElementKind::Sensor),
         )));
         chans.push(ChannelData::new(ChannelSpec::scalar(
             "timer.x",
             "",
-            Group::Timing,
+            Group::Element(ElementKind::Timing),
         )));
         chans.push(ChannelData::new(ChannelSpec::scalar(
             "timer.half_cycle",
             "s",
-            Group::Timing,
+            Group::Element(ElementKind::Timing),
         )));
         for c in &mut chans {
             let n = c.spec.kind.len();

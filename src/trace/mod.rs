@@ -29,7 +29,6 @@ use std::collections::BTreeMap;
 pub mod diff;
 pub mod events;
 mod glob;
-pub mod golden;
 pub mod layout;
 mod read;
 mod record;
@@ -40,7 +39,9 @@ pub use read::{ChannelData, Trace, TruncationInfo};
 pub use record::Recorder;
 pub use run::RunRecorder;
 
-use crate::plan::{Plan, TimingVar};
+use crate::plan::{
+    ElementKind, FieldId, MotorId, NodeId, Plan, ReadoutId, SensorId, TimingId, TimingVar,
+};
 
 /// Topic of the events channel.
 pub const EVENTS_TOPIC: &str = "events";
@@ -92,47 +93,47 @@ impl ChannelKind {
     }
 }
 
-/// Which kind of element a channel records (decides events and plot layout).
+/// What a channel records (decides events and plot layout): an element of the
+/// architecture, by its [`ElementKind`], or a value of the world.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Group {
-    /// A dynamical node's activation `u`.
-    Node,
-    /// A dynamic neural field's activation `u(x)`.
-    Field,
-    /// A sensor or motor port.
-    Port,
-    /// A timing-system variable.
-    Timing,
-    /// A peak-position readout.
-    Readout,
+    /// An element: a node's or field's activation, a readout, a timing
+    /// variable, a sensor or motor port.
+    Element(ElementKind),
     /// A world value (ground truth, diagnostics).
     World,
 }
 
 impl Group {
-    /// Name stored in the channel metadata.
+    /// A node's activation.
+    pub const NODE: Group = Group::Element(ElementKind::Node);
+    /// A field's activation.
+    pub const FIELD: Group = Group::Element(ElementKind::Field);
+
+    /// Name stored in the channel metadata (the element kind's name, or `world`).
     pub fn name(self) -> &'static str {
         match self {
-            Group::Node => "node",
-            Group::Field => "field",
-            Group::Port => "port",
-            Group::Timing => "timing",
-            Group::Readout => "readout",
+            Group::Element(k) => k.name(),
             Group::World => "world",
         }
     }
 
-    /// Inverse of [`Group::name`].
+    /// Inverse of [`Group::name`]; traces written before sensors and motors were
+    /// told apart say `port`, read as a sensor.
     pub fn from_name(s: &str) -> Option<Group> {
-        Some(match s {
-            "node" => Group::Node,
-            "field" => Group::Field,
-            "port" => Group::Port,
-            "timing" => Group::Timing,
-            "readout" => Group::Readout,
-            "world" => Group::World,
-            _ => return None,
-        })
+        match s {
+            "world" => Some(Group::World),
+            "port" => Some(Group::Element(ElementKind::Sensor)),
+            other => ElementKind::from_name(other).map(Group::Element),
+        }
+    }
+
+    /// Whether it is a sensor or motor port.
+    pub fn is_port(self) -> bool {
+        matches!(
+            self,
+            Group::Element(ElementKind::Sensor | ElementKind::Motor)
+        )
     }
 }
 
@@ -166,7 +167,7 @@ impl ChannelSpec {
             name: name.into(),
             kind: ChannelKind::Vector { len, min, max },
             unit: "1".into(),
-            group: Group::Field,
+            group: Group::FIELD,
         }
     }
 
@@ -184,15 +185,15 @@ impl ChannelSpec {
         let mut v = Vec::new();
         for (i, n) in plan.nodes.iter().enumerate() {
             v.push((
-                ChannelSpec::scalar(&n.name, "1", Group::Node),
-                ChannelSource::Node(i),
+                ChannelSpec::scalar(&n.name, "1", Group::NODE),
+                ChannelSource::Node(NodeId::new(i)),
             ));
         }
         for (i, f) in plan.fields.iter().enumerate() {
             v.push((
                 ChannelSpec::vector(&f.name, f.dim.samples, f.dim.min, f.dim.max),
                 ChannelSource::Field {
-                    index: i,
+                    index: FieldId::new(i),
                     offset: f.offset,
                     len: f.dim.samples,
                 },
@@ -201,33 +202,37 @@ impl ChannelSpec {
         for (i, r) in plan.readouts.iter().enumerate() {
             let unit = plan
                 .fields
-                .get(r.field as usize)
+                .get(r.field.index())
                 .map(|f| f.dim.unit.clone())
                 .unwrap_or_default();
             v.push((
-                ChannelSpec::scalar(&r.name, unit, Group::Readout),
-                ChannelSource::Readout(i),
+                ChannelSpec::scalar(&r.name, unit, Group::Element(ElementKind::Readout)),
+                ChannelSource::Readout(ReadoutId::new(i)),
             ));
         }
         for (i, t) in plan.timings.iter().enumerate() {
             for var in TimingVar::ALL {
                 let unit = if var == TimingVar::HalfCycle { "s" } else { "" };
                 v.push((
-                    ChannelSpec::scalar(format!("{}.{}", t.name, var.name()), unit, Group::Timing),
-                    ChannelSource::Timing(i, var),
+                    ChannelSpec::scalar(
+                        format!("{}.{}", t.name, var.name()),
+                        unit,
+                        Group::Element(ElementKind::Timing),
+                    ),
+                    ChannelSource::Timing(TimingId::new(i), var),
                 ));
             }
         }
         for (i, s) in plan.sensors.iter().enumerate() {
             v.push((
-                ChannelSpec::scalar(&s.name, &s.unit, Group::Port),
-                ChannelSource::Sensor(i),
+                ChannelSpec::scalar(&s.name, &s.unit, Group::Element(ElementKind::Sensor)),
+                ChannelSource::Sensor(SensorId::new(i)),
             ));
         }
         for (i, m) in plan.motors.iter().enumerate() {
             v.push((
-                ChannelSpec::scalar(&m.name, &m.unit, Group::Port),
-                ChannelSource::Motor(i),
+                ChannelSpec::scalar(&m.name, &m.unit, Group::Element(ElementKind::Motor)),
+                ChannelSource::Motor(MotorId::new(i)),
             ));
         }
         v
@@ -238,26 +243,26 @@ impl ChannelSpec {
 /// [`ChannelSpec::for_plan`] pairs with each channel).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum ChannelSource {
-    /// Activation `u` of node `i` (`plan.nodes[i]`).
-    Node(usize),
-    /// Activation of field `index`: `len` samples from `offset` in the field
-    /// state vector (`plan.fields[index].offset`).
+    /// Activation `u` of a node.
+    Node(NodeId),
+    /// Activation of a field: `len` samples from `offset` in the field state
+    /// vector (`plan.fields[index].offset`).
     Field {
-        /// Field index.
-        index: usize,
+        /// The field.
+        index: FieldId,
         /// Offset of sample 0 in the field state.
         offset: usize,
         /// Number of samples.
         len: usize,
     },
-    /// Readout `i`.
-    Readout(usize),
-    /// A variable of timing system `i`.
-    Timing(usize, TimingVar),
-    /// Sensor port `i` (the value the architecture read this step).
-    Sensor(usize),
-    /// Motor port `i` (the command sent this step).
-    Motor(usize),
+    /// A readout.
+    Readout(ReadoutId),
+    /// A variable of a timing system.
+    Timing(TimingId, TimingVar),
+    /// A sensor port (the value the architecture read this step).
+    Sensor(SensorId),
+    /// A motor port (the command sent this step).
+    Motor(MotorId),
     /// Entry `i` of the world's [`truth`](crate::world::World::truth) (ball
     /// position, joint angles): what happened, beside what was sensed.
     Truth(usize),

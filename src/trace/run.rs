@@ -14,8 +14,10 @@ use crate::world::{World, WorldEvent};
 pub struct RunRecorder {
     rec: Option<Recorder>,
     sources: Vec<ChannelSource>,
-    /// Values computed for the step (timing variables, truth), one slot per channel.
+    /// Values computed for the step (timing variables), one slot per channel.
     scratch: Vec<f64>,
+    /// The world's truth values of the step.
+    truth: Vec<f64>,
     error: Option<TraceError>,
 }
 
@@ -33,7 +35,7 @@ impl RunRecorder {
     ) -> Result<Self, TraceError> {
         let (mut specs, mut sources): (Vec<_>, Vec<_>) =
             ChannelSpec::for_plan(plan).into_iter().unzip();
-        for (j, (name, _)) in world.truth().into_iter().enumerate() {
+        for (j, name) in world.truth_names().iter().enumerate() {
             specs.push(ChannelSpec::scalar(
                 format!("world.{name}"),
                 "",
@@ -49,6 +51,7 @@ impl RunRecorder {
         Ok(Self {
             rec: Some(rec),
             scratch: vec![0.0; sources.len()],
+            truth: vec![f64::NAN; world.truth_names().len()],
             sources,
             error: None,
         })
@@ -69,26 +72,24 @@ impl Observer for RunRecorder {
     fn on_step(&mut self, sim: &Simulation, world: &dyn World) {
         let Some(rec) = self.rec.as_mut() else { return };
         if rec.due() {
-            // Empty (and allocation-free) for a world that reports no truth.
-            let truth = world.truth();
+            world.truth(&mut self.truth);
             for (slot, src) in self.scratch.iter_mut().zip(&self.sources) {
-                match *src {
-                    ChannelSource::Timing(i, v) => *slot = sim.timing_var(i, v),
-                    ChannelSource::Truth(j) => *slot = truth.get(j).map_or(f64::NAN, |t| t.1),
-                    _ => {}
+                if let ChannelSource::Timing(i, v) = *src {
+                    *slot = sim.timing_var(i, v);
                 }
             }
         }
-        let (sources, scratch) = (&self.sources, &self.scratch);
+        let (sources, scratch, truth) = (&self.sources, &self.scratch, &self.truth);
         let r = rec.record(sim.time(), |i| match sources[i] {
-            ChannelSource::Node(j) => &sim.node_activations()[j..j + 1],
+            ChannelSource::Node(j) => &sim.node_activations()[j.index()..j.index() + 1],
             ChannelSource::Field { offset, len, .. } => {
                 &sim.field_activations()[offset..offset + len]
             }
-            ChannelSource::Readout(j) => &sim.readouts()[j..j + 1],
-            ChannelSource::Sensor(j) => &sim.sensors()[j..j + 1],
-            ChannelSource::Motor(j) => &sim.motors()[j..j + 1],
-            ChannelSource::Timing(..) | ChannelSource::Truth(_) => &scratch[i..i + 1],
+            ChannelSource::Readout(j) => &sim.readouts()[j.index()..j.index() + 1],
+            ChannelSource::Sensor(j) => &sim.sensors()[j.index()..j.index() + 1],
+            ChannelSource::Motor(j) => &sim.motors()[j.index()..j.index() + 1],
+            ChannelSource::Timing(..) => &scratch[i..i + 1],
+            ChannelSource::Truth(j) => &truth[j..j + 1],
         });
         if let Err(e) = r {
             self.error = Some(e);

@@ -773,12 +773,11 @@ impl World for CatchingWorld {
         out.append(&mut self.events);
     }
 
-    fn truth(&self) -> Vec<(String, f64)> {
-        vec![
-            ("ball.x".to_owned(), self.bx),
-            ("ball.z".to_owned(), self.bz),
-            ("arm.q1".to_owned(), self.q[0]),
-            ("arm.q2".to_owned(), self.q[1]),
-        ]
+    fn truth_names(&self) -> &'static [&'static str] {
+        &["ball.x", "ball.z", "arm.q1", "arm.q2"]
+    }
+
+    fn truth(&self, out: &mut [f64]) {
+        out.copy_from_slice(&[self.bx, self.bz, self.q[0], self.q[1]]);
     }
 }

@@ -16,31 +16,10 @@ pub mod registry;
 
 use std::fmt;
 
+pub use crate::plan::PortDecl;
+
 pub mod catching;
 pub mod plane;
-
-/// One named scalar port of a world, with the unit of its values (SI; `"1"` for
-/// dimensionless).
-#[derive(Debug, Clone, PartialEq)]
-pub struct PortDecl {
-    /// Port name as architectures refer to it, e.g. `ball.catch_point`.
-    pub name: String,
-    /// Unit of the values, e.g. `"m"`, `"s"`, `"rad"`, `"1"`.
-    pub unit: String,
-    /// One line saying what the port carries.
-    pub doc: String,
-}
-
-impl PortDecl {
-    /// A port declaration.
-    pub fn new(name: &str, unit: &str, doc: &str) -> Self {
-        Self {
-            name: name.to_owned(),
-            unit: unit.to_owned(),
-            doc: doc.to_owned(),
-        }
-    }
-}
 
 /// Something that happened in a world (ball launched, caught, reflected, ...), for
 /// the trace's events channel.
@@ -108,10 +87,16 @@ pub trait World {
     fn drain_events(&mut self, out: &mut Vec<WorldEvent>) {
         let _ = out;
     }
-    /// Ground-truth or diagnostic values worth recording beside the ports
-    /// (name, value); empty by default.
-    fn truth(&self) -> Vec<(String, f64)> {
-        Vec::new()
+    /// Names of the ground-truth or diagnostic values worth recording beside the
+    /// ports (ball position, joint angles), in the order [`World::truth`] writes
+    /// them; asked once, when a recording starts. Empty by default.
+    fn truth_names(&self) -> &'static [&'static str] {
+        &[]
+    }
+    /// Write the current ground-truth values into `out` (`out.len() ==
+    /// truth_names().len()`); called on recorded steps, so it must not allocate.
+    fn truth(&self, out: &mut [f64]) {
+        let _ = out;
     }
 }
 

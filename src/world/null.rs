@@ -170,31 +170,12 @@ impl World for NullWorld {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::{Couplings, SensorPlan, StalePolicy};
 
     fn plan() -> Plan {
-        let s = |name: &str, init| SensorPlan {
-            name: name.into(),
-            unit: "m".into(),
-            stale: StalePolicy { hold_steps: 2 },
-            init,
-        };
-        Plan {
-            name: "p".into(),
-            dt: 0.5,
-            nodes: vec![],
-            fields: vec![],
-            field_len: 0,
-            node_inputs: vec![],
-            field_inputs: vec![],
-            couplings: Couplings::default(),
-            readouts: vec![],
-            timings: vec![],
-            selects: vec![],
-            sensors: vec![s("a", 1.5), s("b", -2.0)],
-            motors: vec![],
-            sources: vec![],
-        }
+        let mut b = Plan::builder("p", 0.5);
+        b.sensor("a", "m", 1.5, 2);
+        b.sensor("b", "m", -2.0, 2);
+        b.finish()
     }
 
     #[test]

@@ -98,22 +98,7 @@ mod tests {
 
     #[test]
     fn unknown_world_lists_the_known_ones() {
-        let plan = Plan {
-            name: "p".into(),
-            dt: 0.01,
-            nodes: vec![],
-            fields: vec![],
-            field_len: 0,
-            node_inputs: vec![],
-            field_inputs: vec![],
-            couplings: Default::default(),
-            readouts: vec![],
-            timings: vec![],
-            selects: vec![],
-            sensors: vec![],
-            motors: vec![],
-            sources: vec![],
-        };
+        let plan = Plan::builder("p", 0.01).finish();
         let e = open("robot", None, 0, &plan).err().expect("unknown");
         assert!(
             e.message.contains("unknown world `robot`") && e.message.contains("null"),

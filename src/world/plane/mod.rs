@@ -37,7 +37,6 @@ pub mod config;
 pub mod kalman;
 pub mod physics;
 pub mod predict;
-pub mod scripted;
 pub mod stroke;
 
 use std::path::{Path, PathBuf};
@@ -642,21 +641,36 @@ impl World for PlaneWorld {
         out.append(&mut self.events);
     }
 
-    fn truth(&self) -> Vec<(String, f64)> {
+    fn truth_names(&self) -> &'static [&'static str] {
+        &[
+            "truth.ball.x",
+            "truth.ball.y",
+            "truth.ball.vx",
+            "truth.ball.vy",
+            "truth.ball.x_cross",
+            "truth.ball.t_cross",
+            "vision.x_meas",
+            "vision.y_meas",
+            "vision.t_meas",
+            "truth.hits",
+        ]
+    }
+
+    fn truth(&self, out: &mut [f64]) {
         let (p, v) = self.ball_truth();
         let crossing = predict::time_to_impact(p[1], v[1], -self.a_y, self.cfg.ball.radius);
         let x_cross = crossing.map_or(f64::NAN, |t| p[0] + v[0] * t);
-        vec![
-            ("truth.ball.x".into(), p[0]),
-            ("truth.ball.y".into(), p[1]),
-            ("truth.ball.vx".into(), v[0]),
-            ("truth.ball.vy".into(), v[1]),
-            ("truth.ball.x_cross".into(), x_cross),
-            ("truth.ball.t_cross".into(), crossing.unwrap_or(f64::NAN)),
-            ("vision.x_meas".into(), self.last_meas[0]),
-            ("vision.y_meas".into(), self.last_meas[1]),
-            ("vision.t_meas".into(), self.last_meas_t),
-            ("truth.hits".into(), self.hits as f64),
-        ]
+        out.copy_from_slice(&[
+            p[0],
+            p[1],
+            v[0],
+            v[1],
+            x_cross,
+            crossing.unwrap_or(f64::NAN),
+            self.last_meas[0],
+            self.last_meas[1],
+            self.last_meas_t,
+            self.hits as f64,
+        ]);
     }
 }

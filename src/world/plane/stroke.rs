@@ -1,6 +1,7 @@
 //! The stroke rule (thesis sec. 4.2.4): racket normal by the reflection law (4.20),
-//! the desired orientation φ_des, the hit cycle-time rule (4.21) and the swing time
-//! t_thr (4.22–4.24).
+//! the desired orientation φ_des and the swing time t_thr (4.22–4.24). The hit's
+//! cycle-time rule (4.21) is eq. 3.3 applied to φ: the architecture's timing system
+//! computes it, not the world.
 //!
 //! Angles are the azimuth of the racket normal n̂ in the plane frame (90°: the racket
 //! faces straight up the slope).
@@ -12,8 +13,6 @@
 //! range [85°, 95°] holds the straight-up normal; [`swing_angle_at`] is (4.23) with
 //! (4.22)'s sign. [`swing_time`] takes the angular distance `|φ_des − φ_init|` and
 //! saturates at the range ζ (a distance beyond ζ needs the full half cycle).
-
-use crate::runtime::timing::frequency_rule;
 
 /// Unit vector of `v`, `None` for a zero or non-finite vector.
 pub fn unit(v: [f64; 2]) -> Option<[f64; 2]> {
@@ -52,19 +51,6 @@ pub fn reflect(v: [f64; 2], n: [f64; 2]) -> [f64; 2] {
 pub fn aim_orientation(v_in: [f64; 2], hit_point: [f64; 2], aim: [f64; 2]) -> Option<f64> {
     let out = [aim[0] - hit_point[0], aim[1] - hit_point[1]];
     racket_normal(v_in, out).map(phi_des)
-}
-
-/// Cycle time of the 'move hand forward' movement by the rule (4.21),
-/// `T_hit = 2 r_hit b_tim / d(t)` with `d(t) = |φ_des − φ_eef|` — the rule (3.3)
-/// applied to φ; `None` where (3.3) is not computed (`d < arrive`, `b_tim ≤ 0`).
-pub fn hit_cycle_time(
-    r_hit: f64,
-    b_tim: f64,
-    phi_des: f64,
-    phi_eef: f64,
-    arrive: f64,
-) -> Option<f64> {
-    frequency_rule(r_hit, b_tim, (phi_des - phi_eef).abs(), arrive)
 }
 
 /// Angular distance travelled `dt` after initiation (4.22),
@@ -134,13 +120,5 @@ mod tests {
         assert_eq!(swing_time(init, init, zeta, tp), 0.0);
         // Beyond the range: the full half cycle.
         assert!((swing_time(init - 0.5, init, zeta, tp) - tp / 2.0).abs() < 1e-12);
-    }
-
-    #[test]
-    fn hit_cycle_time_is_rule_3_3() {
-        let t = hit_cycle_time(0.05, 0.3, 1.5, 1.6, 1e-3).unwrap();
-        assert!((t - 2.0 * 0.05 * 0.3 / 0.1).abs() < 1e-12);
-        assert!(hit_cycle_time(0.05, -1.0, 1.5, 1.6, 1e-3).is_none());
-        assert!(hit_cycle_time(0.05, 0.3, 1.5, 1.5, 1e-3).is_none());
     }
 }

@@ -2,7 +2,9 @@
 //!
 //! The compiler produces a [`Plan`] only from a validated architecture; nothing
 //! downstream reads TOML again. Elements live in per-kind tables addressed by
-//! `u32`/`usize` indices; names are kept beside them for traces and errors.
+//! typed ids ([`NodeId`], [`FieldId`], ...); names are kept beside them for traces
+//! and errors. [`Plan::validate`] checks every id and table a hand-built plan
+//! could get wrong; the runtime relies on it.
 //!
 //! Conventions:
 //! - Integrals over a field (lateral kernel, field→node, readouts) are sums over
@@ -10,7 +12,19 @@
 //!   samples.
 //! - Every scalar an element reads from outside the DFT core is a [`Signal`].
 
-use crate::runtime::timing::{TimeRule, TimingParams};
+mod builder;
+mod ids;
+mod kind;
+mod ports;
+mod timing;
+mod validate;
+
+pub use builder::PlanBuilder;
+pub use ids::{FieldId, MotorId, NodeId, ReadoutId, SelectId, SensorId, TimingId};
+pub use kind::ElementKind;
+pub use ports::{PortDecl, PortMatch, match_port};
+pub use timing::{TimeRule, TimingParams, TimingPlan, TimingReads, TimingVar};
+pub use validate::PlanError;
 
 /// Sigmoid `f(u) = 1 / (1 + exp(−β (u − x0)))`, eq. 2.7.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,59 +49,18 @@ impl Sigmoid {
 pub enum Signal {
     /// A literal.
     Const(f64),
-    /// Sensor port `i` of [`Plan::sensors`].
-    Sensor(u32),
-    /// Output `f(u)` of node `i`.
-    NodeOutput(u32),
-    /// Activation `u` of node `i`.
-    NodeActivation(u32),
-    /// Peak-position readout `i` (eq. 3.10).
-    Readout(u32),
-    /// A variable of timing system `i`.
-    Timing(u32, TimingVar),
-    /// Select `i` (a gated choice among signals).
-    Select(u32),
-}
-
-/// The variables a timing system exposes as signals.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum TimingVar {
-    /// Timing variable `x` (the effector command).
-    X,
-    /// Auxiliary oscillator variable `y`.
-    Y,
-    /// Initial state `x_init`.
-    XInit,
-    /// Target `x_target` as the timing system last read it.
-    XTarget,
-    /// Postural fixed point `x_post` as last read.
-    XPost,
-    /// Half-cycle time `T_hcycle`, s.
-    HalfCycle,
-}
-
-impl TimingVar {
-    /// All variables, in the order of their names.
-    pub const ALL: [TimingVar; 6] = [
-        TimingVar::X,
-        TimingVar::Y,
-        TimingVar::XInit,
-        TimingVar::XTarget,
-        TimingVar::XPost,
-        TimingVar::HalfCycle,
-    ];
-
-    /// The name used in architecture files (`NAME.x`, `NAME.x_init`, ...).
-    pub fn name(self) -> &'static str {
-        match self {
-            TimingVar::X => "x",
-            TimingVar::Y => "y",
-            TimingVar::XInit => "x_init",
-            TimingVar::XTarget => "x_target",
-            TimingVar::XPost => "x_post",
-            TimingVar::HalfCycle => "half_cycle",
-        }
-    }
+    /// A sensor port.
+    Sensor(SensorId),
+    /// Output `f(u)` of a node.
+    NodeOutput(NodeId),
+    /// Activation `u` of a node.
+    NodeActivation(NodeId),
+    /// A peak-position readout (eq. 3.10).
+    Readout(ReadoutId),
+    /// A variable of a timing system.
+    Timing(TimingId, TimingVar),
+    /// A select (a gated choice among signals).
+    Select(SelectId),
 }
 
 /// Per-element dynamics shared by nodes and fields (eqs. 2.6, 2.9).
@@ -128,7 +101,7 @@ pub enum Boundary {
 pub enum ConvMethod {
     /// Direct sum over the truncated kernel.
     Direct,
-    /// Via FFT (chosen above the benchmarked crossover).
+    /// Via FFT (the runtime's choice above its benchmarked crossover).
     Fft,
 }
 
@@ -141,8 +114,10 @@ pub struct KernelPlan {
     pub global: f64,
     /// End handling.
     pub boundary: Boundary,
-    /// Direct or FFT.
-    pub method: ConvMethod,
+    /// Direct or FFT, when the plan insists; `None` (what the compiler writes)
+    /// lets the runtime choose by its measured crossover when it builds the
+    /// simulation.
+    pub method: Option<ConvMethod>,
 }
 
 /// One dynamic neural field over a sampled metric dimension (eq. 2.6).
@@ -231,6 +206,16 @@ pub enum InputPlan {
 }
 
 impl InputPlan {
+    /// Every signal the input reads.
+    pub fn signals(&self) -> impl Iterator<Item = Signal> {
+        let (a, b) = match *self {
+            InputPlan::Boost { signal, .. } => (signal, None),
+            InputPlan::Gauss { center, gain, .. } => (center, gain),
+            InputPlan::Near { a, b, .. } => (a, Some(b)),
+        };
+        std::iter::once(a).chain(b)
+    }
+
     /// Steepness of the logistic of [`InputPlan::Near`].
     pub const NEAR_STEEPNESS: f64 = 10.0;
 
@@ -245,22 +230,22 @@ impl InputPlan {
     }
 }
 
-/// An input to node `target` or field `target`.
+/// An input to a node (`T = NodeId`) or a field (`T = FieldId`).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TargetedInput {
-    /// Index of the node or field receiving it.
-    pub target: u32,
+pub struct TargetedInput<T> {
+    /// The node or field receiving it.
+    pub target: T,
     /// The input.
     pub input: InputPlan,
 }
 
 /// A weighted coupling between two elements: `to += weight · (source term)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Coupling {
-    /// Source index.
-    pub from: u32,
-    /// Target index.
-    pub to: u32,
+pub struct Coupling<F, T> {
+    /// Source.
+    pub from: F,
+    /// Target.
+    pub to: T,
     /// Weight.
     pub weight: f64,
 }
@@ -269,26 +254,26 @@ pub struct Coupling {
 #[derive(Debug, Clone, PartialEq)]
 pub struct FieldCoupling {
     /// Source field.
-    pub from: u32,
+    pub from: FieldId,
     /// Target field.
-    pub to: u32,
+    pub to: FieldId,
     /// Weight.
     pub weight: f64,
     /// `None` when both fields share sampling; otherwise for each target sample
-    /// `(i0, frac)`: value = (1−frac)·f[i0] + frac·f[i0+1]; `i0 == usize::MAX` means
-    /// outside the source range (zero).
-    pub resample: Option<Vec<(usize, f64)>>,
+    /// `Some((i0, frac))`: value = (1−frac)·f[i0] + frac·f[i0+1], or `None` where
+    /// the target sample lies outside the source range (zero).
+    pub resample: Option<Vec<Option<(usize, f64)>>>,
 }
 
 /// All couplings, one table per pair of end types.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Couplings {
     /// node → node: `weight · f(u_from)` (self-excitation included).
-    pub node_node: Vec<Coupling>,
+    pub node_node: Vec<Coupling<NodeId, NodeId>>,
     /// node → field: homogeneous `weight · f(u_from)`.
-    pub node_field: Vec<Coupling>,
+    pub node_field: Vec<Coupling<NodeId, FieldId>>,
     /// field → node: `weight · Σ_x f(u_from(x))` (peak detector).
-    pub field_node: Vec<Coupling>,
+    pub field_node: Vec<Coupling<FieldId, NodeId>>,
     /// field → field along a shared dimension.
     pub field_field: Vec<FieldCoupling>,
 }
@@ -300,47 +285,11 @@ pub struct ReadoutPlan {
     /// Full name.
     pub name: String,
     /// Field read.
-    pub field: u32,
+    pub field: FieldId,
     /// Time scale, s (1 s in the thesis, where eq. 3.10 has none).
     pub tau: f64,
     /// Initial value, metric.
     pub init: f64,
-}
-
-/// A timing system (sec. 3.1–3.2) and what it reads.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TimingPlan {
-    /// Full name.
-    pub name: String,
-    /// Constant parameters.
-    pub params: TimingParams,
-    /// Postural gate (usually a node output).
-    pub c_post: Signal,
-    /// Oscillatory gate.
-    pub c_hopf: Signal,
-    /// Update gate of eq. 3.8.
-    pub c_up: Signal,
-    /// Movement target.
-    pub target: Signal,
-    /// Current effector state.
-    pub current: Signal,
-    /// Postural fixed point.
-    pub post: Signal,
-    /// Half-cycle time when no rule is in force.
-    pub half_cycle: Signal,
-    /// Time-to-impact for eq. 3.3.
-    pub time_to_impact: Signal,
-    /// Gate of the update rule (`Const(1.0)` when always on).
-    pub rule_gate: Signal,
-    /// Initial value of `x` and `x_init`.
-    pub x0: f64,
-}
-
-impl TimingPlan {
-    /// The movement-time rule.
-    pub fn rule(&self) -> TimeRule {
-        self.params.rule
-    }
 }
 
 /// A gated choice among signals, computed (not integrated) each step:
@@ -411,9 +360,9 @@ pub struct Plan {
     /// Total number of field samples.
     pub field_len: usize,
     /// Inputs to nodes.
-    pub node_inputs: Vec<TargetedInput>,
+    pub node_inputs: Vec<TargetedInput<NodeId>>,
     /// Inputs to fields.
-    pub field_inputs: Vec<TargetedInput>,
+    pub field_inputs: Vec<TargetedInput<FieldId>>,
     /// Couplings.
     pub couplings: Couplings,
     /// Peak readouts (eq. 3.10).

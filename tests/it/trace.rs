@@ -29,10 +29,14 @@ fn meta() -> Metadata {
 
 fn specs() -> Vec<ChannelSpec> {
     vec![
-        ChannelSpec::scalar("mtc.int", "1", Group::Node),
-        ChannelSpec::scalar("mtc.cos", "1", Group::Node),
+        ChannelSpec::scalar("mtc.int", "1", Group::NODE),
+        ChannelSpec::scalar("mtc.cos", "1", Group::NODE),
         ChannelSpec::vector("perc.field", 5, -1.0, 1.0),
-        ChannelSpec::scalar("ball.x", "m", Group::Port),
+        ChannelSpec::scalar(
+            "ball.x",
+            "m",
+            Group::Element(dfc::plan::ElementKind::Sensor),
+        ),
     ]
 }
 
@@ -280,7 +284,10 @@ fn the_catching_plan_gives_one_channel_per_element() {
     assert_eq!(chans.len(), n);
     let (spec, src) = &chans[0];
     assert_eq!(spec.name, plan.nodes[0].name);
-    assert_eq!(*src, dfc::trace::ChannelSource::Node(0));
+    assert_eq!(
+        *src,
+        dfc::trace::ChannelSource::Node(dfc::plan::NodeId::new(0))
+    );
     let f = &plan.fields[1];
     let (spec, src) = &chans[plan.nodes.len() + 1];
     assert_eq!(spec.name, f.name);
@@ -288,7 +295,7 @@ fn the_catching_plan_gives_one_channel_per_element() {
     assert_eq!(
         *src,
         dfc::trace::ChannelSource::Field {
-            index: 1,
+            index: dfc::plan::FieldId::new(1),
             offset: f.offset,
             len: f.dim.samples
         }
@@ -339,7 +346,7 @@ fn a_killed_recording_process_leaves_a_readable_file() {
     let mut child = std::process::Command::new(std::env::current_exe().unwrap())
         .args([
             "--exact",
-            "a_killed_recording_process_leaves_a_readable_file",
+            "trace::a_killed_recording_process_leaves_a_readable_file",
             "--nocapture",
         ])
         .env(CHILD, &path)

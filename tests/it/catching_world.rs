@@ -51,8 +51,10 @@ fn run(world: &mut CatchingWorld, control: impl Fn(&[f64]) -> f64) -> Run {
     let steps = (duration / DT).round() as usize;
     for _ in 0..=steps {
         world.sense(&mut s);
-        let truth = world.truth();
-        let ball_z = truth.iter().find(|(n, _)| n == "ball.z").unwrap().1;
+        let mut truth = vec![0.0; world.truth_names().len()];
+        world.truth(&mut truth);
+        let z = world.truth_names().iter().position(|n| *n == "ball.z");
+        let ball_z = truth[z.unwrap()];
         samples.push(Sample {
             t: world.time(),
             catch_point: s[0],

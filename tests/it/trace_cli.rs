@@ -29,12 +29,20 @@ fn tmp(name: &str) -> PathBuf {
 /// reports `launched` and `outcome`.
 fn catch_like(path: &Path, delay: f64, outcome: &str) {
     let specs = vec![
-        ChannelSpec::scalar("mtc.int", "1", Group::Node),
-        ChannelSpec::scalar("mtc.cos", "1", Group::Node),
-        ChannelSpec::scalar("mtc.perc", "1", Group::Node),
+        ChannelSpec::scalar("mtc.int", "1", Group::NODE),
+        ChannelSpec::scalar("mtc.cos", "1", Group::NODE),
+        ChannelSpec::scalar("mtc.perc", "1", Group::NODE),
         ChannelSpec::vector("perc.field", 41, 0.0, 0.4),
-        ChannelSpec::scalar("timer.x", "m", Group::Timing),
-        ChannelSpec::scalar("ball.catch_point", "m", Group::Port),
+        ChannelSpec::scalar(
+            "timer.x",
+            "m",
+            Group::Element(dfc::plan::ElementKind::Timing),
+        ),
+        ChannelSpec::scalar(
+            "ball.catch_point",
+            "m",
+            Group::Element(dfc::plan::ElementKind::Sensor),
+        ),
     ];
     let mut rec = Recorder::create(path, &Metadata::default(), specs, Options::default()).unwrap();
     let mut field = vec![0.0; 41];
@@ -207,14 +215,18 @@ fn sizes() {
         specs.push(ChannelSpec::scalar(
             format!("n{}.node{i}", i / 4),
             "1",
-            Group::Node,
+            Group::NODE,
         ));
     }
     for i in 0..8 {
         specs.push(ChannelSpec::vector(format!("field{i}"), 80, 0.0, 1.0));
     }
     for i in 0..6 {
-        specs.push(ChannelSpec::scalar(format!("port{i}"), "m", Group::Port));
+        specs.push(ChannelSpec::scalar(
+            format!("port{i}"),
+            "m",
+            Group::Element(dfc::plan::ElementKind::Sensor),
+        ));
     }
     for (enc, every) in [
         (Encoding::Json, 1),
@@ -304,7 +316,7 @@ fn catching_plan_default_figure() {
         }
         let (n, f, o) = (&nodes, &fields, &other);
         rec.record(t, |i| match sources[i] {
-            dfc::trace::ChannelSource::Node(j) => &n[j..j + 1],
+            dfc::trace::ChannelSource::Node(j) => &n[j.index()..j.index() + 1],
             dfc::trace::ChannelSource::Field { offset, len, .. } => &f[offset..offset + len],
             _ => &o[i % 64..i % 64 + 1],
         })

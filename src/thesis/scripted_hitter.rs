@@ -1,4 +1,4 @@
-//! A scripted hitter (no neural dynamics): the task movements of sec. 4.1.1 as a
+//! A scripted hitter (a controller, not a world, and no neural dynamics): the task movements of sec. 4.1.1 as a
 //! small state machine over the plane world's sensor ports, to exercise the world,
 //! the vision and the stroke rule together.
 //!
@@ -10,7 +10,7 @@
 //!   cycle-time rule 4.21/3.3). Back to Track after `b_reachable = −1` for
 //!   `release_steps` consecutive steps (a hit resets the prediction).
 
-use super::{PlaneWorld, port};
+use crate::world::plane::{PlaneWorld, port};
 use crate::world::{World, WorldError, WorldEvent};
 
 /// Phase of the scripted hitter.
@@ -115,17 +115,33 @@ pub struct Sample {
     pub t: f64,
     /// Sensor values, in port order.
     pub sensors: Vec<f64>,
-    /// Ground truth `(name, value)` from [`World::truth`].
-    pub truth: Vec<(String, f64)>,
+    /// Names of the ground-truth values ([`World::truth_names`]).
+    pub truth_names: &'static [&'static str],
+    /// Ground truth from [`World::truth`], in `truth_names` order.
+    pub truth: Vec<f64>,
 }
 
 impl Sample {
+    /// What `world` senses and knows now.
+    pub fn now(world: &mut dyn World) -> Sample {
+        let mut sensors = vec![0.0; world.sensors().len()];
+        world.sense(&mut sensors);
+        let mut truth = vec![0.0; world.truth_names().len()];
+        world.truth(&mut truth);
+        Sample {
+            t: world.time(),
+            sensors,
+            truth_names: world.truth_names(),
+            truth,
+        }
+    }
+
     /// A truth value by name (NaN when absent).
     pub fn truth(&self, name: &str) -> f64 {
-        self.truth
+        self.truth_names
             .iter()
-            .find(|(n, _)| n == name)
-            .map_or(f64::NAN, |(_, v)| *v)
+            .position(|n| *n == name)
+            .map_or(f64::NAN, |i| self.truth[i])
     }
 }
 
@@ -160,16 +176,11 @@ pub fn play(
         cfg.stroke.phi_init_deg.to_radians(),
     );
     let mut out = Play::default();
-    let mut s = vec![0.0; world.sensors().len()];
     let mut ev = Vec::new();
     while world.time() < t_max - 1e-9 {
-        world.sense(&mut s);
-        out.samples.push(Sample {
-            t: world.time(),
-            sensors: s.clone(),
-            truth: world.truth(),
-        });
-        let m = hitter.step(&s, dt);
+        let sample = Sample::now(world);
+        let m = hitter.step(&sample.sensors, dt);
+        out.samples.push(sample);
         world.act(&m);
         world.advance(dt)?;
         world.drain_events(&mut ev);

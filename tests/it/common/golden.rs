@@ -1,4 +1,5 @@
-//! Golden-trace regression tests: a small, deterministic reference of a run —
+//! Golden-trace references (a test helper, not part of the library): a small,
+//! deterministic reference of a run —
 //! selected channels kept every k-th sample, plus the full event list — stored as
 //! JSON under `tests/golden/`, compared against a fresh run with tolerances.
 //!
@@ -23,9 +24,9 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use super::diff::{DiffOptions, compare_derived, compare_world, diff};
-use super::events::{EventOptions, extract, json_line};
-use super::{ChannelData, ChannelKind, ChannelSpec, Event, Group, Metadata, Selector, Trace};
+use dfc::trace::diff::{DiffOptions, compare_derived, compare_world, diff};
+use dfc::trace::events::{EventOptions, extract, json_line};
+use dfc::trace::{ChannelData, ChannelKind, ChannelSpec, Event, Group, Metadata, Selector, Trace};
 
 /// The environment variable that turns comparisons into rewrites.
 pub const BLESS_VAR: &str = "DFC_BLESS";
@@ -277,7 +278,7 @@ impl Golden {
         }
         // The channel part of the diff report (its derived events come from
         // downsampled data; events are compared below at full resolution).
-        let chan_only = super::diff::DiffReport {
+        let chan_only = dfc::trace::diff::DiffReport {
             events: Vec::new(),
             world_events: Vec::new(),
             ..d
@@ -394,9 +395,13 @@ mod tests {
     fn run(weight: f64, bump: Option<(usize, f64)>) -> Trace {
         // A scripted "run": a node driven by weight·t crosses 0; a field peak
         // rises at 1 s; the world says "caught" at 1.5 s.
-        let mut n = ChannelData::new(ChannelSpec::scalar("mtc.int", "1", Group::Node));
+        let mut n = ChannelData::new(ChannelSpec::scalar("mtc.int", "1", Group::NODE));
         let mut f = ChannelData::new(ChannelSpec::vector("perc.field", 11, 0.0, 1.0));
-        let mut x = ChannelData::new(ChannelSpec::scalar("ball.x", "m", Group::Port));
+        let mut x = ChannelData::new(ChannelSpec::scalar(
+            "ball.x",
+            "m",
+            Group::Element(dfc::plan::ElementKind::Sensor),
+        ));
         for k in 0..200 {
             let t = k as f64 * 0.01;
             let mut u = -1.0 + weight * t;

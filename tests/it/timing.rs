@@ -2,7 +2,7 @@
 //! `dfc::runtime::timing::experiments`), checked for arrival time and position
 //! error within the tolerances stated in docs/timing.md.
 
-use dfc::runtime::timing::experiments::{
+use dfc::thesis::timing_experiments::{
     DT, Figure, KICK_FACTOR, MT, Outcome, Trace, figure, peak_velocity, run_figure,
 };
 

@@ -2,48 +2,22 @@
 
 use dfc::Plan;
 use dfc::plan::{
-    Boundary, ConvMethod, Coupling, Couplings, DimPlan, Dynamics, FieldPlan, InputPlan, KernelPlan,
-    MotorPlan, NodePlan, ReadoutPlan, SelectPlan, SensorPlan, Sigmoid, Signal, StalePolicy,
-    TargetedInput, TimingPlan, TimingVar,
+    Boundary, ConvMethod, DimPlan, Dynamics, ElementKind, FieldId, InputPlan, KernelPlan, NodeId,
+    PlanBuilder, SelectId, SensorId, Signal, TimeRule, TimingParams, TimingPlan, TimingReads,
+    TimingVar,
 };
-use dfc::runtime::timing::{TimeRule, TimingParams};
-use dfc::runtime::{ElementKind, Simulation, StepError};
+use dfc::runtime::{Simulation, StepError};
 
-fn empty(dt: f64) -> Plan {
-    Plan {
-        name: "t".into(),
-        dt,
-        nodes: vec![],
-        fields: vec![],
-        field_len: 0,
-        node_inputs: vec![],
-        field_inputs: vec![],
-        couplings: Couplings::default(),
-        readouts: vec![],
-        timings: vec![],
-        selects: vec![],
-        sensors: vec![],
-        motors: vec![],
-        sources: vec![],
-    }
+fn empty(dt: f64) -> PlanBuilder {
+    Plan::builder("t", dt)
 }
 
 fn dynamics(tau: f64, h: f64, noise: f64) -> Dynamics {
-    Dynamics {
-        tau,
-        bias: h,
-        sigmoid: Sigmoid { beta: 4.0, x0: 0.0 },
-        noise,
-    }
+    Dynamics::new(tau, h, 4.0, noise)
 }
 
-fn node(p: &mut Plan, name: &str, tau: f64, h: f64, noise: f64) -> u32 {
-    p.nodes.push(NodePlan {
-        name: name.into(),
-        dyn_: dynamics(tau, h, noise),
-        u0: h,
-    });
-    (p.nodes.len() - 1) as u32
+fn node(p: &mut PlanBuilder, name: &str, tau: f64, h: f64, noise: f64) -> NodeId {
+    p.node(name, dynamics(tau, h, noise))
 }
 
 fn kernel(
@@ -63,66 +37,77 @@ fn kernel(
             .collect(),
         global: c_inh,
         boundary,
-        method,
+        method: Some(method),
     }
 }
 
 fn field(
-    p: &mut Plan,
+    p: &mut PlanBuilder,
     name: &str,
     n: usize,
     tau: f64,
     h: f64,
     noise: f64,
     k: Option<KernelPlan>,
-) -> u32 {
-    let offset = p.field_len;
-    p.fields.push(FieldPlan {
-        name: name.into(),
-        offset,
-        dim: DimPlan {
-            name: "x".into(),
-            min: 0.0,
-            max: 2.0,
-            samples: n,
-            unit: "m".into(),
-        },
-        dyn_: dynamics(tau, h, noise),
-        kernel: k,
-        u0: h,
-    });
-    p.field_len += n;
-    (p.fields.len() - 1) as u32
+) -> FieldId {
+    let dim = DimPlan::new("x", 0.0, 2.0, n, "m");
+    p.field(name, dim, dynamics(tau, h, noise), k)
 }
 
-fn sensor(p: &mut Plan, name: &str, init: f64, hold: u32) -> u32 {
-    p.sensors.push(SensorPlan {
-        name: name.into(),
-        unit: "1".into(),
-        stale: StalePolicy { hold_steps: hold },
-        init,
-    });
-    (p.sensors.len() - 1) as u32
+fn sensor(p: &mut PlanBuilder, name: &str, init: f64, hold: u32) -> SensorId {
+    p.sensor(name, "1", init, hold)
 }
 
 fn gauss(
-    p: &mut Plan,
-    target: u32,
+    p: &mut PlanBuilder,
+    target: FieldId,
     center: Signal,
     amplitude: f64,
     sigma: f64,
     gain: Option<Signal>,
 ) {
-    p.field_inputs.push(TargetedInput {
+    p.field_input(
         target,
-        input: InputPlan::Gauss {
+        InputPlan::Gauss {
             center,
             amplitude,
             sigma,
             circular: false,
             gain,
         },
-    });
+    );
+}
+
+fn boost(signal: Signal, weight: f64) -> InputPlan {
+    InputPlan::Boost {
+        signal,
+        weight,
+        sigmoid: None,
+    }
+}
+
+/// A timing system reading constants except where `reads` says otherwise.
+fn timing(name: &str, params: TimingParams, reads: TimingReads<Signal>) -> TimingPlan {
+    TimingPlan {
+        name: name.into(),
+        params,
+        reads,
+        x0: 0.0,
+    }
+}
+
+fn reads(c_hopf: Signal, target: Signal, half_cycle: f64, rule_gate: f64) -> TimingReads<Signal> {
+    TimingReads {
+        c_post: Signal::Const(0.0),
+        c_hopf,
+        c_up: Signal::Const(0.0),
+        target,
+        current: Signal::Const(0.0),
+        post: Signal::Const(0.0),
+        half_cycle: Signal::Const(half_cycle),
+        time_to_impact: Signal::Const(half_cycle),
+        rule_gate: Signal::Const(rule_gate),
+    }
 }
 
 /// A plan that exercises every element kind with noise on.
@@ -171,74 +156,29 @@ fn everything() -> Plan {
         3.0,
         Some(Signal::NodeOutput(a)),
     );
-    p.couplings.node_node.push(Coupling {
-        from: a,
-        to: a,
-        weight: 2.0,
-    });
-    p.couplings.node_node.push(Coupling {
-        from: a,
-        to: b,
-        weight: 3.0,
-    });
-    p.couplings.field_node.push(Coupling {
-        from: f,
-        to: b,
-        weight: 0.2,
-    });
-    p.couplings.node_field.push(Coupling {
-        from: b,
-        to: g,
-        weight: 1.0,
-    });
-    p.couplings.field_field.push(dfc::plan::FieldCoupling {
-        from: f,
-        to: g,
-        weight: 2.0,
-        resample: None,
-    });
-    p.node_inputs.push(TargetedInput {
-        target: a,
-        input: InputPlan::Boost {
-            signal: Signal::Sensor(s),
-            weight: 3.0,
-            sigmoid: None,
-        },
-    });
-    p.readouts.push(ReadoutPlan {
-        name: "r".into(),
-        field: f,
-        tau: 0.05,
-        init: 0.0,
-    });
-    p.selects.push(SelectPlan {
-        name: "sel".into(),
-        cases: vec![(Signal::NodeOutput(b), Signal::Readout(0))],
-        default: Signal::Const(0.0),
-    });
-    p.timings.push(TimingPlan {
-        name: "tm".into(),
-        params: TimingParams {
-            noise: 0.01,
-            ..TimingParams::default()
-        },
-        c_post: Signal::Const(0.0),
-        c_hopf: Signal::NodeOutput(b),
-        c_up: Signal::Const(0.0),
-        target: Signal::Select(0),
-        current: Signal::Const(0.0),
-        post: Signal::Const(0.0),
-        half_cycle: Signal::Const(1.0),
-        time_to_impact: Signal::Const(1.0),
-        rule_gate: Signal::Const(1.0),
-        x0: 0.0,
-    });
-    p.motors.push(MotorPlan {
-        name: "m".into(),
-        unit: "m".into(),
-        source: Signal::Timing(0, TimingVar::X),
-    });
-    p
+    p.node_node(a, a, 2.0);
+    p.node_node(a, b, 3.0);
+    p.field_node(f, b, 0.2);
+    p.node_field(b, g, 1.0);
+    p.field_field(f, g, 2.0, None);
+    p.node_input(a, boost(Signal::Sensor(s), 3.0));
+    let r = p.readout("r", f, 0.05, 0.0);
+    let sel = p.select(
+        "sel",
+        vec![(Signal::NodeOutput(b), Signal::Readout(r))],
+        Signal::Const(0.0),
+    );
+    let params = TimingParams {
+        noise: 0.01,
+        ..TimingParams::default()
+    };
+    let tm = p.timing(timing(
+        "tm",
+        params,
+        reads(Signal::NodeOutput(b), Signal::Select(sel), 1.0, 1.0),
+    ));
+    p.motor("m", "m", Signal::Timing(tm, TimingVar::X));
+    p.finish()
 }
 
 fn run_bits(plan: &Plan, seed: u64, steps: usize) -> (Vec<u64>, Vec<u64>) {
@@ -284,15 +224,8 @@ fn node_turns_on_only_when_input_exceeds_resting_level() {
     for (input, on) in [(3.0, true), (1.5, false)] {
         let mut p = empty(0.005);
         let n = node(&mut p, "n", 0.05, -2.0, 0.0);
-        p.node_inputs.push(TargetedInput {
-            target: n,
-            input: InputPlan::Boost {
-                signal: Signal::Const(input),
-                weight: 1.0,
-                sigmoid: None,
-            },
-        });
-        let mut sim = Simulation::new(&p, 0).expect("plan");
+        p.node_input(n, boost(Signal::Const(input), 1.0));
+        let mut sim = Simulation::new(&p.finish(), 0).expect("plan");
         for _ in 0..200 {
             sim.step().expect("step");
         }
@@ -340,7 +273,7 @@ fn field_peak_forms_and_is_kept_after_the_input_drops() {
         4.0,
         Some(Signal::Sensor(gain)),
     );
-    let mut sim = Simulation::new(&p, 0).expect("plan");
+    let mut sim = Simulation::new(&p.finish(), 0).expect("plan");
     let phase = |sim: &mut Simulation, g: f64| {
         for _ in 0..300 {
             sim.set_sensors(&[g]).expect("sensor");
@@ -394,13 +327,8 @@ fn readout_settles_on_the_peak_without_overshoot() {
     // Peak at x = 1.5 m (sample 75).
     gauss(&mut p, f, Signal::Const(1.5), 10.0, 3.0, None);
     // τ much shorter than dt·Σf: Euler would overshoot and oscillate.
-    p.readouts.push(ReadoutPlan {
-        name: "r".into(),
-        field: f,
-        tau: 0.001,
-        init: 0.0,
-    });
-    let mut sim = Simulation::new(&p, 0).expect("plan");
+    p.readout("r", f, 0.001, 0.0);
+    let mut sim = Simulation::new(&p.finish(), 0).expect("plan");
     let mut prev = 0.0;
     for _ in 0..200 {
         sim.step().expect("step");
@@ -416,7 +344,7 @@ fn readout_settles_on_the_peak_without_overshoot() {
 fn stale_sensor_holds_then_stops_with_its_name() {
     let mut p = empty(0.02);
     sensor(&mut p, "ball.x", 0.0, 3);
-    let mut sim = Simulation::new(&p, 0).expect("plan");
+    let mut sim = Simulation::new(&p.finish(), 0).expect("plan");
     sim.set_sensors(&[1.25]).expect("fresh");
     sim.step().expect("step");
     // Two dropouts, a fresh value: the counter resets.
@@ -460,7 +388,7 @@ fn non_finite_value_names_element_sample_and_time() {
     for _ in 0..2 {
         gauss(&mut p, f, Signal::Const(1.5), f64::MAX, 0.3, None);
     }
-    let mut sim = Simulation::new(&p, 0).expect("plan");
+    let mut sim = Simulation::new(&p.finish(), 0).expect("plan");
     let e = sim.step().expect_err("overflow");
     match &e {
         StepError::NonFinite {
@@ -485,15 +413,8 @@ fn non_finite_value_names_element_sample_and_time() {
 
     let mut p = empty(0.01);
     let n = node(&mut p, "runaway", 0.01, 0.0, 0.0);
-    p.node_inputs.push(TargetedInput {
-        target: n,
-        input: InputPlan::Boost {
-            signal: Signal::Const(f64::INFINITY),
-            weight: 1.0,
-            sigmoid: None,
-        },
-    });
-    let e = Simulation::new(&p, 0)
+    p.node_input(n, boost(Signal::Const(f64::INFINITY), 1.0));
+    let e = Simulation::new(&p.finish(), 0)
         .expect("plan")
         .step()
         .expect_err("inf");
@@ -519,7 +440,7 @@ fn fft_and_direct_give_the_same_field_dynamics() {
                 Some(kernel(1.2, 5.0, 25, 0.05, boundary, method)),
             );
             gauss(&mut p, f, Signal::Const(0.4), 6.0, 5.0, None);
-            let mut sim = Simulation::new(&p, 9).expect("plan");
+            let mut sim = Simulation::new(&p.finish(), 9).expect("plan");
             sim.step().expect("step");
             let one = sim.field(0).to_vec();
             for _ in 0..99 {
@@ -541,29 +462,17 @@ fn fft_and_direct_give_the_same_field_dynamics() {
 #[test]
 fn timing_system_reads_its_signals_and_drives_a_motor() {
     let mut p = empty(0.01);
-    p.timings.push(TimingPlan {
-        name: "tm".into(),
-        params: TimingParams {
-            rule: TimeRule::Fixed,
-            ..TimingParams::default()
-        },
-        c_post: Signal::Const(0.0),
-        c_hopf: Signal::Const(1.0),
-        c_up: Signal::Const(0.0),
-        target: Signal::Const(2.0),
-        current: Signal::Const(0.0),
-        post: Signal::Const(0.0),
-        half_cycle: Signal::Const(3.0),
-        time_to_impact: Signal::Const(3.0),
-        rule_gate: Signal::Const(0.0),
-        x0: 0.0,
-    });
-    p.motors.push(MotorPlan {
-        name: "x".into(),
-        unit: "m".into(),
-        source: Signal::Timing(0, TimingVar::X),
-    });
-    let mut sim = Simulation::new(&p, 0).expect("plan");
+    let params = TimingParams {
+        rule: TimeRule::Fixed,
+        ..TimingParams::default()
+    };
+    let tm = p.timing(timing(
+        "tm",
+        params,
+        reads(Signal::Const(1.0), Signal::Const(2.0), 3.0, 0.0),
+    ));
+    p.motor("x", "m", Signal::Timing(tm, TimingVar::X));
+    let mut sim = Simulation::new(&p.finish(), 0).expect("plan");
     for _ in 0..300 {
         sim.step().expect("step");
     }
@@ -579,20 +488,16 @@ fn timing_system_reads_its_signals_and_drives_a_motor() {
 #[test]
 fn bad_plans_are_errors_not_panics() {
     let mut p = empty(0.01);
-    p.selects.push(SelectPlan {
-        name: "s".into(),
-        cases: vec![(Signal::Select(0), Signal::Const(1.0))],
-        default: Signal::Const(0.0),
-    });
-    let e = Simulation::new(&p, 0).expect_err("self-reading select");
+    p.select(
+        "s",
+        vec![(Signal::Select(SelectId::new(0)), Signal::Const(1.0))],
+        Signal::Const(0.0),
+    );
+    let e = Simulation::new(&p.finish(), 0).expect_err("self-reading select");
     assert!(e.to_string().contains("select `s`"), "{e}");
     let mut p = empty(0.01);
-    p.motors.push(MotorPlan {
-        name: "m".into(),
-        unit: "1".into(),
-        source: Signal::NodeOutput(3),
-    });
-    assert!(Simulation::new(&p, 0).is_err());
+    p.motor("m", "1", Signal::NodeOutput(NodeId::new(3)));
+    assert!(Simulation::new(&p.finish(), 0).is_err());
 }
 
 #[test]
@@ -617,27 +522,26 @@ fn every_instruction_set_gives_the_same_bits() {
 #[test]
 fn selects_blend_gated_cases_with_the_default() {
     let mut p = empty(0.01);
-    let sel = |cases: Vec<(f64, f64)>| SelectPlan {
-        name: "s".into(),
-        cases: cases
+    let mut sel = |cases: Vec<(f64, f64)>| {
+        let cases = cases
             .into_iter()
             .map(|(g, v)| (Signal::Const(g), Signal::Const(v)))
-            .collect(),
-        default: Signal::Const(-1.0),
+            .collect();
+        p.select("s", cases, Signal::Const(-1.0))
     };
     // Σg = 0.8 → w0 = 0.2: (0.3·10 + 0.5·20 − 0.2) / 1.0.
-    p.selects.push(sel(vec![(0.3, 10.0), (0.5, 20.0)]));
+    let first = sel(vec![(0.3, 10.0), (0.5, 20.0)]);
     // Σg = 1.5 → w0 = 0: (9 + 12) / 1.5.
-    p.selects.push(sel(vec![(0.9, 10.0), (0.6, 20.0)]));
+    sel(vec![(0.9, 10.0), (0.6, 20.0)]);
     // No gate on: the default.
-    p.selects.push(sel(vec![(0.0, 10.0)]));
+    sel(vec![(0.0, 10.0)]);
     // A later select reads an earlier one.
-    p.selects.push(SelectPlan {
-        name: "t".into(),
-        cases: vec![(Signal::Const(1.0), Signal::Select(0))],
-        default: Signal::Const(0.0),
-    });
-    let sim = Simulation::new(&p, 0).expect("plan");
+    p.select(
+        "t",
+        vec![(Signal::Const(1.0), Signal::Select(first))],
+        Signal::Const(0.0),
+    );
+    let sim = Simulation::new(&p.finish(), 0).expect("plan");
     let s = sim.selects();
     assert!((s[0] - 12.8).abs() < 1e-12, "{}", s[0]);
     assert!((s[1] - 14.0).abs() < 1e-12, "{}", s[1]);

@@ -3,8 +3,8 @@
 
 use std::path::Path;
 
+use dfc::thesis::scripted_hitter::{Play, Sample, play};
 use dfc::world::World;
-use dfc::world::plane::scripted::{Play, Sample, play};
 use dfc::world::plane::{PlaneConfig, PlaneWorld, default_world_file, open, port, stroke};
 use proptest::prelude::*;
 
@@ -19,19 +19,13 @@ fn world(scenario: Option<&str>, seed: u64, inclination: f64) -> PlaneWorld {
 /// One throw with the racket left on the base line (it never touches the ball).
 fn throw(seed: u64, inclination: f64) -> Vec<Sample> {
     let mut w = world(Some("throw"), seed, inclination);
-    let mut s = vec![0.0; w.sensors().len()];
     let mut out = Vec::new();
     let mut ev = Vec::new();
     // Park the racket in the right corner of the bottom edge: it never meets the ball.
     let park = [0.38, -0.15, 1.66];
     while w.time() < 10.0 {
         w.act(&park);
-        w.sense(&mut s);
-        out.push(Sample {
-            t: w.time(),
-            sensors: s.clone(),
-            truth: w.truth(),
-        });
+        out.push(Sample::now(&mut w));
         w.advance(DT).unwrap();
         w.drain_events(&mut ev);
         assert!(

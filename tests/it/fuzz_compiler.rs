@@ -7,7 +7,7 @@ use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use dfc::compile::{Compiled, Diagnostics, check_file, check_source};
-use dfc::plan::{Dynamics, InputPlan, Plan, Signal};
+use dfc::plan::{Dynamics, InputPlan, Plan, Signal, TimingReads};
 use proptest::prelude::*;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
@@ -66,8 +66,9 @@ fn plan_in_range(p: &Plan) -> Result<(), String> {
             }
         }
     }
-    for i in p.node_inputs.iter().chain(&p.field_inputs) {
-        match &i.input {
+    let inputs = p.node_inputs.iter().map(|i| &i.input);
+    for input in inputs.chain(p.field_inputs.iter().map(|i| &i.input)) {
+        match input {
             InputPlan::Boost {
                 signal,
                 weight,
@@ -107,11 +108,12 @@ fn plan_in_range(p: &Plan) -> Result<(), String> {
         }
     }
     let c = &p.couplings;
-    for w in c.node_node.iter().chain(&c.node_field).chain(&c.field_node) {
-        fin("coupling weight", w.weight)?;
-    }
-    for w in &c.field_field {
-        fin("coupling weight", w.weight)?;
+    let weights = (c.node_node.iter().map(|w| w.weight))
+        .chain(c.node_field.iter().map(|w| w.weight))
+        .chain(c.field_node.iter().map(|w| w.weight))
+        .chain(c.field_field.iter().map(|w| w.weight));
+    for w in weights {
+        fin("coupling weight", w)?;
     }
     for r in &p.readouts {
         pos(&format!("{}: tau", r.name), r.tau)?;
@@ -120,18 +122,11 @@ fn plan_in_range(p: &Plan) -> Result<(), String> {
     for t in &p.timings {
         pos(&format!("{}: tau", t.name), t.params.tau)?;
         fin(&format!("{}: x0", t.name), t.x0)?;
-        sig("time_to_impact", &t.time_to_impact, true)?;
-        for (what, s) in [
-            ("c_post", &t.c_post),
-            ("c_hopf", &t.c_hopf),
-            ("c_up", &t.c_up),
-            ("target", &t.target),
-            ("current", &t.current),
-            ("post", &t.post),
-            ("half_cycle", &t.half_cycle),
-            ("rule_gate", &t.rule_gate),
-        ] {
-            sig(what, s, false)?;
+        // An absent time-to-impact is NaN: the frequency rule then keeps its
+        // last value.
+        let names = TimingReads::<Signal>::NAMES;
+        for (what, s) in names.into_iter().zip(t.reads.each()) {
+            sig(what, s, what == "time_to_impact")?;
         }
     }
     for s in &p.sensors {

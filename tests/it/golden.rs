@@ -7,17 +7,21 @@
 //! downsampled comparison. Real runs (`architectures/*.toml` against the
 //! catching world's scenarios) are added beside it the same way.
 
-use dfc::trace::golden::{GoldenOptions, assert_golden};
+use crate::common::golden::{self, GoldenOptions, assert_golden};
 use dfc::trace::{ChannelSpec, Group, Metadata, Options, Recorder, Selector, Trace};
 
 /// A deterministic two-node, one-field recording written and read back as MCAP.
 fn scripted_run() -> Trace {
     let path = std::env::temp_dir().join(format!("dfc-golden-run-{}.mcap", std::process::id()));
     let specs = vec![
-        ChannelSpec::scalar("mtc.int", "1", Group::Node),
-        ChannelSpec::scalar("mtc.cos", "1", Group::Node),
+        ChannelSpec::scalar("mtc.int", "1", Group::NODE),
+        ChannelSpec::scalar("mtc.cos", "1", Group::NODE),
         ChannelSpec::vector("perc.field", 21, 0.0, 0.4),
-        ChannelSpec::scalar("ball.catch_point", "m", Group::Port),
+        ChannelSpec::scalar(
+            "ball.catch_point",
+            "m",
+            Group::Element(dfc::plan::ElementKind::Sensor),
+        ),
     ];
     let mut rec = Recorder::create(&path, &Metadata::default(), specs, Options::default()).unwrap();
     // Two coupled relaxation equations, Euler-integrated: int follows a boost
@@ -147,8 +151,8 @@ fn changing_one_weight_fails_the_regression_test_readably() {
     )
     .unwrap();
     let trace = catching_run(&dir.join("catching.toml"), "success", "changed");
-    let err = dfc::trace::golden::check_with(
-        &dfc::trace::golden::golden_path("catching-success"),
+    let err = golden::check_with(
+        &golden::golden_path("catching-success"),
         &trace,
         &catching_opts(),
         false,

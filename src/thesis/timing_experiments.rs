@@ -2,7 +2,7 @@
 //! `examples/timing_figures.rs` (which draws them) and `tests/timing.rs` (which
 //! checks them).
 //!
-//! Every run is one timing system ([`super::step`]) integrated at the thesis's step
+//! Every run is one timing system ([`crate::runtime::timing::step`]) integrated at the thesis's step
 //! `Δt = 0.02 s` (Table A.2: `a = 3`, `τ = 1 s`, noise 0) from `x = 0`, with a
 //! movement time `MT = 3 s`.
 //!
@@ -30,8 +30,8 @@
 //!   recorded: error and velocity at `t_start + MT`, and the error at the end of the
 //!   run, when the effector rests in the postural regime.
 
-use super::{TimeRule, TimingInputs, TimingParams, TimingState, step};
 use crate::plot::{Panel, Series};
+use crate::runtime::timing::{TimeRule, TimingInputs, TimingParams, TimingState, step};
 
 /// Movement time of every experiment, s.
 pub const MT: f64 = 3.0;

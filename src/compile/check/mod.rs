@@ -1,0 +1,328 @@
+//! Resolve and validate: look every name up, check every rule of "Compiler
+//! checks" (design.md), and keep what was resolved. The result, [`Checked`], is
+//! the proof lowering requires: every signal, coupling end, dimension and field
+//! reference resolved to a typed index, every number in range — lowering never
+//! looks a name up again.
+//!
+//! - [`resolve`]: the symbol table, name lookup with did-you-mean, signals and
+//!   coupling ends, the evaluation order of selects.
+//! - [`numeric`]: dimensions and sizes, time constants and Euler stability,
+//!   sigmoids, kernels, input widths, timing parameters, sensor policies.
+//! - [`couplings`]: field→field dimensions, declared signs, the sec. 2.2.2
+//!   inequality.
+//! - [`analyses`]: elements that can never reach threshold.
+//! - [`ports`]: the architecture's ports against a world's.
+
+// `!(x > 0.0)` is deliberate throughout: it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+mod analyses;
+mod couplings;
+mod numeric;
+mod ports;
+mod resolve;
+
+use std::collections::HashMap;
+
+use super::ir::*;
+use crate::diag::{Code, Diagnostic};
+use crate::plan::{
+    ElementKind, FieldId, MotorId, NodeId, PortDecl, ReadoutId, SelectId, SensorId, Signal,
+    TimingId, TimingVar,
+};
+
+/// Largest sample count of one dimension.
+pub const MAX_SAMPLES: f64 = 1_000_000.0;
+/// Largest total number of field samples.
+pub const MAX_TOTAL_SAMPLES: usize = 20_000_000;
+
+/// What a name refers to. Select ids are in file order here; lowering renumbers
+/// them into evaluation order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Sym {
+    /// A dimension.
+    Dim(DimId),
+    /// A node.
+    Node(NodeId),
+    /// A field.
+    Field(FieldId),
+    /// A readout.
+    Readout(ReadoutId),
+    /// A timing system itself.
+    Timing(TimingId),
+    /// A variable of a timing system.
+    TimingVar(TimingId, TimingVar),
+    /// A select.
+    Select(SelectId),
+    /// A sensor port.
+    Sensor(SensorId),
+    /// A motor port.
+    Motor(MotorId),
+}
+
+impl Sym {
+    /// The kind of element named.
+    pub(crate) fn kind(self) -> ElementKind {
+        match self {
+            Sym::Dim(_) => ElementKind::Dimension,
+            Sym::Node(_) => ElementKind::Node,
+            Sym::Field(_) => ElementKind::Field,
+            Sym::Readout(_) => ElementKind::Readout,
+            Sym::Timing(_) | Sym::TimingVar(..) => ElementKind::Timing,
+            Sym::Select(_) => ElementKind::Select,
+            Sym::Sensor(_) => ElementKind::Sensor,
+            Sym::Motor(_) => ElementKind::Motor,
+        }
+    }
+
+    /// For messages: "a node", "a timing variable".
+    fn what(self) -> &'static str {
+        match self {
+            Sym::TimingVar(..) => "a timing variable",
+            other => other.kind().what(),
+        }
+    }
+}
+
+/// A resolved end of a coupling.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum End {
+    /// A node.
+    Node(NodeId),
+    /// A field.
+    Field(FieldId),
+}
+
+/// The validated architecture: the IR plus everything resolved.
+#[derive(Debug)]
+pub(crate) struct Checked {
+    /// The expanded elements.
+    pub(crate) ir: Ir,
+    /// Each entry of [`Ir::signals`], resolved.
+    pub(crate) signals: Vec<Signal>,
+    /// The dimension of each field.
+    pub(crate) field_dims: Vec<DimId>,
+    /// The ends of each coupling.
+    pub(crate) couple_ends: Vec<(End, End)>,
+    /// The field each readout reads.
+    pub(crate) readout_fields: Vec<FieldId>,
+    /// Selects (file-order ids) in evaluation order: each reads only earlier ones.
+    pub(crate) select_order: Vec<SelectId>,
+}
+
+impl Checked {
+    /// The resolved signal `s`.
+    pub(crate) fn signal(&self, s: SigId) -> Signal {
+        self.signals[s.index()]
+    }
+}
+
+/// The ports a world offers, for `dfc check --world`.
+#[derive(Debug, Clone)]
+pub struct WorldPorts<'a> {
+    /// World name.
+    pub name: &'a str,
+    /// Sensors it provides.
+    pub sensors: &'a [PortDecl],
+    /// Motors it accepts.
+    pub motors: &'a [PortDecl],
+}
+
+struct Checker<'w> {
+    diags: Vec<Diagnostic>,
+    syms: HashMap<String, Sym>,
+    origins: HashMap<String, Origin>,
+    world: Option<WorldPorts<'w>>,
+    /// Did-you-mean searches done for unknown elements.
+    suggested: usize,
+    /// Nodes and fields with dt/tau > 1: (dt/tau, where, name), reported
+    /// together by [`Checker::euler_elements`].
+    euler: Vec<(f64, Origin, String)>,
+}
+
+impl Checker<'_> {
+    fn failed(&self) -> bool {
+        self.diags.iter().any(Diagnostic::is_error)
+    }
+}
+
+/// Resolve and validate `ir`. Returns the proof for lowering when there is no error;
+/// diagnostics (warnings included) either way.
+pub(crate) fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Diagnostic>) {
+    let mut c = Checker {
+        diags: Vec::new(),
+        syms: HashMap::new(),
+        origins: HashMap::new(),
+        world,
+        suggested: 0,
+        euler: Vec::new(),
+    };
+    c.declare_all(&ir);
+    // Every signal, once.
+    let signals: Vec<Option<Signal>> = ir.signals.iter().map(|s| c.signal(s)).collect();
+
+    // Dimensions and sizes.
+    for d in &ir.dims {
+        c.dimension(d);
+    }
+    let field_dims: Vec<Option<DimId>> = ir.fields.iter().map(|f| c.field_dim(f)).collect();
+    c.total_samples(&ir, &field_dims);
+
+    // Elements.
+    let dt = ir.dt;
+    for n in &ir.nodes {
+        c.dynamics(&n.dynp, dt, &n.at, &n.name);
+        c.bias(n.dynp.h, &n.inputs, &n.at, &n.name);
+        for i in &n.inputs {
+            c.input(i, None, &ir);
+        }
+    }
+    for (f, dim) in ir.fields.iter().zip(&field_dims) {
+        c.dynamics(&f.dynp, dt, &f.at, &f.name);
+        c.bias(f.dynp.h, &f.inputs, &f.at, &f.name);
+        // An unusable dimension is reported once, by `dimension`; widths in its
+        // unit are not checked against it.
+        let dim = dim.map(|d| &ir.dims[d.index()]).filter(|d| usable_dim(d));
+        if let (Some(kernel), Some(dim)) = (&f.kernel, dim) {
+            c.kernel(kernel, dim);
+        }
+        for i in &f.inputs {
+            c.input(i, dim, &ir);
+        }
+    }
+    c.euler_elements(dt, ir.dt_at.as_ref());
+
+    // Couplings.
+    let mut couple_ends = Vec::with_capacity(ir.couples.len());
+    for cp in &ir.couples {
+        let ends = c.ends(cp);
+        if let Some((End::Field(a), End::Field(b))) = ends {
+            c.field_pair(&ir, &field_dims, a, b, cp);
+        }
+        c.sign(cp);
+        couple_ends.push(ends);
+    }
+    c.silencing(&ir, &couple_ends);
+    // The bound on each element's input is only meaningful once every coupling
+    // and dimension resolved: an unresolved one would make its target look dead.
+    if !c.failed() {
+        c.never_active(&ir, &couple_ends, &field_dims);
+    }
+
+    let readout_fields: Vec<Option<FieldId>> = ir.readouts.iter().map(|r| c.readout(r)).collect();
+    for t in &ir.timings {
+        c.timing(t, dt);
+    }
+    for s in &ir.sensors {
+        c.sensor(s);
+    }
+    c.ports(&ir);
+    let select_order = c.select_order(&ir, &signals);
+
+    if c.failed() {
+        return (None, c.diags);
+    }
+    // No error, so every lookup above succeeded; were one left unresolved, that
+    // is a bug of the checker, reported rather than lowered.
+    let all = |what: &str| -> Diagnostic {
+        Diagnostic::error(
+            Code::UnknownElement,
+            format!("internal error: an unresolved {what} passed the checks"),
+        )
+        .hint("this is a bug in dfc; please report it with the file")
+    };
+    let resolved = (
+        signals.into_iter().collect::<Option<Vec<_>>>(),
+        field_dims.into_iter().collect::<Option<Vec<_>>>(),
+        couple_ends.into_iter().collect::<Option<Vec<_>>>(),
+        readout_fields.into_iter().collect::<Option<Vec<_>>>(),
+    );
+    let (Some(signals), Some(field_dims), Some(couple_ends), Some(readout_fields)) = resolved
+    else {
+        c.diags.push(all("reference"));
+        return (None, c.diags);
+    };
+    (
+        Some(Checked {
+            ir,
+            signals,
+            field_dims,
+            couple_ends,
+            readout_fields,
+            select_order,
+        }),
+        c.diags,
+    )
+}
+
+/// "coupling 'a' → 'b'", naming the constraint a sugar coupling came from.
+fn describe(cp: &CoupleIr) -> String {
+    let ends = format!("coupling '{}' → '{}'", cp.from.name, cp.to.name);
+    if cp.role == "coupling" {
+        ends
+    } else {
+        format!("{ends} of {}", cp.role)
+    }
+}
+
+/// Metric distance between neighbouring samples of `d`.
+fn step_of(d: &DimIr) -> f64 {
+    (d.max - d.min) / (d.samples - 1.0)
+}
+
+/// Whether `d` passes every check of `Checker::dimension`.
+fn usable_dim(d: &DimIr) -> bool {
+    d.samples.fract() == 0.0
+        && d.samples >= 2.0
+        && d.samples <= MAX_SAMPLES
+        && d.min < d.max
+        && step_of(d).is_normal()
+}
+
+/// Sum of a node's constant inputs (from +0: an empty f64 `sum` is −0, which a hint
+/// would show as "-0").
+fn constant_input(node: &NodeIr) -> f64 {
+    node.inputs
+        .iter()
+        .map(|i| {
+            if let InputKind::Constant(c) = i.kind {
+                c
+            } else {
+                0.0
+            }
+        })
+        .fold(0.0, |a, b| a + b)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::fmt::Write as _;
+    use std::path::Path;
+
+    use crate::diag::Code;
+
+    #[test]
+    fn suggestions_stop_after_a_budget() {
+        let mut text = String::from("[architecture]\nname = \"t\"\ndt = 0.02\n");
+        for i in 0..150 {
+            let _ = write!(
+                text,
+                "[node.n{i}]\nself = 4.0\ninput = 6.0\n[[couple]]\nfrom = \"m{i}\"\nto = \"n{i}\"\nweight = 1.0\n"
+            );
+        }
+        let (c, d) = crate::compile::check_source(Path::new("t.toml"), text, None);
+        assert!(c.is_none());
+        assert_eq!(d.items.len(), 150);
+        assert!(d.items.iter().all(|d| d.code == Code::UnknownElement));
+        let guessed = d
+            .items
+            .iter()
+            .filter(|d| {
+                d.hint
+                    .as_deref()
+                    .is_some_and(|h| h.starts_with("did you mean"))
+            })
+            .count();
+        assert_eq!(guessed, super::resolve::MAX_SUGGESTIONS);
+    }
+}

@@ -1,0 +1,258 @@
+//! The symbol table and every lookup: names (with did-you-mean), signals,
+//! coupling ends, the dimension of each field, the field of each readout, and the
+//! evaluation order of selects.
+
+use petgraph::graph::{DiGraph, NodeIndex};
+
+use super::{Checker, End, Sym};
+use crate::compile::ir::*;
+use crate::diag::{Code, did_you_mean};
+use crate::plan::{
+    FieldId, MotorId, NodeId, ReadoutId, SelectId, SensorId, Signal, TimingId, TimingVar,
+};
+
+/// Unknown elements that get a did-you-mean search; later ones get none.
+pub(super) const MAX_SUGGESTIONS: usize = 100;
+
+impl Checker<'_> {
+    fn declare(&mut self, name: &str, sym: Sym, at: &Origin) {
+        if let Some(prev) = self.origins.get(name) {
+            let prev_what = self.syms[name].what();
+            self.diags.push(
+                at.error(
+                    Code::DuplicateName,
+                    format!("'{name}' is defined twice"),
+                    format!("{} named '{name}'", sym.what()),
+                )
+                .related(
+                    prev.file,
+                    prev.span.clone(),
+                    format!("{prev_what} of that name is here"),
+                )
+                .hint("names are shared by all element kinds; rename one of them"),
+            );
+            return;
+        }
+        self.syms.insert(name.to_string(), sym);
+        self.origins.insert(name.to_string(), at.clone());
+    }
+
+    pub(super) fn declare_all(&mut self, ir: &Ir) {
+        for (i, d) in ir.dims.iter().enumerate() {
+            self.declare(&d.name, Sym::Dim(DimId::new(i)), &d.at);
+        }
+        for (i, n) in ir.nodes.iter().enumerate() {
+            self.declare(&n.name, Sym::Node(NodeId::new(i)), &n.at);
+        }
+        for (i, f) in ir.fields.iter().enumerate() {
+            self.declare(&f.name, Sym::Field(FieldId::new(i)), &f.at);
+        }
+        for (i, r) in ir.readouts.iter().enumerate() {
+            self.declare(&r.name, Sym::Readout(ReadoutId::new(i)), &r.at);
+        }
+        for (i, t) in ir.timings.iter().enumerate() {
+            let id = TimingId::new(i);
+            self.declare(&t.name, Sym::Timing(id), &t.at);
+            for v in TimingVar::ALL {
+                let name = format!("{}.{}", t.name, v.name());
+                self.declare(&name, Sym::TimingVar(id, v), &t.at);
+            }
+        }
+        for (i, s) in ir.selects.iter().enumerate() {
+            self.declare(&s.name, Sym::Select(SelectId::new(i)), &s.at);
+        }
+        for (i, s) in ir.sensors.iter().enumerate() {
+            self.declare(&s.name, Sym::Sensor(SensorId::new(i)), &s.at);
+        }
+        for (i, m) in ir.motors.iter().enumerate() {
+            // Motors are written to, never read: a motor may share its name with
+            // the sensor that reads the same joint back.
+            if let Some(Sym::Sensor(_)) = self.syms.get(&m.name) {
+                continue;
+            }
+            self.declare(&m.name, Sym::Motor(MotorId::new(i)), &m.at);
+        }
+    }
+
+    pub(super) fn lookup(&mut self, r: &Ref) -> Option<Sym> {
+        if let Some(&s) = self.syms.get(&r.name) {
+            return Some(s);
+        }
+        let prefix = if r.scope.is_empty() {
+            String::new()
+        } else {
+            format!("{}.", r.scope)
+        };
+        let written = r.name.strip_prefix(&prefix).unwrap_or(&r.name).to_string();
+        let local = self
+            .syms
+            .keys()
+            .filter_map(|k| k.strip_prefix(prefix.as_str()));
+        let mut d = r.at.error(
+            Code::UnknownElement,
+            format!("unknown element '{written}'"),
+            "not defined",
+        );
+        // Each suggestion scans every name: past a budget (a file this broken is
+        // not a few typos) stop suggesting, so that checking stays linear.
+        self.suggested += 1;
+        let guess = if self.suggested <= MAX_SUGGESTIONS {
+            did_you_mean(&written, local)
+        } else {
+            None
+        };
+        d = match guess {
+            Some(s) => d.hint(format!("did you mean '{s}'?")),
+            None if !r.scope.is_empty() => d.hint("inside a module only its own elements and its parameters are visible; pass outside names in as parameters"),
+            None => d.hint("define it, or check the spelling"),
+        };
+        self.diags.push(d);
+        None
+    }
+
+    /// Resolve one signal of the arena.
+    pub(super) fn signal(&mut self, s: &SigIr) -> Option<Signal> {
+        let r = match s {
+            SigIr::Lit(v) => return Some(Signal::Const(*v)),
+            SigIr::Ref(r) => r,
+        };
+        let sym = self.lookup(r)?;
+        let hint = match sym {
+            Sym::Node(i) => return Some(Signal::NodeOutput(i)),
+            Sym::Readout(i) => return Some(Signal::Readout(i)),
+            Sym::Select(i) => return Some(Signal::Select(i)),
+            Sym::Sensor(i) => return Some(Signal::Sensor(i)),
+            Sym::TimingVar(i, v) => return Some(Signal::Timing(i, v)),
+            Sym::Field(_) => {
+                "read a field's peak position with [readout.NAME] field = \"...\"".to_string()
+            }
+            Sym::Timing(_) => format!(
+                "name one of its variables, e.g. '{}.x' or '{}.x_init'",
+                r.name, r.name
+            ),
+            Sym::Dim(_) | Sym::Motor(_) => {
+                "a signal is a number, a sensor, a node, a readout, a select or a timing variable"
+                    .to_string()
+            }
+        };
+        self.diags.push(
+            r.at.error(
+                Code::NotASignal,
+                format!(
+                    "'{}' is {}, which cannot be read as a signal",
+                    r.name,
+                    sym.what()
+                ),
+                "not a signal",
+            )
+            .hint(hint),
+        );
+        None
+    }
+
+    fn end(&mut self, r: &Ref, which: &str) -> Option<End> {
+        let sym = self.lookup(r)?;
+        let hint = match sym {
+            Sym::Node(i) => return Some(End::Node(i)),
+            Sym::Field(i) => return Some(End::Field(i)),
+            Sym::Sensor(_) | Sym::Readout(_) | Sym::Select(_) | Sym::TimingVar(..) => {
+                "signals enter nodes and fields as inputs: inputs = [{ boost = \"...\", weight = ... }]"
+            }
+            Sym::Dim(_) | Sym::Timing(_) | Sym::Motor(_) => "couplings connect nodes and fields",
+        };
+        self.diags.push(
+            r.at.error(
+                Code::BadCouplingEnd,
+                format!(
+                    "'{}' is {} and cannot be the '{which}' end of a coupling",
+                    r.name,
+                    sym.what()
+                ),
+                "not a node or field",
+            )
+            .hint(hint),
+        );
+        None
+    }
+
+    /// Both ends of a coupling (each end reported on its own).
+    pub(super) fn ends(&mut self, cp: &CoupleIr) -> Option<(End, End)> {
+        let from = self.end(&cp.from, "from");
+        let to = self.end(&cp.to, "to");
+        Some((from?, to?))
+    }
+
+    /// The dimension a field spans.
+    pub(super) fn field_dim(&mut self, f: &FieldIr) -> Option<DimId> {
+        match self.lookup(&f.over)? {
+            Sym::Dim(i) => Some(i),
+            other => {
+                self.diags.push(
+                    f.over
+                        .at
+                        .error(
+                            Code::WrongKind,
+                            format!("'{}' is {}, not a dimension", f.over.name, other.what()),
+                            "needs a dimension",
+                        )
+                        .hint(
+                            "declare the dimension with [dimension.NAME] range = [..] samples = N",
+                        ),
+                );
+                None
+            }
+        }
+    }
+
+    /// The field a readout reads, and its time scale.
+    pub(super) fn readout(&mut self, r: &ReadoutIr) -> Option<FieldId> {
+        if !(r.tau.is_finite() && r.tau > 0.0) {
+            self.diags.push(r.at.error(
+                Code::BadTau,
+                format!("readout tau must be positive, not {}", r.tau),
+                "this readout",
+            ));
+        }
+        match self.lookup(&r.field)? {
+            Sym::Field(i) => Some(i),
+            other => {
+                self.diags.push(r.field.at.error(
+                    Code::WrongKind,
+                    format!(
+                        "'{}' is {}; a readout reads a field",
+                        r.field.name,
+                        other.what()
+                    ),
+                    "needs a field",
+                ));
+                None
+            }
+        }
+    }
+
+    /// Order the selects (the only non-dynamic elements) so that each reads only
+    /// earlier ones; a cycle is an algebraic loop.
+    pub(super) fn select_order(&mut self, ir: &Ir, signals: &[Option<Signal>]) -> Vec<SelectId> {
+        let mut g: DiGraph<SelectId, ()> = DiGraph::new();
+        let idx: Vec<NodeIndex> = (0..ir.selects.len())
+            .map(|i| g.add_node(SelectId::new(i)))
+            .collect();
+        for (i, s) in ir.selects.iter().enumerate() {
+            let reads = s.cases.iter().flat_map(|&(a, b)| [a, b]).chain([s.default]);
+            for r in reads {
+                if let Some(Signal::Select(j)) = signals[r.index()] {
+                    g.add_edge(idx[j.index()], idx[i], ());
+                }
+            }
+        }
+        match petgraph::algo::toposort(&g, None) {
+            Ok(order) => order.into_iter().map(|n| g[n]).collect(),
+            Err(cycle) => {
+                let s = &ir.selects[g[cycle.node_id()].index()];
+                self.diags.push(s.at.error(Code::AlgebraicLoop, format!("select '{}' depends on itself through other selects", s.name), "in a loop")
+                    .hint("selects are computed, not integrated; a loop among them has no solution. Break it with a node or readout"));
+                Vec::new()
+            }
+        }
+    }
+}

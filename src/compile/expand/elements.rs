@@ -1,0 +1,504 @@
+//! One expansion function per element kind: defaults applied, values checked, the
+//! element pushed onto the flat IR.
+
+use toml::Spanned;
+
+use super::{Ctx, Expander};
+use crate::compile::ir::*;
+use crate::diag::Code;
+use crate::plan::{TimeRule, TimingParams, TimingReads};
+use crate::spec::{self, Item, Num};
+
+impl Expander {
+    fn dynamics(
+        &mut self,
+        cx: &Ctx<'_>,
+        tau: Option<&Spanned<Num>>,
+        h: Option<&Spanned<Num>>,
+        beta: Option<&Spanned<Num>>,
+        x0: Option<&Spanned<Num>>,
+        noise: Option<&Spanned<Num>>,
+    ) -> DynIr {
+        let d = cx.defaults;
+        DynIr {
+            tau: self.opt_num(cx, tau).unwrap_or(d.tau),
+            h: self.opt_num(cx, h).unwrap_or(d.h),
+            beta: self.opt_num(cx, beta).unwrap_or(d.beta),
+            x0: self.opt_num(cx, x0).unwrap_or(d.x0),
+            noise: self.opt_num(cx, noise).unwrap_or(d.noise),
+        }
+    }
+
+    fn inputs(
+        &mut self,
+        cx: &Ctx<'_>,
+        list: &[Spanned<spec::InputSpec>],
+        field: bool,
+    ) -> Vec<InputIr> {
+        let mut out = Vec::new();
+        for s in list {
+            let at = cx.origin(s.span());
+            let i = s.get_ref();
+            let kinds = [
+                i.constant.is_some(),
+                i.gauss.is_some(),
+                i.boost.is_some(),
+                i.near.is_some(),
+            ]
+            .iter()
+            .filter(|&&b| b)
+            .count();
+            if kinds != 1 {
+                self.diags.push(
+                    at.error(Code::BadInput, "an input needs exactly one of 'constant', 'gauss', 'boost' or 'near'", "this input")
+                        .hint("e.g. { boost = \"ball.catchable\", weight = 3.0 } or { gauss = \"arm.x\", amplitude = 3.0, sigma = 5.0 }"),
+                );
+                continue;
+            }
+            let kind = if let Some(c) = &i.constant {
+                let Some(v) = self.num(cx, c) else { continue };
+                InputKind::Constant(v)
+            } else if let Some(g) = &i.gauss {
+                if !field {
+                    self.diags.push(
+                        at.error(
+                            Code::BadInput,
+                            "a Gaussian input needs a field; nodes have no dimension",
+                            "gauss on a node",
+                        )
+                        .hint("use { boost = ..., weight = ... } for a node"),
+                    );
+                    continue;
+                }
+                let width = match (&i.sigma, &i.width) {
+                    (Some(s), None) => self.num(cx, s).map(Width::Samples),
+                    (None, Some(w)) => self.num(cx, w).map(Width::Units),
+                    _ => {
+                        self.diags.push(
+                            at.error(Code::BadInput, "a Gaussian input needs its width as 'sigma' (samples) or 'width' (dimension unit), not both", "this input")
+                                .hint("add sigma = 5.0 (samples) or width = 0.02 (in the dimension's unit)"),
+                        );
+                        None
+                    }
+                };
+                let center = self.sig(cx, g);
+                let amplitude = match &i.amplitude {
+                    Some(a) => self.num(cx, a),
+                    None => {
+                        self.diags.push(
+                            at.error(
+                                Code::MissingKey,
+                                "a Gaussian input needs an 'amplitude'",
+                                "this input",
+                            )
+                            .hint("add amplitude = 3.0"),
+                        );
+                        None
+                    }
+                };
+                let gain = self.opt_sig(cx, i.gain.as_ref());
+                let (Some(width), Some(center), Some(amplitude), Some(gain)) =
+                    (width, center, amplitude, gain)
+                else {
+                    continue;
+                };
+                InputKind::Gauss {
+                    center,
+                    amplitude,
+                    width,
+                    gain,
+                }
+            } else if let Some(b) = &i.boost {
+                let signal = self.sig(cx, b);
+                let weight = self.opt_num(cx, i.weight.as_ref()).unwrap_or(1.0);
+                let sigmoid = match &i.sigmoid {
+                    Some(sg) => {
+                        let beta = self.num(cx, &sg.beta);
+                        let x0 = self.opt_num(cx, sg.x0.as_ref()).unwrap_or(0.0);
+                        beta.map(|b| Some((b, x0)))
+                    }
+                    None => Some(None),
+                };
+                let (Some(signal), Some(sigmoid)) = (signal, sigmoid) else {
+                    continue;
+                };
+                InputKind::Boost {
+                    signal,
+                    weight,
+                    sigmoid,
+                }
+            } else {
+                let Some(a) = i.near.as_ref().and_then(|n| self.sig(cx, n)) else {
+                    continue;
+                };
+                let (Some(to), Some(within)) = (&i.to, &i.within) else {
+                    self.diags.push(
+                        at.error(Code::MissingKey, "a 'near' input needs 'to' (the other signal) and 'within' (the distance)", "this input")
+                            .hint("e.g. { near = \"mm.timing.x\", to = \"base\", within = 0.01, weight = 3.0 }"),
+                    );
+                    continue;
+                };
+                let b = self.sig(cx, to);
+                let within = self.num(cx, within);
+                let weight = self.opt_num(cx, i.weight.as_ref()).unwrap_or(1.0);
+                let (Some(b), Some(within)) = (b, within) else {
+                    continue;
+                };
+                InputKind::Near {
+                    a,
+                    b,
+                    within,
+                    weight,
+                }
+            };
+            out.push(InputIr { kind, at });
+        }
+        out
+    }
+
+    // ---- elements -----------------------------------------------------------
+
+    pub(super) fn dimension(&mut self, cx: &Ctx<'_>, d: &Item<spec::DimensionSpec>) {
+        let s = &d.spec;
+        let range_at = cx.origin(s.range.span());
+        let vals: Vec<Option<f64>> = s.range.get_ref().iter().map(|v| self.num(cx, v)).collect();
+        let samples = self.num(cx, &s.samples);
+        if vals.len() != 2 {
+            self.diags.push(
+                range_at
+                    .error(
+                        Code::BadDimension,
+                        format!("a range has two values [min, max], not {}", vals.len()),
+                        "here",
+                    )
+                    .hint("e.g. range = [0.2, 0.6]"),
+            );
+            return;
+        }
+        let (Some(min), Some(max), Some(samples)) = (vals[0], vals[1], samples) else {
+            return;
+        };
+        self.ir.dims.push(DimIr {
+            name: cx.qualify(&d.name),
+            at: cx.origin(d.name_span.clone()),
+            min,
+            max,
+            range_at,
+            samples,
+            samples_at: cx.origin(s.samples.span()),
+            unit: s
+                .unit
+                .as_ref()
+                .map_or_else(|| "1".to_string(), |u| u.get_ref().clone()),
+        });
+    }
+
+    pub(super) fn node(&mut self, cx: &Ctx<'_>, n: &Item<spec::NodeSpec>) {
+        let s = &n.spec;
+        let dynp = self.dynamics(
+            cx,
+            s.tau.as_ref(),
+            s.h.as_ref(),
+            s.beta.as_ref(),
+            s.x0.as_ref(),
+            s.noise.as_ref(),
+        );
+        let self_exc = self
+            .opt_num(cx, s.self_exc.as_ref())
+            .unwrap_or(cx.defaults.self_exc);
+        let mut inputs = self.inputs(cx, &s.inputs, false);
+        if let Some(i) = &s.input
+            && let Some(v) = self.num(cx, i)
+        {
+            inputs.push(InputIr {
+                kind: InputKind::Constant(v),
+                at: cx.origin(i.span()),
+            });
+        }
+        let init = self.opt_num(cx, s.init.as_ref());
+        self.ir.nodes.push(NodeIr {
+            name: cx.qualify(&n.name),
+            at: cx.origin(n.name_span.clone()),
+            dynp,
+            self_exc,
+            inputs,
+            init,
+        });
+    }
+
+    pub(super) fn field(&mut self, cx: &Ctx<'_>, f: &Item<spec::FieldSpec>) {
+        let s = &f.spec;
+        let Some(over) = self.name_ref(cx, &s.over) else {
+            return;
+        };
+        let dynp = self.dynamics(
+            cx,
+            s.tau.as_ref(),
+            s.h.as_ref(),
+            s.beta.as_ref(),
+            s.x0.as_ref(),
+            s.noise.as_ref(),
+        );
+        let kernel = s.kernel.as_ref().and_then(|k| {
+            let at = cx.origin(k.span());
+            let k = k.get_ref();
+            let c_exc = self.num(cx, &k.c_exc)?;
+            let c_inh = self.opt_num(cx, k.c_inh.as_ref()).unwrap_or(0.0);
+            let width = match (&k.sigma, &k.width) {
+                (Some(s), None) => Width::Samples(self.num(cx, s)?),
+                (None, Some(w)) => Width::Units(self.num(cx, w)?),
+                _ => {
+                    self.diags.push(
+                        at.error(Code::BadKernel, "a kernel needs its width as 'sigma' (samples) or 'width' (dimension unit), not both", "this kernel")
+                            .hint("Table A.4 uses sigma = 5.0 (samples)"),
+                    );
+                    return None;
+                }
+            };
+            let truncate = match (&k.truncate, &k.half_width) {
+                (Some(t), None) => Truncate::Widths(self.num(cx, t)?),
+                (None, Some(h)) => Truncate::Samples(self.num(cx, h)?),
+                (None, None) => Truncate::Widths(5.0),
+                (Some(_), Some(_)) => {
+                    self.diags.push(
+                        at.error(Code::BadKernel, "give 'truncate' (in widths) or 'half_width' (in samples), not both", "this kernel"),
+                    );
+                    return None;
+                }
+            };
+            Some(KernelIr {
+                c_exc,
+                c_inh,
+                width,
+                truncate,
+                normalize: k.normalize,
+                at,
+            })
+        });
+        let inputs = self.inputs(cx, &s.inputs, true);
+        let init = self.opt_num(cx, s.init.as_ref());
+        self.ir.fields.push(FieldIr {
+            name: cx.qualify(&f.name),
+            at: cx.origin(f.name_span.clone()),
+            over,
+            dynp,
+            kernel,
+            circular: s
+                .boundary
+                .as_ref()
+                .is_some_and(|b| *b.get_ref() == spec::BoundarySpec::Circular),
+            inputs,
+            init,
+        });
+    }
+
+    pub(super) fn couple(&mut self, cx: &Ctx<'_>, c: &Item<spec::CoupleSpec>) {
+        let s = &c.spec;
+        let from = self.name_ref(cx, &s.from);
+        let to = self.name_ref(cx, &s.to);
+        let weight = self.num(cx, &s.weight);
+        let (Some(from), Some(to), Some(weight)) = (from, to, weight) else {
+            return;
+        };
+        self.ir.couples.push(CoupleIr {
+            from,
+            to,
+            weight,
+            weight_at: cx.origin(s.weight.span()),
+            sign: s.sign.as_ref().map(|s| match s.get_ref() {
+                spec::SignSpec::Excitatory => Sign::Excitatory,
+                spec::SignSpec::Inhibitory => Sign::Inhibitory,
+            }),
+            silences: s.silences,
+            role: "coupling".into(),
+        });
+    }
+
+    pub(super) fn readout(&mut self, cx: &Ctx<'_>, r: &Item<spec::ReadoutSpec>) {
+        let s = &r.spec;
+        let Some(field) = self.name_ref(cx, &s.field) else {
+            return;
+        };
+        let tau = self.opt_num(cx, s.tau.as_ref()).unwrap_or(1.0);
+        let init = self.opt_num(cx, s.init.as_ref());
+        self.ir.readouts.push(ReadoutIr {
+            name: cx.qualify(&r.name),
+            at: cx.origin(r.name_span.clone()),
+            field,
+            tau,
+            init,
+        });
+    }
+
+    pub(super) fn timing(&mut self, cx: &Ctx<'_>, t: &Item<spec::TimingSpec>) {
+        let s = &t.spec;
+        let d = TimingParams::default();
+        let rule = match s.rule.as_ref().map(|r| *r.get_ref()) {
+            None | Some(spec::RuleSpec::Frequency) => TimeRule::Frequency,
+            Some(spec::RuleSpec::Fixed) => TimeRule::Fixed,
+            Some(spec::RuleSpec::Coupling) => TimeRule::Coupling,
+        };
+        let substeps = self
+            .opt_num(cx, s.substeps.as_ref())
+            .unwrap_or(f64::from(d.substeps));
+        if !(1.0..=1000.0).contains(&substeps) || substeps.fract() != 0.0 {
+            let at = s
+                .substeps
+                .as_ref()
+                .map_or_else(|| cx.origin(t.name_span.clone()), |v| cx.origin(v.span()));
+            self.diags.push(at.error(
+                Code::BadTiming,
+                format!("substeps must be a whole number from 1 to 1000, not {substeps}"),
+                "here",
+            ));
+        }
+        let a = self.opt_num(cx, s.a.as_ref()).unwrap_or(d.a);
+        let params = TimingParams {
+            tau: self.opt_num(cx, s.tau.as_ref()).unwrap_or(d.tau),
+            a,
+            update_rate: self.opt_num(cx, s.update_rate.as_ref()).unwrap_or(a),
+            noise: self.opt_num(cx, s.noise.as_ref()).unwrap_or(d.noise),
+            rule,
+            coupling: self.opt_num(cx, s.coupling.as_ref()).unwrap_or(d.coupling),
+            arrive: self.opt_num(cx, s.arrive.as_ref()).unwrap_or(d.arrive),
+            min_half_cycle: self
+                .opt_num(cx, s.min_half_cycle.as_ref())
+                .unwrap_or(d.min_half_cycle),
+            substeps: substeps.clamp(1.0, 1000.0) as u32,
+            length_scale: self
+                .opt_num(cx, s.length_scale.as_ref())
+                .unwrap_or(d.length_scale),
+        };
+        let c_post = self.sig(cx, &s.c_post);
+        let c_hopf = self.sig(cx, &s.c_hopf);
+        let c_up = self.opt_sig(cx, s.c_up.as_ref());
+        let target = self.sig(cx, &s.target);
+        let current = self.sig(cx, &s.current);
+        let post = self.sig(cx, &s.post);
+        let half_cycle = self.sig(cx, &s.half_cycle);
+        let tti = self.opt_sig(cx, s.time_to_impact.as_ref());
+        let rule_gate = self.opt_sig(cx, s.rule_gate.as_ref());
+        let init = self.opt_num(cx, s.init.as_ref()).unwrap_or(0.0);
+        let (
+            Some(c_post),
+            Some(c_hopf),
+            Some(c_up),
+            Some(target),
+            Some(current),
+            Some(post),
+            Some(half_cycle),
+            Some(tti),
+            Some(rule_gate),
+        ) = (
+            c_post, c_hopf, c_up, target, current, post, half_cycle, tti, rule_gate,
+        )
+        else {
+            return;
+        };
+        if rule == TimeRule::Frequency && tti.is_none() {
+            self.diags.push(
+                cx.origin(t.name_span.clone())
+                    .error(
+                        Code::MissingKey,
+                        "the frequency rule (eq. 3.3) needs 'time_to_impact'",
+                        "this timing system",
+                    )
+                    .hint("add time_to_impact = \"ball.tim\", or rule = \"fixed\""),
+            );
+            return;
+        }
+        // Absent inputs: no update, no time-to-impact (NaN keeps the rule from
+        // computing), the rule always in force.
+        let reads = TimingReads {
+            c_post,
+            c_hopf,
+            c_up: c_up.unwrap_or_else(|| self.lit(0.0)),
+            target,
+            current,
+            post,
+            half_cycle,
+            time_to_impact: tti.unwrap_or_else(|| self.lit(f64::NAN)),
+            rule_gate: rule_gate.unwrap_or_else(|| self.lit(1.0)),
+        };
+        self.ir.timings.push(TimingIr {
+            name: cx.qualify(&t.name),
+            at: cx.origin(t.name_span.clone()),
+            params,
+            reads,
+            init,
+        });
+    }
+
+    pub(super) fn select(&mut self, cx: &Ctx<'_>, s: &Item<spec::SelectSpec>) {
+        let mut cases = Vec::new();
+        for c in &s.spec.cases {
+            let (Some(w), Some(v)) = (self.sig(cx, &c.when), self.sig(cx, &c.value)) else {
+                return;
+            };
+            cases.push((w, v));
+        }
+        let Some(default) = self.sig(cx, &s.spec.default) else {
+            return;
+        };
+        self.ir.selects.push(SelectIr {
+            name: cx.qualify(&s.name),
+            at: cx.origin(s.name_span.clone()),
+            cases,
+            default,
+        });
+    }
+
+    pub(super) fn sensor(&mut self, cx: &Ctx<'_>, s: &Item<spec::SensorSpec>) {
+        let at = cx.origin(s.name_span.clone());
+        if !cx.scope.is_empty() {
+            self.diags.push(
+                at.error(Code::PortInModule, "ports are declared in the architecture file, not in a module", "sensor in a module")
+                    .hint("declare the sensor in the architecture and pass it to the module as a signal parameter"),
+            );
+            return;
+        }
+        let hold = self
+            .opt_num(cx, s.spec.hold.as_ref())
+            .unwrap_or(cx.defaults.sensor_hold);
+        let init = self.opt_num(cx, s.spec.init.as_ref()).unwrap_or(0.0);
+        self.ir.sensors.push(SensorIr {
+            name: s.name.clone(),
+            at,
+            unit: s
+                .spec
+                .unit
+                .as_ref()
+                .map_or_else(|| "1".into(), |u| u.get_ref().clone()),
+            hold,
+            init,
+        });
+    }
+
+    pub(super) fn motor(&mut self, cx: &Ctx<'_>, m: &Item<spec::MotorSpec>) {
+        let at = cx.origin(m.name_span.clone());
+        if !cx.scope.is_empty() {
+            self.diags.push(
+                at.error(
+                    Code::PortInModule,
+                    "ports are declared in the architecture file, not in a module",
+                    "motor in a module",
+                )
+                .hint("declare the motor in the architecture with from = \"instance.signal\""),
+            );
+            return;
+        }
+        let Some(from) = self.sig(cx, &m.spec.from) else {
+            return;
+        };
+        self.ir.motors.push(MotorIr {
+            name: m.name.clone(),
+            at,
+            from,
+            unit: m
+                .spec
+                .unit
+                .as_ref()
+                .map_or_else(|| "1".into(), |u| u.get_ref().clone()),
+        });
+    }
+}

@@ -1,0 +1,102 @@
+//! Helpers shared by the integration tests: paths, scratch directories, the
+//! `dfc` binary, recorded runs against a world, and the golden references.
+
+#![allow(dead_code)]
+
+pub mod golden;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use dfc::Plan;
+use dfc::runtime::Simulation;
+use dfc::runtime::bind::bind;
+use dfc::runtime::driver::run_lockstep;
+use dfc::trace::{Options, RunRecorder, Trace};
+use dfc::world::World;
+
+/// The repository root.
+pub fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A path under the repository root.
+pub fn repo(rel: &str) -> PathBuf {
+    root().join(rel)
+}
+
+/// A fresh scratch directory for one test (unique per process and tag).
+pub fn scratch(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dfc-it-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch directory");
+    dir
+}
+
+/// Write `text` to `name` in the scratch directory `tag`; returns the path.
+pub fn scratch_file(tag: &str, name: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("dfc-it-{}-{tag}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("scratch directory");
+    let p = dir.join(name);
+    std::fs::write(&p, text).expect("scratch file");
+    p
+}
+
+/// Run the `dfc` binary in the repository root: (exit code, stdout, stderr).
+pub fn dfc(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_dfc"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("run dfc");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Compile an architecture file of the repository (panics with the rendered
+/// diagnostics).
+pub fn compile(rel_or_abs: impl AsRef<Path>) -> Plan {
+    let p = rel_or_abs.as_ref();
+    let p = if p.is_absolute() {
+        p.to_path_buf()
+    } else {
+        root().join(p)
+    };
+    dfc::compile(&p).unwrap_or_else(|d| panic!("{}", d.render()))
+}
+
+/// Run `plan` against `world` for the world's own duration with noise seed
+/// `seed`, recording it as `dfc run --out` would (`options` chooses channels and
+/// encoding), and read the trace back.
+pub fn recorded_run(
+    plan: &Plan,
+    mut world: Box<dyn World>,
+    scenario: &str,
+    seed: u64,
+    options: Options,
+    tag: &str,
+) -> Trace {
+    let binding = bind(plan, world.as_ref()).expect("binding");
+    let mut sim = Simulation::new(plan, seed).expect("plan");
+    let steps = (world.duration().expect("a scenario duration") / plan.dt).round() as u64;
+    let path = std::env::temp_dir().join(format!(
+        "dfc-it-{}-{tag}-{scenario}-{seed}.mcap",
+        std::process::id()
+    ));
+    let mut rec = RunRecorder::create(&path, plan, world.as_ref(), scenario, seed, options)
+        .expect("recorder");
+    run_lockstep(&mut sim, world.as_mut(), &binding, steps, &mut rec).expect("run");
+    rec.finish().expect("trace finished");
+    let trace = Trace::open(&path).expect("trace reads back");
+    let _ = std::fs::remove_file(&path);
+    trace
+}
+
+/// A catching scenario run by [`recorded_run`].
+pub fn catching_run(plan: &Plan, scenario: &str, seed: u64, options: Options, tag: &str) -> Trace {
+    let world = dfc::world::catching::open(Some(scenario), seed).expect("catching world");
+    recorded_run(plan, Box::new(world), scenario, seed, options, tag)
+}

@@ -1,0 +1,20 @@
+//! dfc's integration tests, in one binary (one link instead of fifteen); shared
+//! helpers live in `common`.
+
+mod common;
+
+mod bad_corpus;
+mod catching_scenarios;
+mod catching_with_timing;
+mod catching_world;
+mod cli;
+mod fuzz_compiler;
+mod golden;
+mod plane;
+mod repo;
+mod runtime;
+mod runtime_alloc;
+mod runtime_arch;
+mod timing;
+mod trace;
+mod trace_cli;

@@ -1,0 +1,104 @@
+//! `Simulation::step` does not allocate (a counting global allocator; the counter is
+//! per thread so other tests cannot disturb it).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use dfc::Plan;
+use dfc::plan::{Boundary, ConvMethod, DimPlan, Dynamics, InputPlan, KernelPlan, NodeId, Signal};
+use dfc::runtime::Simulation;
+
+struct Counting;
+
+thread_local! {
+    static ALLOCS: Cell<u64> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+fn allocs() -> u64 {
+    ALLOCS.with(Cell::get)
+}
+
+fn plan() -> Plan {
+    let mut p = Plan::builder("alloc", 0.01);
+    let kernel = |method, boundary| KernelPlan {
+        taps: (0..21)
+            .map(|k| (-(f64::from(k) - 10.0).powi(2) / 8.0).exp())
+            .collect(),
+        global: 0.1,
+        boundary,
+        method: Some(method),
+    };
+    let nodes: Vec<NodeId> = (0..10)
+        .map(|i| p.node(&format!("n{i}"), Dynamics::new(0.1, -2.0, 4.0, 0.05)))
+        .collect();
+    let dim = || DimPlan::new("x", 0.0, 1.0, 64, "m");
+    let dyn_ = Dynamics::new(0.1, -2.0, 4.0, 0.1);
+    let a = p.field(
+        "a",
+        dim(),
+        dyn_,
+        Some(kernel(ConvMethod::Direct, Boundary::Zero)),
+    );
+    let b = p.field(
+        "b",
+        dim(),
+        dyn_,
+        Some(kernel(ConvMethod::Fft, Boundary::Circular)),
+    );
+    p.field_input(
+        a,
+        InputPlan::Gauss {
+            // A moving centre: the cached profile is recomputed every step.
+            center: Signal::NodeActivation(nodes[0]),
+            amplitude: 3.0,
+            sigma: 2.0,
+            circular: false,
+            gain: Some(Signal::NodeOutput(nodes[1])),
+        },
+    );
+    for &i in &nodes {
+        for &j in &nodes {
+            p.node_node(j, i, 0.1);
+        }
+    }
+    p.node_field(nodes[2], b, 1.0);
+    p.field_node(a, nodes[3], 0.5);
+    let resample = (0..64)
+        .map(|i| Some((i / 2, 0.5 * f64::from((i % 2) as u8))))
+        .collect();
+    p.field_field(a, b, 1.0, Some(resample));
+    p.readout("r", a, 0.1, 0.0);
+    p.finish()
+}
+
+#[test]
+fn a_step_allocates_nothing() {
+    let mut sim = Simulation::new(&plan(), 1).expect("plan");
+    sim.step().expect("warm-up");
+    let before = allocs();
+    for _ in 0..500 {
+        sim.step().expect("step");
+    }
+    assert_eq!(allocs() - before, 0, "allocations during 500 steps");
+    // The counter works: cloning a simulation allocates.
+    let c = sim.clone();
+    assert!(allocs() > before);
+    drop(c);
+}
