@@ -8,13 +8,13 @@ use std::hint::black_box;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use dfc::thesis::scripted_hitter::ScriptedHitter;
 use dfc::world::World;
-use dfc::world::plane::{PlaneConfig, PlaneWorld, default_world_file};
+use dfc::world::plane::{PlaneConfig, PlaneWorld};
 
 fn plan_steps(c: &mut Criterion) {
     let mut group = c.benchmark_group("plane_world/plan_step_0.02s");
     group.throughput(Throughput::Elements(1));
     for rate in [150.0, 300.0, 600.0, 1200.0] {
-        let mut cfg = PlaneConfig::load(&default_world_file(), None).expect("world file");
+        let mut cfg = PlaneConfig::load(None, None).expect("world file");
         cfg.physics.rate_hz = rate;
         let base = -cfg.plane.base_line;
         let phi = cfg.stroke.phi_init_deg.to_radians();

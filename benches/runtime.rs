@@ -37,7 +37,15 @@ fn all(c: &mut Criterion) {
     g.throughput(Throughput::Elements(1));
     g.bench_function("world", |b| {
         b.iter_custom(|iters| {
-            let mut w = registry::open("catching", None, 1, &plan).expect("world");
+            let mut w = registry::open(
+                "catching",
+                &registry::WorldArgs {
+                    seed: 1,
+                    ..Default::default()
+                },
+                &plan,
+            )
+            .expect("world");
             let bd = bind(&plan, w.as_ref()).expect("binding");
             let mut sim = Simulation::new(&plan, 1).expect("plan");
             let t = std::time::Instant::now();
@@ -46,7 +54,15 @@ fn all(c: &mut Criterion) {
             while left > 0 {
                 let k = left.min(1000);
                 if run_lockstep(&mut sim, w.as_mut(), &bd, k, &mut NoObserver).is_err() {
-                    w = registry::open("catching", None, 1, &plan).expect("world");
+                    w = registry::open(
+                        "catching",
+                        &registry::WorldArgs {
+                            seed: 1,
+                            ..Default::default()
+                        },
+                        &plan,
+                    )
+                    .expect("world");
                     sim = Simulation::new(&plan, 1).expect("plan");
                 }
                 left -= k;

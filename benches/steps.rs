@@ -108,7 +108,15 @@ fn catching_world() -> (f64, f64) {
     for _ in 0..3 {
         let (mut steps, mut cpu, mut wall) = (0u64, 0.0, 0.0);
         while wall < 0.3 {
-            let mut w = registry::open("catching", None, 1, &plan).expect("world");
+            let mut w = registry::open(
+                "catching",
+                &registry::WorldArgs {
+                    seed: 1,
+                    ..Default::default()
+                },
+                &plan,
+            )
+            .expect("world");
             let b = bind(&plan, w.as_ref()).expect("binding");
             let mut sim = Simulation::new(&plan, 1).expect("plan");
             let c0 = cpu_ns();

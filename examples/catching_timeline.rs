@@ -5,12 +5,13 @@
 //! Run with `cargo run --example catching_timeline`.
 
 use dfc::world::World;
-use dfc::world::catching::{self, known_scenarios, worlds_dir};
+use dfc::world::catching;
+use dfc::world::files::CATCHING;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dt = 0.02;
-    for name in known_scenarios(&worlds_dir()) {
-        let mut w = catching::open(Some(&name), 0)?;
+    for name in CATCHING.scenario_names() {
+        let mut w = catching::open(Some(name), 0)?;
         let base = w.params().arm.base_x;
         let mut s = vec![0.0; w.sensors().len()];
         let steps = (w.scenario().duration / dt).round() as usize;

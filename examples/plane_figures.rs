@@ -10,7 +10,7 @@ use clap::Parser;
 use dfc::plot::{Panel, Series, save_panels};
 use dfc::thesis::scripted_hitter::{Sample, play};
 use dfc::world::World;
-use dfc::world::plane::{PlaneConfig, PlaneWorld, default_world_file, port};
+use dfc::world::plane::{PlaneConfig, PlaneWorld, port};
 
 #[derive(Parser)]
 struct Args {
@@ -28,7 +28,7 @@ struct Args {
 const DT: f64 = 0.02;
 
 fn world(scenario: Option<&str>, seed: u64, inclination: f64) -> Result<PlaneWorld, String> {
-    let mut cfg = PlaneConfig::load(&default_world_file(), scenario).map_err(|e| e.to_string())?;
+    let mut cfg = PlaneConfig::load(None, scenario).map_err(|e| e.to_string())?;
     cfg.plane.inclination_deg = inclination;
     PlaneWorld::new(cfg, seed).map_err(|e| e.to_string())
 }

@@ -9,7 +9,7 @@ use std::process::ExitCode;
 
 use clap::Parser;
 use dfc::thesis::scripted_hitter as scripted;
-use dfc::world::plane::{PlaneConfig, PlaneWorld, default_world_file};
+use dfc::world::plane::{PlaneConfig, PlaneWorld};
 
 #[derive(Parser)]
 struct Args {
@@ -36,8 +36,8 @@ struct Args {
 fn main() -> ExitCode {
     let args = Args::parse();
     let run = || -> Result<usize, String> {
-        let mut cfg = PlaneConfig::load(&default_world_file(), args.scenario.as_deref())
-            .map_err(|e| e.to_string())?;
+        let mut cfg =
+            PlaneConfig::load(None, args.scenario.as_deref()).map_err(|e| e.to_string())?;
         if let Some(a) = args.inclination {
             cfg.plane.inclination_deg = a;
         }

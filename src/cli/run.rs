@@ -31,9 +31,14 @@ pub struct RunArgs {
     /// scripted by --scenario).
     #[arg(long, value_name = "NAME")]
     pub world: String,
-    /// World-specific scenario (for `null`: a TOML file of scripted sensor values).
+    /// World-specific scenario: a shipped name or a path to a scenario file (for
+    /// `null`: a TOML file of scripted sensor values).
     #[arg(long, value_name = "S")]
     pub scenario: Option<String>,
+    /// A world file of your own instead of the shipped one (named scenarios are
+    /// looked for beside it first: `my/plane.toml` → `my/plane/NAME.toml`).
+    #[arg(long, value_name = "PATH")]
+    pub world_file: Option<PathBuf>,
     /// Simulated duration, s [default: the scenario's own length, else 10].
     #[arg(long, value_name = "T")]
     pub duration: Option<f64>,
@@ -148,8 +153,13 @@ fn run_plan(plan: &Plan, args: &RunArgs) -> Result<RunSummary, Fail> {
     if args.plot.is_some() && args.out.is_none() {
         return Err(Fail::Setup("--plot draws the trace: give --out too".into()));
     }
-    let mut world = registry::open(&args.world, args.scenario.as_deref(), args.seed, plan)
-        .map_err(|e| Fail::Setup(e.to_string()))?;
+    let world_args = registry::WorldArgs {
+        scenario: args.scenario.as_deref(),
+        file: args.world_file.as_deref(),
+        seed: args.seed,
+    };
+    let mut world =
+        registry::open(&args.world, &world_args, plan).map_err(|e| Fail::Setup(e.to_string()))?;
     let binding = bind(plan, world.as_ref()).map_err(|e| Fail::Setup(e.to_string()))?;
     let mut sim = Simulation::new(plan, args.seed).map_err(|e| Fail::Setup(e.to_string()))?;
     let duration = args
@@ -365,6 +375,7 @@ mod tests {
             file: "x.toml".into(),
             world: world.into(),
             scenario,
+            world_file: None,
             duration: Some(1.0),
             seed: 3,
             out: None,

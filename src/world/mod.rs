@@ -11,6 +11,7 @@
 //! writes `NaN`; the runtime's stale-sensor policy decides what happens next (hold
 //! the last value for a bounded number of steps, then stop with an error).
 
+pub mod files;
 pub mod null;
 pub mod registry;
 
@@ -110,6 +111,10 @@ pub fn ports_of(name: &str) -> Result<(String, Vec<PortDecl>, Vec<PortDecl>), Wo
             "the null world offers exactly the ports an architecture declares; there is nothing to check",
         ));
     }
-    let w = registry::open(name, None, 0, &crate::plan::Plan::default())?;
+    let w = registry::open(
+        name,
+        &registry::WorldArgs::default(),
+        &crate::plan::Plan::default(),
+    )?;
     Ok((name.to_string(), w.sensors().to_vec(), w.motors().to_vec()))
 }

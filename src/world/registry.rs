@@ -3,13 +3,26 @@
 //! To add a world, add one entry to [`WORLDS`]: its name, a one-line description
 //! and a constructor.
 
+use std::path::Path;
+
 use super::null::NullWorld;
 use super::{World, WorldError};
 use crate::plan::Plan;
 
-/// Builds a world for a plan from an optional scenario (a world-specific string,
-/// usually a file path) and a seed.
-pub type OpenFn = fn(Option<&str>, u64, &Plan) -> Result<Box<dyn World>, WorldError>;
+/// How to open a world.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct WorldArgs<'a> {
+    /// A scenario: a shipped name or a path (for `null`: a TOML file of scripted
+    /// sensor values).
+    pub scenario: Option<&'a str>,
+    /// A world file of the user's own instead of the shipped one.
+    pub file: Option<&'a Path>,
+    /// Seed of the world's own noise.
+    pub seed: u64,
+}
+
+/// Builds a world for a plan.
+pub type OpenFn = fn(&WorldArgs<'_>, &Plan) -> Result<Box<dyn World>, WorldError>;
 
 /// A world the command line knows.
 pub struct WorldEntry {
@@ -30,38 +43,35 @@ pub const WORLDS: &[WorldEntry] = &[
     },
     WorldEntry {
         name: "catching",
-        doc: "ball catching on an inclined plane (thesis sec. 3.4); scenario: a name in worlds/catching/ or a path",
+        doc: "ball catching by a two-joint arm (thesis sec. 3.4); scenarios: deviate, reactivate, reflect, success (default), or a path",
         open: open_catching,
     },
     WorldEntry {
         name: "plane",
-        doc: "ball on an inclined plane hit by a racket (thesis ch. 4); scenario: a name in worlds/plane/ or a path",
+        doc: "ball on an inclined plane hit by a racket (thesis ch. 4); scenarios: campaign10, deviate, multi, reflect, side, throw, or a path",
         open: open_plane,
     },
 ];
 
-fn open_plane(
-    scenario: Option<&str>,
-    seed: u64,
-    _plan: &Plan,
-) -> Result<Box<dyn World>, WorldError> {
-    Ok(Box::new(super::plane::open(scenario, seed)?))
+fn open_plane(a: &WorldArgs<'_>, _plan: &Plan) -> Result<Box<dyn World>, WorldError> {
+    Ok(Box::new(super::plane::open_with(
+        a.file, a.scenario, a.seed,
+    )?))
 }
 
-fn open_catching(
-    scenario: Option<&str>,
-    seed: u64,
-    _plan: &Plan,
-) -> Result<Box<dyn World>, WorldError> {
-    Ok(Box::new(super::catching::open(scenario, seed)?))
+fn open_catching(a: &WorldArgs<'_>, _plan: &Plan) -> Result<Box<dyn World>, WorldError> {
+    Ok(Box::new(super::catching::open_with(
+        a.file, a.scenario, a.seed,
+    )?))
 }
 
-fn open_null(
-    scenario: Option<&str>,
-    _seed: u64,
-    plan: &Plan,
-) -> Result<Box<dyn World>, WorldError> {
-    Ok(Box::new(match scenario {
+fn open_null(a: &WorldArgs<'_>, plan: &Plan) -> Result<Box<dyn World>, WorldError> {
+    if a.file.is_some() {
+        return Err(WorldError::new(
+            "the null world has no world file: its sensors are the architecture's",
+        ));
+    }
+    Ok(Box::new(match a.scenario {
         None => NullWorld::new(plan),
         Some(path) => {
             let text = std::fs::read_to_string(path)
@@ -77,14 +87,9 @@ pub fn known_names() -> String {
 }
 
 /// Open world `name` for `plan`.
-pub fn open(
-    name: &str,
-    scenario: Option<&str>,
-    seed: u64,
-    plan: &Plan,
-) -> Result<Box<dyn World>, WorldError> {
+pub fn open(name: &str, args: &WorldArgs<'_>, plan: &Plan) -> Result<Box<dyn World>, WorldError> {
     match WORLDS.iter().find(|w| w.name == name) {
-        Some(w) => (w.open)(scenario, seed, plan),
+        Some(w) => (w.open)(args, plan),
         None => Err(WorldError::new(format!(
             "unknown world `{name}` (known worlds: {})",
             known_names()
@@ -99,12 +104,17 @@ mod tests {
     #[test]
     fn unknown_world_lists_the_known_ones() {
         let plan = Plan::builder("p", 0.01).finish();
-        let e = open("robot", None, 0, &plan).err().expect("unknown");
+        let none = WorldArgs::default();
+        let e = open("robot", &none, &plan).err().expect("unknown");
         assert!(
             e.message.contains("unknown world `robot`") && e.message.contains("null"),
             "{e}"
         );
-        assert_eq!(open("null", None, 0, &plan).expect("null").name(), "null");
-        assert!(open("null", Some("/nonexistent.toml"), 0, &plan).is_err());
+        assert_eq!(open("null", &none, &plan).expect("null").name(), "null");
+        let missing = WorldArgs {
+            scenario: Some("/nonexistent.toml"),
+            ..none
+        };
+        assert!(open("null", &missing, &plan).is_err());
     }
 }

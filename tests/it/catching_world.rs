@@ -3,7 +3,9 @@
 //! and bad input.
 
 use dfc::world::World;
-use dfc::world::catching::{self, CatchingWorld, worlds_dir};
+use dfc::world::catching::{self, CatchingWorld};
+
+use crate::common::repo;
 
 const DT: f64 = 0.02;
 const G: f64 = 9.81;
@@ -298,7 +300,7 @@ fn unreachable_commands_are_clamped_and_reported_once() {
 }
 
 fn noisy_world(seed: u64) -> CatchingWorld {
-    let dir = worlds_dir();
+    let dir = repo("worlds");
     let world = std::fs::read_to_string(dir.join("catching.toml"))
         .unwrap()
         .replace("catch_point_noise = 0.0", "catch_point_noise = 0.01")
@@ -341,7 +343,7 @@ fn bad_input_is_an_error_not_a_panic() {
             && e.contains("deviate, reactivate, reflect, success"),
         "{e}"
     );
-    let dir = worlds_dir();
+    let dir = repo("worlds");
     let world = std::fs::read_to_string(dir.join("catching.toml")).unwrap();
     let scen = std::fs::read_to_string(dir.join("catching/success.toml")).unwrap();
     let e = catching::from_toml("[world\ng = 1", &scen, "x", 0)

@@ -156,3 +156,80 @@ fn run_lasts_the_scenario_and_records_the_worlds_truth() {
     assert!((end[2] + 0.235).abs() < 1e-6, "{end:?}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// An installed `dfc` (the binary copied away from the source tree, run from a
+/// directory without `worlds/`) still opens the shipped worlds and scenarios,
+/// and a world file of one's own with a scenario beside it.
+#[test]
+fn an_installed_binary_needs_no_source_tree() {
+    let dir = crate::common::scratch("installed");
+    let bin = dir.join("dfc");
+    std::fs::copy(env!("CARGO_BIN_EXE_dfc"), &bin).unwrap();
+    let arch = dir.join("arch");
+    std::fs::create_dir_all(arch.join("lib")).unwrap();
+    let src = crate::common::repo("architectures");
+    for f in [
+        "catching.toml",
+        "lib/eb.toml",
+        "lib/higher_eb.toml",
+        "lib/movement_module.toml",
+    ] {
+        std::fs::copy(src.join(f), arch.join(f)).unwrap();
+    }
+    let run = |args: &[&str]| {
+        let out = Command::new(&bin)
+            .args(args)
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let (code, err) = run(&[
+        "run",
+        "arch/catching.toml",
+        "--world",
+        "catching",
+        "--scenario",
+        "success",
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("world: 0.675 s caught"), "{err}");
+    // A world file of one's own, a scenario beside it, by name.
+    let world = std::fs::read_to_string(crate::common::repo("worlds/catching.toml")).unwrap();
+    std::fs::write(dir.join("mine.toml"), world.replace("g = 9.81", "g = 9.0")).unwrap();
+    std::fs::create_dir_all(dir.join("mine")).unwrap();
+    let scen =
+        std::fs::read_to_string(crate::common::repo("worlds/catching/success.toml")).unwrap();
+    std::fs::write(dir.join("mine/slow.toml"), scen).unwrap();
+    let (code, err) = run(&[
+        "run",
+        "arch/catching.toml",
+        "--world",
+        "catching",
+        "--world-file",
+        "mine.toml",
+        "--scenario",
+        "slow",
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(
+        err.contains("caught") && !err.contains("0.675 s caught"),
+        "{err}"
+    );
+    let (code, err) = run(&[
+        "run",
+        "arch/catching.toml",
+        "--world",
+        "catching",
+        "--scenario",
+        "nope",
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("known scenarios: deviate, reactivate, reflect, success"),
+        "{err}"
+    );
+}

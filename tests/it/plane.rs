@@ -5,13 +5,13 @@ use std::path::Path;
 
 use dfc::thesis::scripted_hitter::{Play, Sample, play};
 use dfc::world::World;
-use dfc::world::plane::{PlaneConfig, PlaneWorld, default_world_file, open, port, stroke};
+use dfc::world::plane::{PlaneConfig, PlaneWorld, open, port, stroke};
 use proptest::prelude::*;
 
 const DT: f64 = 0.02;
 
 fn world(scenario: Option<&str>, seed: u64, inclination: f64) -> PlaneWorld {
-    let mut cfg = PlaneConfig::load(&default_world_file(), scenario).expect("world file");
+    let mut cfg = PlaneConfig::load(None, scenario).expect("world file");
     cfg.plane.inclination_deg = inclination;
     PlaneWorld::new(cfg, seed).expect("world")
 }
@@ -241,7 +241,7 @@ fn obstacles_reflect_and_deviate() {
 
 #[test]
 fn lost_ball_is_relaunched_and_filters_reset() {
-    let mut cfg = PlaneConfig::load(&default_world_file(), None).unwrap();
+    let mut cfg = PlaneConfig::load(None, None).unwrap();
     cfg.launch.delay = 0.5;
     let mut w = PlaneWorld::new(cfg, 3).unwrap();
     let mut ev = Vec::new();
@@ -296,7 +296,7 @@ fn nan_motor_commands_and_bad_dt_are_handled() {
 }
 
 fn default_text() -> String {
-    std::fs::read_to_string(default_world_file()).unwrap()
+    std::fs::read_to_string(crate::common::repo("worlds/plane.toml")).unwrap()
 }
 
 #[test]
@@ -379,8 +379,8 @@ fn bad_scenarios_give_clear_errors() {
     for (i, (text, expect)) in cases.iter().enumerate() {
         let p = dir.join(format!("bad{i}.toml"));
         std::fs::write(&p, text).unwrap();
-        let err = PlaneConfig::load(&default_world_file(), p.to_str())
-            .expect_err(&format!("scenario {text:?} accepted"));
+        let err =
+            PlaneConfig::load(None, p.to_str()).expect_err(&format!("scenario {text:?} accepted"));
         assert!(
             err.message.contains(expect) && err.message.contains(&format!("bad{i}.toml")),
             "{text:?}: {:?} should name the file and mention {expect}",
@@ -395,7 +395,7 @@ fn bad_scenarios_give_clear_errors() {
 
 #[test]
 fn every_shipped_scenario_opens() {
-    let dir = default_world_file().with_extension("");
+    let dir = crate::common::repo("worlds/plane");
     let mut n = 0;
     for e in std::fs::read_dir(dir).unwrap() {
         let p = e.unwrap().path();
@@ -426,7 +426,7 @@ fn ports_are_declared_with_units() {
 #[test]
 fn physics_rate_accuracy() {
     for rate in [150.0, 300.0, 600.0, 1200.0] {
-        let mut cfg = PlaneConfig::load(&default_world_file(), None).unwrap();
+        let mut cfg = PlaneConfig::load(None, None).unwrap();
         cfg.physics.rate_hz = rate;
         cfg.launch.delay = 100.0; // no scheduled launch
         let mut w = PlaneWorld::new(cfg, 1).unwrap();

@@ -10,7 +10,15 @@ use dfc::world::registry;
 fn catching_architecture_runs_against_null_and_catching_worlds() {
     let plan = dfc::compile("architectures/catching.toml").expect("compiles");
     for world in ["null", "catching"] {
-        let mut w = registry::open(world, None, 1, &plan).expect("world");
+        let mut w = registry::open(
+            world,
+            &registry::WorldArgs {
+                seed: 1,
+                ..Default::default()
+            },
+            &plan,
+        )
+        .expect("world");
         let b = bind(&plan, w.as_ref()).unwrap_or_else(|e| panic!("{world}: {e}"));
         let mut sim = Simulation::new(&plan, 1).expect("plan");
         let steps = (5.0 / plan.dt) as u64;
@@ -31,6 +39,7 @@ fn dfc_run_exit_codes() {
         file: file.into(),
         world: world.into(),
         scenario: None,
+        world_file: None,
         duration: Some(1.0),
         seed: 0,
         out: None,

@@ -5,11 +5,11 @@
 //! keys are errors (a typo must not silently fall back to a default), and every
 //! check names the file and the key it is about.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::Deserialize;
 
-use crate::world::WorldError;
+use crate::world::{WorldError, files};
 
 /// A value that is either fixed or drawn uniformly from `[lo, hi]` at each launch.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -271,11 +271,6 @@ pub struct ScenarioFile {
     pub obstacles: Vec<ObstacleConfig>,
 }
 
-fn read(path: &Path) -> Result<String, WorldError> {
-    std::fs::read_to_string(path)
-        .map_err(|e| WorldError::new(format!("cannot read {}: {e}", path.display())))
-}
-
 fn parse<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Result<T, WorldError> {
     toml::from_str(text).map_err(|e| WorldError::new(format!("{}: {e}", path.display())))
 }
@@ -288,15 +283,18 @@ impl PlaneConfig {
         Ok(cfg)
     }
 
-    /// Read and check a world file, then apply a scenario (a name in
-    /// `worlds/plane/` beside the world file, or a path to a `.toml` file).
-    pub fn load(world: &Path, scenario: Option<&str>) -> Result<Self, WorldError> {
-        let mut cfg = Self::from_toml(world, &read(world)?)?;
+    /// Read and check a world file (a user's own, else the shipped one), then
+    /// apply a scenario (a name, or a path to a `.toml` file; see
+    /// [`files`](crate::world::files)).
+    pub fn load(world_file: Option<&Path>, scenario: Option<&str>) -> Result<Self, WorldError> {
+        let world = files::PLANE.world(world_file)?;
+        let origin = Path::new(&world.origin);
+        let mut cfg = Self::from_toml(origin, &world.text)?;
         if let Some(s) = scenario {
-            let path = scenario_path(world, s);
-            let sc: ScenarioFile = parse(&path, &read(&path)?)?;
-            cfg.apply(sc);
-            cfg.validate(&path)?;
+            let sc = files::PLANE.scenario(s, world_file)?;
+            let origin = Path::new(&sc.origin);
+            cfg.apply(parse(origin, &sc.text)?);
+            cfg.validate(origin)?;
         }
         Ok(cfg)
     }
@@ -484,15 +482,5 @@ impl PlaneConfig {
             unit(&format!("{key}.restitution"), ob.restitution)?;
         }
         Ok(())
-    }
-}
-
-/// Where a scenario named `s` lives: a path if it looks like one, else
-/// `<world file without extension>/<s>.toml`.
-pub fn scenario_path(world: &Path, s: &str) -> PathBuf {
-    if s.ends_with(".toml") || s.contains('/') || s.contains('\\') {
-        PathBuf::from(s)
-    } else {
-        world.with_extension("").join(format!("{s}.toml"))
     }
 }

@@ -39,7 +39,7 @@ pub mod physics;
 pub mod predict;
 pub mod stroke;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use nalgebra::Vector3;
 use rand::{RngExt, SeedableRng};
@@ -92,22 +92,19 @@ pub mod port {
     pub const PHI_EEF: usize = 2;
 }
 
-/// Where the default world file is: `worlds/plane.toml` under the working directory,
-/// else under the crate's source directory.
-pub fn default_world_file() -> PathBuf {
-    let local = PathBuf::from("worlds/plane.toml");
-    if local.exists() {
-        local
-    } else {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("worlds/plane.toml")
-    }
+/// Open the plane world from the shipped world file and an optional scenario (a
+/// name or a path), seeded.
+pub fn open(scenario: Option<&str>, seed: u64) -> Result<PlaneWorld, WorldError> {
+    open_with(None, scenario, seed)
 }
 
-/// Open the plane world from `worlds/plane.toml` and an optional scenario (a name in
-/// `worlds/plane/` or a path), seeded.
-pub fn open(scenario: Option<&str>, seed: u64) -> Result<PlaneWorld, WorldError> {
-    let cfg = PlaneConfig::load(&default_world_file(), scenario)?;
-    PlaneWorld::new(cfg, seed)
+/// [`open`] with a world file of one's own (`None`: the shipped one).
+pub fn open_with(
+    world_file: Option<&Path>,
+    scenario: Option<&str>,
+    seed: u64,
+) -> Result<PlaneWorld, WorldError> {
+    PlaneWorld::new(PlaneConfig::load(world_file, scenario)?, seed)
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]

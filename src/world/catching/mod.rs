@@ -46,173 +46,28 @@
 //!   most `world.substep`; crossings are interpolated inside a sub-step, timed
 //!   perturbations happen at the first sub-step boundary at or after their time.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
-use serde::Deserialize;
 
-use super::{PortDecl, World, WorldError, WorldEvent};
+mod config;
+mod kinematics;
+
+pub use config::{
+    ArmParams, BallParams, Deviate, General, Reflect, Scenario, VisionParams, WorldParams,
+    from_toml,
+};
+pub use kinematics::Kinematics;
+
+use super::{PortDecl, World, WorldError, WorldEvent, files};
 
 /// Sensor indices, in declaration order.
 const S_CATCH_POINT: usize = 0;
 const S_TIM: usize = 1;
 const S_CATCHABLE: usize = 2;
 const S_ARM_X: usize = 3;
-
-/// World parameters (`worlds/catching.toml`).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct WorldParams {
-    /// General constants.
-    pub world: General,
-    /// The manipulator and its basket.
-    pub arm: ArmParams,
-    /// The visual system.
-    pub vision: VisionParams,
-    /// The ball.
-    pub ball: BallParams,
-}
-
-/// General constants of the world.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct General {
-    /// Gravitational acceleration, m/s².
-    pub g: f64,
-    /// Longest internal integration step, s.
-    pub substep: f64,
-}
-
-/// The two-DoF arm and its basket.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ArmParams {
-    /// Link lengths `[l1, l2]`, m.
-    pub links: [f64; 2],
-    /// Height of the line the basket moves along, relative to the shoulder, m.
-    pub basket_z: f64,
-    /// Base station `x`, where the basket starts and returns to, m.
-    pub base_x: f64,
-    /// Half width of the basket: the catch tolerance, m.
-    pub catch_tolerance: f64,
-    /// Time constant of the joint servos, s (0: joints follow instantly).
-    pub servo_tau: f64,
-}
-
-/// The visual system.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct VisionParams {
-    /// Catching region `[x_min, x_max]` along `x`, m.
-    pub region: [f64; 2],
-    /// Time after launch at which the ball is first detected, s.
-    pub detection_latency: f64,
-    /// Height above which the ball is out of view (and lost), m.
-    pub view_top: f64,
-    /// Standard deviation of the catch-point prediction noise, m.
-    pub catch_point_noise: f64,
-    /// Standard deviation of the time-to-impact noise, s.
-    pub tim_noise: f64,
-}
-
-/// The ball.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BallParams {
-    /// Release height, m.
-    pub release_z: f64,
-    /// Floor height, where a missed ball leaves the world, m.
-    pub floor_z: f64,
-}
-
-/// A scenario (`worlds/catching/<name>.toml`), after thesis sec. 3.5.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Scenario {
-    /// Scenario name (file stem).
-    #[serde(skip)]
-    pub name: String,
-    /// One line on what happens.
-    pub description: String,
-    /// Release `x` of the ball, m.
-    pub ball_x: f64,
-    /// Suggested run length, s.
-    pub duration: f64,
-    /// Reflection straight up, if any.
-    pub reflect: Option<Reflect>,
-    /// Deviation of the catch point, if any.
-    pub deviate: Option<Deviate>,
-}
-
-/// The ball is sent straight up.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Reflect {
-    /// Time of the reflection, s.
-    pub at: f64,
-    /// Upward speed after it, m/s.
-    pub speed: f64,
-}
-
-/// The ball's catch point is shifted.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Deviate {
-    /// Time of the deviation, s.
-    pub at: f64,
-    /// Shift of the catch point, m.
-    pub shift: f64,
-}
-
-/// Planar two-link kinematics of the arm (shoulder at the origin).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Kinematics {
-    /// Link lengths, m.
-    pub l1: f64,
-    /// Second link, m.
-    pub l2: f64,
-    /// Height of the basket line, m.
-    pub basket_z: f64,
-}
-
-impl Kinematics {
-    /// Forward kinematics: end-effector `(x, z)` of joint angles `q` (rad; `q[0]`
-    /// from the `x` axis, `q[1]` relative to the first link).
-    pub fn fk(&self, q: [f64; 2]) -> (f64, f64) {
-        (
-            self.l1 * q[0].cos() + self.l2 * (q[0] + q[1]).cos(),
-            self.l1 * q[0].sin() + self.l2 * (q[0] + q[1]).sin(),
-        )
-    }
-
-    /// Elbow-up inverse kinematics of the basket-line point `(x, basket_z)`;
-    /// `None` when it is out of reach.
-    pub fn ik(&self, x: f64) -> Option<[f64; 2]> {
-        let z = self.basket_z;
-        let c = (x * x + z * z - self.l1 * self.l1 - self.l2 * self.l2) / (2.0 * self.l1 * self.l2);
-        if !c.is_finite() || !(-1.0..=1.0).contains(&c) {
-            return None;
-        }
-        // Elbow up: the elbow lies above the shoulder–hand line (q2 ≤ 0 for x > 0).
-        let q2 = -c.acos();
-        let q1 = z.atan2(x) - (self.l2 * q2.sin()).atan2(self.l1 + self.l2 * q2.cos());
-        Some([q1, q2])
-    }
-
-    /// The reachable stretch `[x_min, x_max]` of the basket line in front of the
-    /// shoulder.
-    pub fn reach(&self) -> (f64, f64) {
-        let z2 = self.basket_z * self.basket_z;
-        let r_min = (self.l1 - self.l2).abs();
-        let r_max = self.l1 + self.l2;
-        (
-            (r_min * r_min - z2).max(0.0).sqrt(),
-            (r_max * r_max - z2).max(0.0).sqrt(),
-        )
-    }
-}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum BallPhase {
@@ -252,93 +107,22 @@ pub struct CatchingWorld {
     rng: ChaCha8Rng,
 }
 
-/// Directory of the world files: `./worlds` if it exists, else the crate's own.
-pub fn worlds_dir() -> PathBuf {
-    let local = PathBuf::from("worlds");
-    if local.join("catching.toml").is_file() {
-        local
-    } else {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("worlds")
-    }
-}
-
-/// Open the catching world from `worlds/catching.toml` and a scenario: a name
-/// under `worlds/catching/` (default `success`) or a path to a `.toml` file.
+/// Open the catching world from the shipped world file and a scenario: a name
+/// (default `success`) or a path to a scenario file.
 pub fn open(scenario: Option<&str>, seed: u64) -> Result<CatchingWorld, WorldError> {
-    open_in(&worlds_dir(), scenario, seed)
+    open_with(None, scenario, seed)
 }
 
-/// [`open`] with the world files in `dir`.
-pub fn open_in(dir: &Path, scenario: Option<&str>, seed: u64) -> Result<CatchingWorld, WorldError> {
-    let world_path = dir.join("catching.toml");
-    let world_src = read(&world_path)?;
-    let name = scenario.unwrap_or("success");
-    let is_path = name.ends_with(".toml") || name.contains('/') || name.contains('\\');
-    let scen_path = if is_path {
-        PathBuf::from(name)
-    } else {
-        dir.join("catching").join(format!("{name}.toml"))
-    };
-    if !scen_path.is_file() {
-        let known = known_scenarios(dir);
-        return Err(WorldError::new(format!(
-            "unknown catching scenario '{name}' (no file {}); known scenarios: {}",
-            scen_path.display(),
-            if known.is_empty() {
-                "none".to_owned()
-            } else {
-                known.join(", ")
-            }
-        )));
-    }
-    let scen_src = read(&scen_path)?;
-    let stem = scen_path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| name.to_owned());
-    from_toml(&world_src, &scen_src, &stem, seed).map_err(|e| {
-        WorldError::new(format!(
-            "{} / {}: {}",
-            world_path.display(),
-            scen_path.display(),
-            e.message
-        ))
-    })
-}
-
-/// The scenario names under `dir/catching/`, sorted.
-pub fn known_scenarios(dir: &Path) -> Vec<String> {
-    let mut names: Vec<String> = std::fs::read_dir(dir.join("catching"))
-        .map(|rd| {
-            rd.filter_map(|e| e.ok())
-                .map(|e| e.path())
-                .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-                .filter_map(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
-                .collect()
-        })
-        .unwrap_or_default();
-    names.sort();
-    names
-}
-
-fn read(path: &Path) -> Result<String, WorldError> {
-    std::fs::read_to_string(path)
-        .map_err(|e| WorldError::new(format!("cannot read {}: {e}", path.display())))
-}
-
-/// Build the world from the texts of a world file and a scenario file.
-pub fn from_toml(
-    world_src: &str,
-    scenario_src: &str,
-    scenario_name: &str,
+/// [`open`] with a world file of one's own (`None`: the shipped one).
+pub fn open_with(
+    world_file: Option<&Path>,
+    scenario: Option<&str>,
     seed: u64,
 ) -> Result<CatchingWorld, WorldError> {
-    let params: WorldParams =
-        toml::from_str(world_src).map_err(|e| WorldError::new(format!("world parameters: {e}")))?;
-    let mut scenario: Scenario = toml::from_str(scenario_src)
-        .map_err(|e| WorldError::new(format!("scenario '{scenario_name}': {e}")))?;
-    scenario.name = scenario_name.to_owned();
-    CatchingWorld::new(params, scenario, seed)
+    let world = files::CATCHING.world(world_file)?;
+    let scen = files::CATCHING.scenario(scenario.unwrap_or("success"), world_file)?;
+    from_toml(&world.text, &scen.text, &scen.name, seed)
+        .map_err(|e| WorldError::new(format!("{} / {}: {}", world.origin, scen.origin, e.message)))
 }
 
 fn check(ok: bool, what: &str) -> Result<(), WorldError> {
