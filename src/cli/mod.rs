@@ -1,13 +1,16 @@
-//! Subcommands that live in the library so they can be tested and reused; the
-//! `dfc` binary parses their argument structs and calls their `run`.
+//! Every subcommand of `dfc`, each with its argument struct and its `run`; the
+//! `dfc` binary only parses the command line and calls them.
 //!
 //! Exit codes: 0 success, 1 a finding (e.g. traces differ), 2 usage or I/O error.
 
+pub mod check;
 pub mod diff;
 pub mod events;
 pub mod export;
+pub mod graph;
 pub mod plot;
 pub mod run;
+pub mod schema;
 
 use std::path::Path;
 use std::process::ExitCode;
