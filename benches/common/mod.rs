@@ -8,7 +8,7 @@
 //! `Σ f` per field every step (the integrator needs it for global inhibition,
 //! field→node couplings and readouts), and check every new sample for NaN/∞.
 
-#![allow(dead_code)]
+#![allow(dead_code, unreachable_pub)]
 
 use dfc::Plan;
 use dfc::plan::ConvMethod;

@@ -15,7 +15,7 @@ use crate::plan::{TimingParams, TimingReads};
 
 /// Where an element or value was written, and the `use` sites that brought it in.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Origin {
+pub(crate) struct Origin {
     /// File.
     pub file: FileId,
     /// Byte span.
@@ -26,7 +26,7 @@ pub struct Origin {
 
 impl Origin {
     /// Start a diagnostic pointing here.
-    pub fn error(
+    pub(crate) fn error(
         &self,
         code: Code,
         message: impl Into<String>,
@@ -37,7 +37,7 @@ impl Origin {
             .with_trace(&self.trace)
     }
     /// Start a warning pointing here.
-    pub fn warning(
+    pub(crate) fn warning(
         &self,
         code: Code,
         message: impl Into<String>,
@@ -51,7 +51,7 @@ impl Origin {
 
 /// A reference to a named thing, qualified by the scope it was written in.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Ref {
+pub(crate) struct Ref {
     /// Full name to look up.
     pub name: String,
     /// Scope prefix it was written in (`""` at top level).
@@ -89,7 +89,7 @@ impl DimId {
 
 /// A signal before lookup.
 #[derive(Debug, Clone, PartialEq)]
-pub enum SigIr {
+pub(crate) enum SigIr {
     /// Constant.
     Lit(f64),
     /// Named.
@@ -98,7 +98,7 @@ pub enum SigIr {
 
 /// Dynamics parameters with defaults applied.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DynIr {
+pub(crate) struct DynIr {
     /// τ, s.
     pub tau: f64,
     /// Resting level.
@@ -113,7 +113,7 @@ pub struct DynIr {
 
 /// A width given in samples or in the dimension's unit.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Width {
+pub(crate) enum Width {
     /// In samples.
     Samples(f64),
     /// In the dimension's unit.
@@ -122,7 +122,7 @@ pub enum Width {
 
 /// An input.
 #[derive(Debug, Clone, PartialEq)]
-pub enum InputKind {
+pub(crate) enum InputKind {
     /// Constant.
     Constant(f64),
     /// Homogeneous boost.
@@ -160,7 +160,7 @@ pub enum InputKind {
 
 /// An input and where it was written.
 #[derive(Debug, Clone, PartialEq)]
-pub struct InputIr {
+pub(crate) struct InputIr {
     /// The input.
     pub kind: InputKind,
     /// Where.
@@ -169,7 +169,7 @@ pub struct InputIr {
 
 /// A node.
 #[derive(Debug, Clone, PartialEq)]
-pub struct NodeIr {
+pub(crate) struct NodeIr {
     /// Full name.
     pub name: String,
     /// Where its name was written.
@@ -186,7 +186,7 @@ pub struct NodeIr {
 
 /// Kernel truncation.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Truncate {
+pub(crate) enum Truncate {
     /// At this many widths.
     Widths(f64),
     /// At this many samples each side.
@@ -195,7 +195,7 @@ pub enum Truncate {
 
 /// A lateral kernel.
 #[derive(Debug, Clone, PartialEq)]
-pub struct KernelIr {
+pub(crate) struct KernelIr {
     /// c_exc.
     pub c_exc: f64,
     /// c_inh.
@@ -212,7 +212,7 @@ pub struct KernelIr {
 
 /// A field.
 #[derive(Debug, Clone, PartialEq)]
-pub struct FieldIr {
+pub(crate) struct FieldIr {
     /// Full name.
     pub name: String,
     /// Where its name was written.
@@ -233,7 +233,7 @@ pub struct FieldIr {
 
 /// A dimension.
 #[derive(Debug, Clone, PartialEq)]
-pub struct DimIr {
+pub(crate) struct DimIr {
     /// Full name.
     pub name: String,
     /// Where.
@@ -254,7 +254,7 @@ pub struct DimIr {
 
 /// Declared role of a coupling.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Sign {
+pub(crate) enum Sign {
     /// ≥ 0.
     Excitatory,
     /// ≤ 0.
@@ -263,7 +263,7 @@ pub enum Sign {
 
 /// A coupling.
 #[derive(Debug, Clone, PartialEq)]
-pub struct CoupleIr {
+pub(crate) struct CoupleIr {
     /// Source.
     pub from: Ref,
     /// Target.
@@ -282,7 +282,7 @@ pub struct CoupleIr {
 
 /// A readout.
 #[derive(Debug, Clone, PartialEq)]
-pub struct ReadoutIr {
+pub(crate) struct ReadoutIr {
     /// Full name.
     pub name: String,
     /// Where.
@@ -297,7 +297,7 @@ pub struct ReadoutIr {
 
 /// A timing system.
 #[derive(Debug, Clone, PartialEq)]
-pub struct TimingIr {
+pub(crate) struct TimingIr {
     /// Full name.
     pub name: String,
     /// Where.
@@ -312,7 +312,7 @@ pub struct TimingIr {
 
 /// A select.
 #[derive(Debug, Clone, PartialEq)]
-pub struct SelectIr {
+pub(crate) struct SelectIr {
     /// Full name.
     pub name: String,
     /// Where.
@@ -325,7 +325,7 @@ pub struct SelectIr {
 
 /// A sensor port.
 #[derive(Debug, Clone, PartialEq)]
-pub struct SensorIr {
+pub(crate) struct SensorIr {
     /// Port name.
     pub name: String,
     /// Where.
@@ -340,7 +340,7 @@ pub struct SensorIr {
 
 /// A motor port.
 #[derive(Debug, Clone, PartialEq)]
-pub struct MotorIr {
+pub(crate) struct MotorIr {
     /// Port name.
     pub name: String,
     /// Where.
@@ -353,7 +353,7 @@ pub struct MotorIr {
 
 /// The expanded architecture.
 #[derive(Debug, Clone, Default)]
-pub struct Ir {
+pub(crate) struct Ir {
     /// Name.
     pub name: String,
     /// dt, s.

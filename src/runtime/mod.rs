@@ -1,9 +1,10 @@
 //! The runtime: integrates a [`Plan`](crate::Plan) against a world.
 //!
-//! - [`sim`]: the Euler–Maruyama integrator ([`Simulation`]).
-//! - [`conv`]: lateral convolution, direct or FFT ([`conv::choose_method`]).
-//! - [`math`]: vectorisable `exp` and sigmoid.
-//! - [`normal`]: bulk ziggurat N(0,1) draws from ChaCha8 streams.
+//! - `sim`: the Euler–Maruyama integrator ([`Simulation`]): `build`, `step`, `isa`.
+//! - `conv`: lateral convolution, direct or FFT (the method chosen by a measured
+//!   crossover when a simulation is built).
+//! - `math`: vectorisable `exp` and sigmoid.
+//! - `normal`: bulk ziggurat N(0,1) draws from ChaCha8 streams.
 //! - [`bind`]: port binding against a world.
 //! - [`driver`]: lock-step and real-time drivers, observers.
 //! - [`timing`]: timing dynamics (sec. 3.1–3.2).
@@ -13,7 +14,7 @@ pub mod conv;
 pub mod driver;
 pub mod math;
 pub mod normal;
-pub mod sim;
+mod sim;
 pub mod timing;
 
 pub use crate::plan::PlanError;

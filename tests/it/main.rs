@@ -1,6 +1,9 @@
 //! dfc's integration tests, in one binary (one link instead of fifteen); shared
 //! helpers live in `common`.
 
+// Test helpers are `pub` to be shared between the test modules, not exported.
+#![allow(unreachable_pub)]
+
 mod common;
 
 mod bad_corpus;

@@ -32,9 +32,9 @@ use crate::plan::{
 };
 
 /// Largest sample count of one dimension.
-pub const MAX_SAMPLES: f64 = 1_000_000.0;
+pub(super) const MAX_SAMPLES: f64 = 1_000_000.0;
 /// Largest total number of field samples.
-pub const MAX_TOTAL_SAMPLES: usize = 20_000_000;
+pub(super) const MAX_TOTAL_SAMPLES: usize = 20_000_000;
 
 /// What a name refers to. Select ids are in file order here; lowering renumbers
 /// them into evaluation order.

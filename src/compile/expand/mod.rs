@@ -24,9 +24,9 @@ mod sugar;
 mod values;
 
 /// Deepest module nesting accepted.
-pub const MAX_DEPTH: usize = 16;
+pub(super) const MAX_DEPTH: usize = 16;
 /// Largest file read, bytes.
-pub const MAX_FILE_BYTES: u64 = 4 << 20;
+pub(super) const MAX_FILE_BYTES: u64 = 4 << 20;
 
 /// Built-in defaults: Table A.3 for τ, h, β, x0; no noise and no self-excitation
 /// unless asked for.
@@ -101,7 +101,7 @@ struct Loaded {
 }
 
 /// Expands an entry file and everything it uses.
-pub struct Expander {
+pub(super) struct Expander {
     /// Files read.
     pub sources: Sources,
     /// Problems found.
@@ -113,7 +113,7 @@ pub struct Expander {
 }
 
 /// Read a file as text, with a diagnostic when it cannot be.
-pub fn read_text(path: &Path) -> Result<String, String> {
+pub(super) fn read_text(path: &Path) -> Result<String, String> {
     let meta =
         std::fs::metadata(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     if meta.is_dir() {
@@ -136,7 +136,7 @@ pub fn read_text(path: &Path) -> Result<String, String> {
 
 impl Expander {
     /// Expand the entry file `path` whose text is `text`.
-    pub fn run(path: &Path, text: String) -> Self {
+    pub(super) fn run(path: &Path, text: String) -> Self {
         let mut ex = Expander {
             sources: Sources::default(),
             diags: Vec::new(),

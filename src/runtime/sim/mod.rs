@@ -45,7 +45,6 @@ use std::sync::Arc;
 use rand_chacha::ChaCha8Rng;
 
 pub use isa::Isa;
-pub use step::readout_step;
 
 use super::conv::Conv;
 use super::normal;

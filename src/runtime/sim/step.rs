@@ -297,7 +297,7 @@ impl Simulation {
 
 /// One step of eq. 3.10 by its exact solution for frozen `f` (see the module doc):
 /// `rate = dt/τ`, `sf = Σ f`, `sxf = Σ x_i f_i`.
-pub fn readout_step(x: f64, sf: f64, sxf: f64, rate: f64) -> f64 {
+pub(crate) fn readout_step(x: f64, sf: f64, sxf: f64, rate: f64) -> f64 {
     if sf < 1e-9 {
         return x;
     }
