@@ -15,17 +15,17 @@ const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct Manifest {
-    case: Vec<Case>,
+pub struct Manifest {
+    pub case: Vec<Case>,
 }
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct Case {
-    file: String,
-    code: String,
+pub struct Case {
+    pub file: String,
+    pub code: String,
     line: Option<usize>,
-    severity: String,
+    pub severity: String,
     #[serde(rename = "in")]
     primary_in: Option<String>,
     #[serde(default)]
@@ -39,19 +39,19 @@ fn bad_dir() -> PathBuf {
     Path::new(ROOT).join("tests/bad")
 }
 
-fn manifest() -> Manifest {
+pub fn manifest() -> Manifest {
     let text = std::fs::read_to_string(bad_dir().join("expected.toml")).expect("manifest");
     toml::from_str(&text).expect("manifest parses")
 }
 
 /// The only world the corpus knows: what `world = true` cases are checked against.
-struct TestWorld {
+pub struct TestWorld {
     sensors: Vec<PortDecl>,
     motors: Vec<PortDecl>,
 }
 
 impl TestWorld {
-    fn new() -> Self {
+    pub fn new() -> Self {
         Self {
             sensors: vec![
                 PortDecl::new("ball.tim", "s", "time to impact"),
@@ -70,7 +70,13 @@ impl TestWorld {
 }
 
 fn run_case(c: &Case, world: &TestWorld) -> Diagnostics {
-    let path = bad_dir().join(&c.file);
+    run_case_in(&bad_dir(), c, world)
+}
+
+/// Check case `c` found in `dir` (as given: a relative `dir` gives relative paths
+/// in the messages).
+pub fn run_case_in(dir: &Path, c: &Case, world: &TestWorld) -> Diagnostics {
+    let path = dir.join(&c.file);
     let ports = c.world.then(|| world.ports());
     if c.world {
         let text = std::fs::read_to_string(&path).expect("world cases are text");
