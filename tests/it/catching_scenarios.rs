@@ -6,12 +6,10 @@
 //! node is "on" above +0.5 and "off" below −0.5; world events come from the world.
 
 use dfc::plan::Plan;
-use dfc::runtime::Simulation;
-use dfc::runtime::bind::bind;
-use dfc::runtime::driver::run_lockstep;
 use dfc::trace::events::{EventOptions, extract};
-use dfc::trace::{Encoding, Options, RunRecorder, Trace};
-use dfc::world::{World, catching};
+use dfc::trace::{Encoding, Options};
+
+use crate::common::{catching_run, compile};
 
 const SEEDS: std::ops::RangeInclusive<u64> = 1..=20;
 /// The base station, m (`worlds/catching.toml`).
@@ -85,30 +83,17 @@ impl Log {
 }
 
 fn plan() -> Plan {
-    let arch = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("architectures/catching.toml");
-    dfc::compile(&arch).unwrap_or_else(|d| panic!("{}", d.render()))
+    compile("architectures/catching.toml")
 }
 
 /// Run `scenario` for its own duration with noise seed `seed`, record it as
 /// `dfc run --out` would, and read its events back.
 fn run(plan: &Plan, scenario: &str, seed: u64) -> Log {
-    let mut world = catching::open(Some(scenario), seed).unwrap();
-    let binding = bind(plan, &world).unwrap();
-    let mut sim = Simulation::new(plan, seed).unwrap();
-    let steps = (world.duration().unwrap() / plan.dt).round() as u64;
-    let path = std::env::temp_dir().join(format!(
-        "dfc-scenario-{scenario}-{seed}-{}.mcap",
-        std::process::id()
-    ));
     let options = Options {
         encoding: Encoding::Binary,
         ..Options::default()
     };
-    let mut rec = RunRecorder::create(&path, plan, &world, scenario, seed, options).unwrap();
-    run_lockstep(&mut sim, &mut world, &binding, steps, &mut rec).unwrap();
-    rec.finish().unwrap();
-    let trace = Trace::open(&path).unwrap();
-    let _ = std::fs::remove_file(&path);
+    let trace = catching_run(plan, scenario, seed, options, "scenario");
     let events = extract(&trace, &EventOptions::default())
         .into_iter()
         .map(|e| (e.t, format!("{} {}", e.source, e.name)))

@@ -14,10 +14,7 @@ const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 /// A fresh scratch directory for one test function (tests run in parallel).
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dfc-fuzz-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    crate::common::scratch(&format!("fuzz-{name}"))
 }
 
 /// What "every number in range" (the `Checked` proof) promises of a plan: the

@@ -8,6 +8,7 @@
 //! catching world's scenarios) are added beside it the same way.
 
 use crate::common::golden::{self, GoldenOptions, assert_golden};
+use crate::common::{compile, repo};
 use dfc::trace::{ChannelSpec, Group, Metadata, Options, Recorder, Selector, Trace};
 
 /// A deterministic two-node, one-field recording written and read back as MCAP.
@@ -74,19 +75,6 @@ fn scripted_run_matches_its_golden_reference() {
 /// Run `arch` (a path) against the catching world's `scenario` for the scenario's
 /// duration with noise seed 1, recording nodes and ports, and read the trace back.
 fn catching_run(arch: &std::path::Path, scenario: &str, tag: &str) -> Trace {
-    use dfc::runtime::Simulation;
-    use dfc::runtime::bind::bind;
-    use dfc::runtime::driver::run_lockstep;
-    use dfc::trace::RunRecorder;
-    use dfc::world::World as _;
-    let plan = dfc::compile(arch).unwrap_or_else(|d| panic!("{}", d.render()));
-    let mut world = dfc::world::catching::open(Some(scenario), 1).unwrap();
-    let binding = bind(&plan, &world).unwrap();
-    let mut sim = Simulation::new(&plan, 1).unwrap();
-    let path = std::env::temp_dir().join(format!(
-        "dfc-golden-{tag}-{scenario}-{}.mcap",
-        std::process::id()
-    ));
     let options = Options {
         // Nodes and ports: the fields are summarised by the events they cause.
         select: vec![
@@ -102,13 +90,7 @@ fn catching_run(arch: &std::path::Path, scenario: &str, tag: &str) -> Trace {
         ],
         ..Options::default()
     };
-    let mut rec = RunRecorder::create(&path, &plan, &world, scenario, 1, options).unwrap();
-    let steps = (world.duration().unwrap() / plan.dt).round() as u64;
-    run_lockstep(&mut sim, &mut world, &binding, steps, &mut rec).unwrap();
-    rec.finish().unwrap();
-    let trace = Trace::open(&path).unwrap();
-    let _ = std::fs::remove_file(&path);
-    trace
+    crate::common::catching_run(&compile(arch), scenario, 1, options, tag)
 }
 
 fn catching_opts() -> GoldenOptions {
@@ -121,7 +103,7 @@ fn catching_opts() -> GoldenOptions {
 }
 
 fn shipped_catching() -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("architectures/catching.toml")
+    repo("architectures/catching.toml")
 }
 
 #[test]
@@ -136,8 +118,8 @@ fn catching_scenarios_match_their_golden_references() {
 fn changing_one_weight_fails_the_regression_test_readably() {
     // A copy of architectures/ with the perceptual precondition's release weight
     // changed from -2 to -1.
-    let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("architectures");
-    let dir = std::env::temp_dir().join(format!("dfc-golden-weight-{}", std::process::id()));
+    let src = repo("architectures");
+    let dir = crate::common::scratch("golden-weight");
     std::fs::create_dir_all(dir.join("lib")).unwrap();
     for e in std::fs::read_dir(src.join("lib")).unwrap() {
         let p = e.unwrap().path();

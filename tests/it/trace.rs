@@ -5,9 +5,7 @@ use std::path::PathBuf;
 use dfc::trace::{ChannelSpec, Encoding, Group, Metadata, Options, Recorder, Trace};
 
 fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dfc-trace-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+    crate::common::scratch_path("trace", name)
 }
 
 fn meta() -> Metadata {

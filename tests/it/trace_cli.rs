@@ -2,26 +2,13 @@
 //! a catching-sized trace in both encodings.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use dfc::trace::{ChannelSpec, Encoding, Group, Metadata, Options, Recorder};
 
-fn dfc(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_dfc"))
-        .args(args)
-        .output()
-        .expect("run dfc");
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use crate::common::dfc;
 
 fn tmp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("dfc-trace-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+    crate::common::scratch_path("trace-cli", name)
 }
 
 /// A recording shaped like a catch: `mtc.int` turns on at ≈ 0.3 s + `delay`,

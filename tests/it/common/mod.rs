@@ -33,11 +33,17 @@ pub fn scratch(tag: &str) -> PathBuf {
     dir
 }
 
-/// Write `text` to `name` in the scratch directory `tag`; returns the path.
-pub fn scratch_file(tag: &str, name: &str, text: &str) -> PathBuf {
+/// The path of `name` in the scratch directory `tag` (created, not cleared:
+/// tests of one module share it).
+pub fn scratch_path(tag: &str, name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("dfc-it-{}-{tag}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("scratch directory");
-    let p = dir.join(name);
+    dir.join(name)
+}
+
+/// Write `text` to `name` in the scratch directory `tag`; returns the path.
+pub fn scratch_file(tag: &str, name: &str, text: &str) -> PathBuf {
+    let p = scratch_path(tag, name);
     std::fs::write(&p, text).expect("scratch file");
     p
 }
