@@ -30,7 +30,7 @@
 //!   jump of about `c_w Δx'`. With `c_w = 10` the 2 → 3 move of Fig. 3.6 peaks at
 //!   ẋ ≈ 7.9 /s, five times the unperturbed 0 → 3 peak (1.57 /s); with `c_w = 3`
 //!   it peaks at 3.2 /s and still arrives within 10⁻³ of the target at `MT`
-//!   (tested in `tests/timing.rs`). `c_w` is a rate: scale it with `1 / MT` for
+//!   (tested in `tests/it/timing.rs`). `c_w` is a rate: scale it with `1 / MT` for
 //!   movements much shorter than a few seconds.
 //! - **Length scale.** With `λ = r²` (eq. 3.2) the radial stiffness of the cycle,
 //!   `2 r²`, depends on the length unit: the thesis's figures move by 2–3 units
@@ -38,7 +38,7 @@
 //!   moved during the catch no longer grows the amplitude and the basket ends
 //!   short (2 cm in the `deviate` scenario). `length_scale` evaluates eq. 3.2 in a
 //!   chosen unit ([`hopf_in`]): the cycle is unchanged, the stiffness becomes
-//!   `2 (r/L)²`. The default 1 is the thesis's form; `tests/catching_with_timing.rs`
+//!   `2 (r/L)²`. The default 1 is the thesis's form; `tests/it/catching_with_timing.rs`
 //!   uses 0.05 m for the catching movements.
 //! - **Sub-steps.** One plan step of `dt` is integrated as `substeps` Euler steps:
 //!   at `dt = 0.02 s` a fast catch (`ω ≈ 10 rad/s`) inflates the cycle radius by

@@ -1,5 +1,5 @@
 //! The timed-movement experiments of thesis Figs. 3.1–3.8 (sec. 3.1–3.2), shared by
-//! `examples/timing_figures.rs` (which draws them) and `tests/timing.rs` (which
+//! `examples/timing_figures.rs` (which draws them) and `tests/it/timing.rs` (which
 //! checks them).
 //!
 //! Every run is one timing system ([`crate::runtime::timing::step`]) integrated at the thesis's step

@@ -8,7 +8,7 @@
 //! joint angles (sensor `arm.x`). All numbers live in `worlds/catching.toml` (world)
 //! and `worlds/catching/<scenario>.toml` (scenarios); none are in this file.
 //!
-//! Choices where the thesis is silent, each tested in `tests/catching_world.rs`:
+//! Choices where the thesis is silent, each tested in `tests/it/catching_world.rs`:
 //! - **Timeline.** The ball is released at rest at `t = 0` from `ball.release_z`
 //!   = 2 m above the shoulder. The thesis catches it at `t ≈ 0.675 s`; a free fall of
 //!   0.675 s covers `½ g t² = 2.235 m`, so the basket runs 0.235 m below the
