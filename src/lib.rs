@@ -8,6 +8,7 @@ pub mod cli;
 pub mod compile;
 pub mod plan;
 pub mod plot;
+pub mod robot;
 pub mod runtime;
 pub mod spec;
 pub mod trace;

@@ -1,0 +1,124 @@
+use super::*;
+
+fn shipped() -> String {
+    std::fs::read_to_string(default_path()).expect("robots/cora.toml")
+}
+
+fn check(text: &str) -> Diagnostics {
+    check_source("t.toml", text.to_string()).1
+}
+
+#[test]
+fn the_shipped_cora_file_is_clean() {
+    let (r, d) = check_file(&default_path());
+    assert!(d.items.is_empty(), "{}", d.render());
+    let r = r.expect("robot");
+    assert_eq!(r.name, "cora");
+    assert_eq!(r.bitrate, 1_000_000);
+    let ids: Vec<u8> = r.joints.iter().map(|j| j.module.get()).collect();
+    assert_eq!(ids, [3, 4, 5, 6, 15, 21, 7, 8]);
+    assert!((r.racket_diameter - 0.105).abs() < 1e-12);
+    assert!((r.kinematics.beta.to_degrees() - 102.5).abs() < 1e-9);
+    assert!(is_robot_text(&shipped()));
+    assert!(!is_robot_text("[architecture]\nname = \"x\"\n"));
+}
+
+#[test]
+fn mistakes_are_located_with_a_code_and_a_hint() {
+    let base = shipped();
+    let cases: Vec<(String, &str, &str)> = vec![
+        (
+            base.replacen("module = 15", "module = 5", 1),
+            "dfc::robot-duplicate-module",
+            "5",
+        ),
+        (
+            base.replacen("module = 15", "module = 40", 1),
+            "dfc::robot-module-id",
+            "40",
+        ),
+        (
+            base.replacen("bitrate = 1000000", "bitrate = 450000", 1),
+            "dfc::robot-bitrate",
+            "450000",
+        ),
+        (
+            base.replacen("min = -3.14159", "min = 4.0", 1),
+            "dfc::robot-limits",
+            "4.0",
+        ),
+        (
+            base.replacen("velocity = 5.0 ", "velocity = -5.0", 1),
+            "dfc::robot-value",
+            "-5.0",
+        ),
+        (
+            base.replacen("velocity = 5.0 ", "velocty = 5.0 ", 1),
+            "dfc::unknown-key",
+            "velocty",
+        ),
+        (
+            base.replacen(
+                "position = [0.225, 0.0, 0.4205]",
+                "position = [0.225, 0.1, 0.4205]",
+                1,
+            ),
+            "dfc::robot-structure",
+            "[0.225, 0.1, 0.4205]",
+        ),
+        (
+            base.replacen("axis = [1.0, 0.0, 0.0]", "axis = [0.0, 1.0, 0.0]", 1),
+            "dfc::robot-structure",
+            "[0.0, 1.0, 0.0]",
+        ),
+        (
+            base.replacen("[ik]", "[ikk]", 1),
+            "dfc::unknown-section",
+            "ikk",
+        ),
+        (
+            base.replacen("origin = [0.8, 0.0, 0.0]", "origin = [1.6, 0.0, 0.0]", 1),
+            "dfc::robot-workspace",
+            "{ x = [-0.38, 0.38], y = [-0.15, 0.0], phi_deg = [65.0, 115.0] }",
+        ),
+        (
+            base.replacen("beta_deg = 102.5", "beta_deg = \"wide\"", 1),
+            "dfc::type-mismatch",
+            "\"wide\"",
+        ),
+    ];
+    for (text, code, covers) in cases {
+        let d = check(&text);
+        assert!(d.has_errors(), "{code}: no error");
+        let x = d
+            .items
+            .iter()
+            .find(|x| x.code == code)
+            .unwrap_or_else(|| panic!("no {code}: {}", d.render()));
+        let span = x.primary.as_ref().map_or(0..0, |l| l.span.clone());
+        assert_eq!(&text[span], covers, "{}", d.render());
+        assert!(x.hint.is_some(), "{code} has no hint");
+        // Rendered with file:line:col like architecture diagnostics.
+        assert!(d.render().contains("--> t.toml:"), "{}", d.render());
+    }
+}
+
+#[test]
+fn a_joint_too_few_and_several_errors_at_once() {
+    let base = shipped();
+    let cut = base.rfind("[[joint]]").unwrap();
+    let end = base.find("[tool]").unwrap();
+    let text = format!("{}{}", &base[..cut], &base[end..]);
+    let d = check(&text);
+    assert_eq!(d.items[0].code, "dfc::robot-joint-count", "{}", d.render());
+    let text = base.replacen("module = 15", "module = 0", 1).replacen(
+        "bitrate = 1000000",
+        "bitrate = 7",
+        1,
+    );
+    assert_eq!(check(&text).error_count(), 2);
+    assert_eq!(check("").items[0].code, "dfc::empty-file");
+    assert_eq!(check("[robot\nname=1").items[0].code, "dfc::toml-syntax");
+    let d = check("[robot]\nname = \"x\"\n");
+    assert!(d.items.iter().any(|x| x.code == "dfc::missing-section"));
+}
