@@ -49,8 +49,12 @@ enum Command {
         /// Architecture file.
         file: PathBuf,
     },
-    /// Print the JSON Schema of the architecture format.
-    Schema,
+    /// Print the JSON Schema of the architecture format (or, with --robot, of robot files).
+    Schema {
+        /// The schema of robot description files (robots/*.toml).
+        #[arg(long)]
+        robot: bool,
+    },
     /// Run an architecture against a world (lock-step simulation, or real time).
     Run(dfc::cli::run::RunArgs),
     /// Print a trace's events in time order (node on/off, field peaks, world events).
@@ -61,6 +65,8 @@ enum Command {
     Plot(dfc::cli::plot::PlotArgs),
     /// Print a trace's scalar channels as CSV (one row per recorded step).
     Export(dfc::cli::export::ExportArgs),
+    /// CoRA lab tools: simulate, scan, status, home, halt (see docs/cora.md).
+    Cora(dfc::cli::cora::CoraArgs),
 }
 
 fn main() -> ExitCode {
@@ -73,10 +79,15 @@ fn main() -> ExitCode {
             world,
         } => check(&files, format, plan, world.as_deref()),
         Command::Graph { file } => graph(&file),
-        Command::Schema => {
+        Command::Schema { robot: false } => {
             print!("{}", dfc::spec::json_schema());
             ExitCode::SUCCESS
         }
+        Command::Schema { robot: true } => {
+            print!("{}", dfc::robot::description::json_schema());
+            ExitCode::SUCCESS
+        }
+        Command::Cora(a) => dfc::cli::cora::run(&a),
         Command::Run(a) => dfc::cli::run::run(&a),
         Command::Events(a) => dfc::cli::events::run(&a),
         Command::Diff(a) => dfc::cli::diff::run(&a),
@@ -107,6 +118,15 @@ fn check(files: &[PathBuf], format: Format, show_plan: bool, world: Option<&str>
     };
     let mut code = 0u8;
     for file in files {
+        // Robot description files (a [robot] table) have their own checks.
+        if dfc::robot::description::is_robot_file(file) {
+            let (_, diags) = dfc::robot::description::check_file(file);
+            report(&diags, format);
+            if diags.has_errors() && code == 0 {
+                code = 1;
+            }
+            continue;
+        }
         let ports = world_ports
             .as_ref()
             .map(|(name, s, m)| compile::WorldPorts {

@@ -39,6 +39,7 @@ fn dfc_run_exit_codes() {
         every: 1,
         plot: None,
         realtime: false,
+        robot: Default::default(),
     };
     assert_eq!(
         run(&args("architectures/catching.toml", "catching")),

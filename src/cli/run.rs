@@ -58,6 +58,9 @@ pub struct RunArgs {
     /// Pace steps on the wall clock at the plan's dt and count missed deadlines.
     #[arg(long)]
     pub realtime: bool,
+    /// Drive the world's racket through a robot arm (`--robot cora --can sim`).
+    #[command(flatten)]
+    pub robot: crate::robot::world::RobotArgs,
 }
 
 /// How `dfc run` failed.
@@ -148,8 +151,17 @@ fn run_plan(plan: &Plan, args: &RunArgs) -> Result<RunSummary, Fail> {
     if args.plot.is_some() && args.out.is_none() {
         return Err(Fail::Setup("--plot draws the trace: give --out too".into()));
     }
-    let mut world = registry::open(&args.world, args.scenario.as_deref(), args.seed, plan)
-        .map_err(|e| Fail::Setup(e.to_string()))?;
+    let mut world = match args.robot.open(
+        &args.world,
+        args.scenario.as_deref(),
+        args.seed,
+        plan.dt,
+        args.realtime,
+    ) {
+        None => registry::open(&args.world, args.scenario.as_deref(), args.seed, plan),
+        Some(w) => w,
+    }
+    .map_err(|e| Fail::Setup(e.to_string()))?;
     let binding = bind(plan, world.as_ref()).map_err(|e| Fail::Setup(e.to_string()))?;
     let mut sim = Simulation::new(plan, args.seed).map_err(|e| Fail::Setup(e.to_string()))?;
     let duration = args
@@ -403,6 +415,7 @@ mod tests {
             every: 1,
             plot: None,
             realtime: false,
+            robot: Default::default(),
         }
     }
 

@@ -1,1 +1,503 @@
-//! (to come)
+//! `--robot cora`: the plane world with its racket driven through the arm.
+//!
+//! [`RobotWorld`] wraps the plane world. The plane provides the ball (physics,
+//! camera, filters, prediction); the racket's task-space command (`racket.x_eef`,
+//! `racket.y_eef`, `racket.phi_eef`) is clamped to the hitting region and followed
+//! at the racket's speed limits exactly as the plane world does — and no faster
+//! than the joints' velocity limits allow (the arm is slower than the plane's
+//! ideal racket; a move is shortened until no joint needs more) — then goes through
+//! the inverse kinematics (eqs. 4.13–4.19) to joint targets, which the
+//! [`Link`] streams to the modules; the racket pose the plane sees comes from the
+//! modules' acknowledged positions through the forward kinematics, carried one
+//! period ahead by their last change (the acknowledge reports where the joint was
+//! when the step began). Joint feedback is published as sensor ports
+//! `cora.theta0` … `cora.theta7` (rad).
+//!
+//! Any fault ends [`advance`](crate::world::World::advance) with an error naming the
+//! module and the cause, after the broadcast halt; a finished run halts the arm
+//! too.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use super::can::{BusLog, CanSpec, Transport};
+use super::clock::{SharedClock, VirtualClock, WallClock};
+use super::description::Robot;
+use super::kinematics::{IkError, JOINTS, Joints, TaskPose, wrap};
+use super::link::{Link, LinkError, Startup};
+use super::powercube::ModuleId;
+use super::sim::{Fault, SimModules, SimTransport};
+use crate::world::plane::{PlaneWorld, port};
+use crate::world::{PortDecl, World, WorldError, WorldEvent};
+
+/// How to reach the arm.
+#[derive(Debug, Clone)]
+pub struct Connection {
+    /// The transport.
+    pub can: CanSpec,
+    /// Faults for the simulated modules (`--can sim` only).
+    pub faults: Vec<Fault>,
+    /// Pace on the wall clock (hardware needs it; `--can sim` may).
+    pub realtime: bool,
+}
+
+/// A bus ready for a link: the transport, its clock, and for `--can sim` the
+/// virtual clock and the bus log.
+pub struct Bus {
+    /// The transport.
+    pub transport: Box<dyn Transport>,
+    /// The clock the link waits on.
+    pub clock: SharedClock,
+    /// The virtual clock of a lock-step simulated bus.
+    pub virtual_clock: Option<VirtualClock>,
+    /// Frames on a simulated bus.
+    pub log: Option<BusLog>,
+}
+
+/// Open the bus `c` names for `robot`.
+pub fn connect(robot: &Robot, c: &Connection) -> Result<Bus, String> {
+    match &c.can {
+        CanSpec::Sim => {
+            let modules = SimModules::for_robot(robot).with_faults(&c.faults)?;
+            let (clock, virtual_clock): (SharedClock, _) = if c.realtime {
+                (Arc::new(WallClock::new()), None)
+            } else {
+                let v = VirtualClock::new();
+                (Arc::new(v.clone()), Some(v))
+            };
+            let t = SimTransport::new(modules, clock.clone(), robot.bitrate);
+            let log = t.log();
+            Ok(Bus {
+                transport: Box::new(t),
+                clock,
+                virtual_clock,
+                log: Some(log),
+            })
+        }
+        CanSpec::SlcanPty => Err(
+            "slcan:pty creates a pseudo-terminal to serve simulated modules on: use it with `dfc cora simulate`, and give the pty's path (slcan:/dev/pts/N) here".into(),
+        ),
+        spec => {
+            if !c.faults.is_empty() {
+                return Err("--faults injects faults into simulated modules: use it with --can sim or `dfc cora simulate`".into());
+            }
+            if !c.realtime {
+                return Err(format!(
+                    "{spec} is a real bus, which runs on the wall clock: add --realtime"
+                ));
+            }
+            let t = super::can::open(spec, robot.bitrate).map_err(|e| e.to_string())?;
+            Ok(Bus {
+                transport: t,
+                clock: Arc::new(WallClock::new()),
+                virtual_clock: None,
+                log: None,
+            })
+        }
+    }
+}
+
+/// The plane world with the racket driven through the CoRA arm.
+pub struct RobotWorld {
+    plane: PlaneWorld,
+    link: Link,
+    robot: Robot,
+    virtual_clock: Option<VirtualClock>,
+    realtime: bool,
+    dt: f64,
+    tick: f64,
+    cmd: TaskPose,
+    target: Joints,
+    fb: Joints,
+    fb_prev: Joints,
+    pending: Option<(Option<ModuleId>, String)>,
+    failed: Option<String>,
+    last_advance: Option<Instant>,
+    sensors: Vec<PortDecl>,
+    motors: Vec<PortDecl>,
+    events: Vec<WorldEvent>,
+    /// What start-up found.
+    pub startup: Startup,
+    log: Option<BusLog>,
+}
+
+/// Index of the first joint sensor (`cora.theta0`) in [`RobotWorld`]'s sensors.
+pub const THETA0: usize = port::N_SENSORS;
+
+impl RobotWorld {
+    /// Start the arm on `bus` (scan, reset, home, limits), move it to the plane's
+    /// initial racket pose, and wrap `plane`. `dt` is the control period, s.
+    pub fn start(
+        robot: Robot,
+        plane: PlaneWorld,
+        bus: Bus,
+        dt: f64,
+        realtime: bool,
+    ) -> Result<Self, WorldError> {
+        let alpha = plane.config().plane.inclination_deg.to_radians();
+        let robot = if robot.inclination_given {
+            let a = robot.kinematics.plane.inclination;
+            if (a - alpha).abs() > 1e-9 {
+                return Err(WorldError::new(format!(
+                    "{} puts the plane at {:.2}° but the plane world is inclined {:.2}°: make them agree (or leave [plane] inclination_deg out)",
+                    robot.path,
+                    a.to_degrees(),
+                    alpha.to_degrees()
+                )));
+            }
+            robot
+        } else {
+            robot.with_inclination(alpha)
+        };
+        let Bus {
+            transport,
+            clock,
+            virtual_clock,
+            log,
+        } = bus;
+        let mut link = Link::new(transport, clock.clone(), robot.clone(), dt);
+        if let Err(e) = link.watch_signals() {
+            return Err(WorldError::new(e));
+        }
+        let fail = |e: LinkError| WorldError::new(format!("cora start-up: {e}"));
+        let startup = link.startup().map_err(fail)?;
+        let r = plane.racket();
+        let cmd = TaskPose {
+            x: r.x,
+            y: r.y,
+            phi: r.phi,
+        };
+        let target = robot
+            .kinematics
+            .ik(cmd, Some(&startup.positions))
+            .map_err(|e| {
+                link.halt_all();
+                WorldError::new(format!(
+                    "cora start-up: the plane's initial racket pose ({:.3}, {:.3}) m, {:.1}°: {e}; halted every module (0x100 [02])",
+                    cmd.x,
+                    cmd.y,
+                    cmd.phi.to_degrees()
+                ))
+            })?;
+        link.approach(&target).map_err(fail)?;
+        let fb = link.feedback();
+        let d = |n: &str, u: &str, doc: &str| PortDecl::new(n, u, doc);
+        let mut sensors = plane.sensors().to_vec();
+        for (i, j) in robot.joints.iter().enumerate() {
+            sensors.push(d(
+                &format!("cora.theta{i}"),
+                "rad",
+                &format!(
+                    "joint {i} ({}, module {}) as its last acknowledge reported",
+                    j.name, j.module
+                ),
+            ));
+        }
+        let motors = plane.motors().to_vec();
+        let events = vec![WorldEvent {
+            t: 0.0,
+            name: "cora.ready".into(),
+            detail: format!(
+                "{} modules homed and checked in {:.2} s, at the start pose",
+                robot.joints.len(),
+                startup.seconds
+            ),
+        }];
+        let tick = clock.now();
+        Ok(Self {
+            plane,
+            link,
+            robot,
+            virtual_clock,
+            realtime,
+            dt,
+            tick,
+            cmd,
+            target,
+            fb,
+            fb_prev: fb,
+            pending: None,
+            failed: None,
+            last_advance: None,
+            sensors,
+            motors,
+            events,
+            startup,
+            log,
+        })
+    }
+
+    /// The link (counters, feedback).
+    pub fn link(&self) -> &Link {
+        &self.link
+    }
+
+    /// The link, to stop it from outside (tests: the interrupt flag).
+    pub fn link_mut(&mut self) -> &mut Link {
+        &mut self.link
+    }
+
+    /// The frames on a simulated bus.
+    pub fn bus_log(&self) -> Option<BusLog> {
+        self.log.clone()
+    }
+
+    /// The plane world inside.
+    pub fn plane(&self) -> &PlaneWorld {
+        &self.plane
+    }
+
+    /// The current joint targets, rad.
+    pub fn targets(&self) -> Joints {
+        self.target
+    }
+
+    fn stop(&mut self, e: LinkError) -> WorldError {
+        let msg = format!("cora: {e}");
+        self.events.push(WorldEvent {
+            t: self.plane.time(),
+            name: "cora.halted".into(),
+            detail: msg.clone(),
+        });
+        self.failed = Some(msg.clone());
+        WorldError::new(msg)
+    }
+}
+
+impl World for RobotWorld {
+    fn name(&self) -> &str {
+        "plane"
+    }
+
+    fn sensors(&self) -> &[PortDecl] {
+        &self.sensors
+    }
+
+    fn motors(&self) -> &[PortDecl] {
+        &self.motors
+    }
+
+    fn sense(&mut self, out: &mut [f64]) {
+        let n = port::N_SENSORS.min(out.len());
+        self.plane.sense(&mut out[..n]);
+        for (o, q) in out.iter_mut().skip(THETA0).zip(self.fb) {
+            *o = q;
+        }
+    }
+
+    fn act(&mut self, motors: &[f64]) {
+        if self.pending.is_some() || self.failed.is_some() {
+            return;
+        }
+        let names = ["racket.x_eef", "racket.y_eef", "racket.phi_eef"];
+        for (i, name) in names.iter().enumerate() {
+            let v = motors.get(i).copied().unwrap_or(f64::NAN);
+            if !v.is_finite() {
+                self.pending = Some((None, format!("NaN target on {name} ({v})")));
+                return;
+            }
+        }
+        // The plane world's own rule: clamp to the hitting region, follow at the
+        // racket's speed and turn-rate limits.
+        let cfg = self.plane.config();
+        let g = &cfg.plane;
+        let lim = g.width / 2.0 - g.safety_margin;
+        let want = TaskPose {
+            x: motors[port::X_EEF].clamp(-lim, lim),
+            y: motors[port::Y_EEF].clamp(-g.bottom, 0.0),
+            phi: motors[port::PHI_EEF],
+        };
+        let (dx, dy) = (want.x - self.cmd.x, want.y - self.cmd.y);
+        let dist = dx.hypot(dy);
+        let max = cfg.racket.max_speed * self.dt;
+        let f = if dist > max { max / dist } else { 1.0 };
+        let max_turn = cfg.racket.max_turn_rate_deg.to_radians() * self.dt;
+        let next = TaskPose {
+            x: self.cmd.x + dx * f,
+            y: self.cmd.y + dy * f,
+            phi: self.cmd.phi + (want.phi - self.cmd.phi).clamp(-max_turn, max_turn),
+        };
+        // The arm is slower than that racket: shorten the move until no joint needs
+        // more than its velocity limit (the link would halt on it), else hold.
+        let mut s = 1.0;
+        for _ in 0..8 {
+            let cand = TaskPose {
+                x: self.cmd.x + s * (next.x - self.cmd.x),
+                y: self.cmd.y + s * (next.y - self.cmd.y),
+                phi: self.cmd.phi + s * (next.phi - self.cmd.phi),
+            };
+            let q = match self.robot.kinematics.ik(cand, Some(&self.target)) {
+                Ok(q) => q,
+                Err(e) => {
+                    let module = match &e {
+                        IkError::Limit { module, .. } => ModuleId::new(*module),
+                        _ => None,
+                    };
+                    self.pending = Some((
+                        module,
+                        format!(
+                            "no joint solution for the racket at ({:.3}, {:.3}) m, {:.1}°: {e}",
+                            cand.x,
+                            cand.y,
+                            cand.phi.to_degrees()
+                        ),
+                    ));
+                    return;
+                }
+            };
+            let ratio = (0..JOINTS)
+                .map(|i| (q[i] - self.target[i]).abs() / (self.startup.limits[i].2 * self.dt))
+                .fold(0.0, f64::max);
+            if ratio <= 0.98 {
+                self.cmd = cand;
+                self.target = q;
+                return;
+            }
+            s *= 0.95 / ratio;
+        }
+        // No move fits this period: hold.
+    }
+
+    fn advance(&mut self, dt: f64) -> Result<(), WorldError> {
+        if let Some(f) = &self.failed {
+            return Err(WorldError::new(f.clone()));
+        }
+        if let Some((m, cause)) = self.pending.take() {
+            let e = self.link.fault(m, cause);
+            return Err(self.stop(e));
+        }
+        if self.realtime {
+            let now = Instant::now();
+            if let Some(last) = self.last_advance {
+                let gap = (now - last).as_secs_f64();
+                if gap > dt * (1.0 + self.robot.link.deadline_slack) {
+                    let e = self.link.fault(
+                        None,
+                        format!(
+                            "missed deadline: {:.1} ms between control periods (dt = {:.1} ms)",
+                            gap * 1e3,
+                            dt * 1e3
+                        ),
+                    );
+                    return Err(self.stop(e));
+                }
+            }
+            self.last_advance = Some(now);
+        }
+        let fb = match self.link.cycle(&self.target) {
+            Ok(fb) => fb,
+            Err(e) => return Err(self.stop(e)),
+        };
+        self.fb_prev = self.fb;
+        self.fb = fb;
+        self.tick += dt;
+        if let Some(v) = &self.virtual_clock {
+            v.advance_to(self.tick);
+        }
+        // The racket the plane sees: forward kinematics of the feedback carried one
+        // period ahead.
+        let mut ahead = [0.0; JOINTS];
+        for i in 0..JOINTS {
+            ahead[i] = fb[i] + (fb[i] - self.fb_prev[i]);
+        }
+        let (pose, _) = self.robot.kinematics.task_pose(&ahead);
+        let phi = self.cmd.phi + wrap(pose.phi - self.cmd.phi);
+        self.plane.act(&[pose.x, pose.y, phi]);
+        self.plane.advance(dt)
+    }
+
+    fn time(&self) -> f64 {
+        self.plane.time()
+    }
+
+    fn duration(&self) -> Option<f64> {
+        self.plane.duration()
+    }
+
+    fn drain_events(&mut self, out: &mut Vec<WorldEvent>) {
+        out.append(&mut self.events);
+        self.plane.drain_events(out);
+    }
+
+    fn truth(&self) -> Vec<(String, f64)> {
+        let mut v = self.plane.truth();
+        for (i, q) in self.target.iter().enumerate() {
+            v.push((format!("cora.target{i}"), *q));
+        }
+        v
+    }
+}
+
+impl Drop for RobotWorld {
+    fn drop(&mut self) {
+        self.link.finish();
+    }
+}
+
+/// Open `--robot ROBOT --can SPEC` around the plane world for `dfc run`: `robot` is
+/// `cora` (the shipped `robots/cora.toml`) or a robot file's path.
+pub fn open(
+    robot: &str,
+    connection: &Connection,
+    scenario: Option<&str>,
+    seed: u64,
+    dt: f64,
+) -> Result<RobotWorld, WorldError> {
+    let path = if robot == "cora" {
+        super::description::default_path()
+    } else {
+        std::path::PathBuf::from(robot)
+    };
+    let robot = Robot::load(&path).map_err(|d| WorldError::new(format!("robot file:\n{d}")))?;
+    let plane = crate::world::plane::open(scenario, seed)?;
+    let bus = connect(&robot, connection).map_err(WorldError::new)?;
+    RobotWorld::start(robot, plane, bus, dt, connection.realtime)
+}
+
+/// The `--robot`, `--can` and `--faults` options of `dfc run`.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct RobotArgs {
+    /// Drive the racket through this robot: `cora` (robots/cora.toml) or a robot
+    /// file (needs --world plane).
+    #[arg(long, value_name = "ROBOT")]
+    pub robot: Option<String>,
+    /// The robot's bus: sim, socketcan:IFACE or slcan:DEVICE.
+    #[arg(long, value_name = "SPEC", default_value = "sim", requires = "robot")]
+    pub can: String,
+    /// Faults of the simulated modules (--can sim): a TOML file or MODULE:KIND[@S|#N],…
+    #[arg(long, value_name = "F", requires = "robot")]
+    pub faults: Option<String>,
+}
+
+impl RobotArgs {
+    /// The robot world when `--robot` was given (`None` otherwise).
+    pub fn open(
+        &self,
+        world: &str,
+        scenario: Option<&str>,
+        seed: u64,
+        dt: f64,
+        realtime: bool,
+    ) -> Option<Result<Box<dyn World>, WorldError>> {
+        let robot = self.robot.as_deref()?;
+        Some((|| {
+            if world != "plane" {
+                return Err(WorldError::new(format!(
+                    "--robot drives the plane world's racket: use --world plane, not {world}"
+                )));
+            }
+            let can = CanSpec::parse(&self.can).map_err(WorldError::new)?;
+            let faults = match &self.faults {
+                Some(f) => super::sim::parse_faults(f).map_err(WorldError::new)?,
+                None => Vec::new(),
+            };
+            let c = Connection {
+                can,
+                faults,
+                realtime,
+            };
+            let w: Box<dyn World> = Box::new(open(robot, &c, scenario, seed, dt)?);
+            Ok(w)
+        })())
+    }
+}
