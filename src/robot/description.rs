@@ -192,7 +192,8 @@ pub struct LinkSection {
     pub deadline_slack: Option<Spanned<f64>>,
 }
 
-/// The whole file (for the JSON Schema; reading goes section by section).
+/// A robot description file (`robots/*.toml`): joints, limits, modules, bus, racket
+/// and plane.
 #[derive(Debug, Clone, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 #[schemars(title = "dfc robot description")]

@@ -597,7 +597,7 @@ impl Link {
                     ));
                 }
                 Some((_, s)) if s.has(ShortState::NOT_OK) => {
-                    return Err(self.fault(Some(ids[i]), format!("acknowledge says NOT_OK ({s})")));
+                    return Err(self.fault(Some(ids[i]), format!("acknowledge says {s}")));
                 }
                 Some((p, _)) if !p.is_finite() => {
                     return Err(

@@ -576,20 +576,26 @@ impl SimModules {
     /// Add faults; an unknown module is an error.
     pub fn with_faults(mut self, faults: &[Fault]) -> Result<Self, String> {
         for f in faults {
-            if !self.modules.iter().any(|m| m.id.get() == f.module) {
-                return Err(format!(
-                    "fault on module {}: no such module (modules: {})",
-                    f.module,
-                    self.modules
-                        .iter()
-                        .map(|m| m.id.to_string())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ));
-            }
-            self.faults.push((*f, false));
+            self.inject(*f)?;
         }
         Ok(self)
+    }
+
+    /// Add one fault, also while running (its time counts from power-on).
+    pub fn inject(&mut self, f: Fault) -> Result<(), String> {
+        if !self.modules.iter().any(|m| m.id.get() == f.module) {
+            return Err(format!(
+                "fault on module {}: no such module (modules: {})",
+                f.module,
+                self.modules
+                    .iter()
+                    .map(|m| m.id.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
+        self.faults.push((f, false));
+        Ok(())
     }
 
     /// The modules.

@@ -162,12 +162,15 @@ impl Port for Tty {
     }
 }
 
-/// Reads tokens from a port.
+/// Reads tokens from a port; writes go straight out, or (`buffered`) wait until
+/// the next read would block, so that many replies leave in one write.
 struct Reader<P> {
     port: P,
     lines: Lines,
     pending: std::collections::VecDeque<Token>,
     name: String,
+    buffered: bool,
+    out: Vec<u8>,
 }
 
 impl<P: Port> Reader<P> {
@@ -185,6 +188,7 @@ impl<P: Port> Reader<P> {
             if let Some(t) = self.pending.pop_front() {
                 return Ok(Some(t));
             }
+            self.flush()?;
             let left = deadline.saturating_duration_since(Instant::now());
             let mut buf = [0u8; 256];
             match self.port.read_timeout(&mut buf, left) {
@@ -208,10 +212,23 @@ impl<P: Port> Reader<P> {
     }
 
     fn write(&mut self, s: &str) -> Result<(), TransportError> {
-        let mut b = Vec::with_capacity(s.len() + 1);
-        b.extend_from_slice(s.as_bytes());
-        b.push(b'\r');
-        self.port.write_all(&b).map_err(|e| self.io(e))
+        self.out.extend_from_slice(s.as_bytes());
+        self.out.push(b'\r');
+        if self.buffered { Ok(()) } else { self.flush() }
+    }
+
+    fn write_raw(&mut self, b: &[u8]) -> Result<(), TransportError> {
+        self.out.extend_from_slice(b);
+        if self.buffered { Ok(()) } else { self.flush() }
+    }
+
+    fn flush(&mut self) -> Result<(), TransportError> {
+        if self.out.is_empty() {
+            return Ok(());
+        }
+        let r = self.port.write_all(&self.out);
+        self.out.clear();
+        r.map_err(|e| self.io(e))
     }
 }
 
@@ -262,6 +279,8 @@ impl SlcanMaster {
                 lines: Lines::default(),
                 pending: Default::default(),
                 name,
+                buffered: false,
+                out: Vec::new(),
             },
         };
         // Clear a half-written command, close (an error if already closed is fine),
@@ -397,6 +416,8 @@ impl SlcanAdapter {
                 lines: Lines::default(),
                 pending: Default::default(),
                 name,
+                buffered: true,
+                out: Vec::new(),
             },
             open: false,
             bitrate: None,
@@ -422,13 +443,7 @@ impl SlcanAdapter {
 
     fn bell(&mut self) -> Result<(), TransportError> {
         self.refused += 1;
-        self.r
-            .port
-            .write_all(b"\x07")
-            .map_err(|e| TransportError::Io {
-                transport: self.r.name.clone(),
-                message: e.to_string(),
-            })
+        self.r.write_raw(b"\x07")
     }
 
     /// Answer one line; a frame to hand to the bus comes back.
@@ -499,7 +514,13 @@ impl Transport for SlcanAdapter {
             let ms = (self.start.elapsed().as_millis() % 60_000) as u16;
             let _ = write!(s, "{ms:04X}");
         }
-        self.r.write(&s)
+        self.r.write(&s)?;
+        // More of the master's lines already read: answer them first, then send
+        // everything in one write.
+        if self.r.pending.is_empty() {
+            self.r.flush()?;
+        }
+        Ok(())
     }
 
     /// The next frame the master transmitted (answering its commands on the way).

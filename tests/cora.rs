@@ -1,0 +1,802 @@
+//! The CoRA arm end to end: the robot file, the link over the simulated bus with a
+//! scripted task-space trajectory, every injected fault ending in the broadcast halt
+//! within one control period (asserted on the frames), a run over SLCAN on a
+//! pseudo-terminal pair, the command line, and python-can's SLCAN master talking to
+//! `dfc cora simulate`.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use dfc::robot::can::slcan::{SlcanAdapter, SlcanMaster};
+use dfc::robot::can::{BusLog, Logged, Logging};
+use dfc::robot::clock::{SharedClock, VirtualClock, WallClock};
+use dfc::robot::description::Robot;
+use dfc::robot::link::Link;
+use dfc::robot::powercube::{Message, decode};
+use dfc::robot::sim::{Fault, FaultKind, SimModules, SimTransport, serve};
+use dfc::robot::world::{Bus, RobotWorld, THETA0};
+use dfc::world::World;
+use dfc::world::plane::port;
+
+const DT: f64 = 0.02;
+
+/// Tests on the wall clock take turns: on a loaded two-core machine, several at
+/// once starve each other's serving threads past the acknowledge timeouts.
+static WALL_CLOCK: Mutex<()> = Mutex::new(());
+
+fn wall_clock_turn() -> std::sync::MutexGuard<'static, ()> {
+    WALL_CLOCK
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn robot() -> Robot {
+    Robot::load(&root().join("robots/cora.toml")).expect("robots/cora.toml")
+}
+
+fn plane() -> dfc::world::plane::PlaneWorld {
+    dfc::world::plane::open(None, 1).expect("plane world")
+}
+
+/// A lock-step simulated bus; the modules stay reachable for fault injection.
+fn sim_bus(robot: &Robot) -> (Bus, Arc<Mutex<SimModules>>, BusLog, VirtualClock) {
+    let clock = VirtualClock::new();
+    let t = SimTransport::new(
+        SimModules::for_robot(robot),
+        Arc::new(clock.clone()),
+        robot.bitrate,
+    );
+    let (modules, log) = (t.modules(), t.log());
+    let bus = Bus {
+        transport: Box::new(t),
+        clock: Arc::new(clock.clone()),
+        virtual_clock: Some(clock.clone()),
+        log: Some(log.clone()),
+    };
+    (bus, modules, log, clock)
+}
+
+/// A scripted task-space trajectory like the hitting movements: track along the
+/// base line, go out to the hitting line, swing, come back.
+fn scripted(t: f64) -> [f64; 3] {
+    let x = 0.25 * (0.8 * t).sin();
+    let y = -0.08 + 0.06 * (0.5 * t).sin().max(0.0);
+    let phi = (90.0 + 15.0 * (1.3 * t).sin()).to_radians();
+    [x, y, phi]
+}
+
+fn is_halt(l: &Logged) -> bool {
+    l.from_master && l.frame == Link::halt_frame()
+}
+
+/// A broadcast halt among the frames from index `n` on, and no motion after it.
+fn halted_after(log: &BusLog, n: usize) -> bool {
+    let frames = log.snapshot();
+    let Some(h) = frames[n..].iter().position(is_halt) else {
+        return false;
+    };
+    !frames[n + h..].iter().any(is_motion)
+}
+
+fn is_motion(l: &Logged) -> bool {
+    l.from_master
+        && matches!(
+            decode(&l.frame),
+            Ok(Message::Command(
+                _,
+                dfc::robot::powercube::Command::Move { .. }
+            ))
+        )
+}
+
+#[test]
+fn a_scripted_trajectory_over_the_simulated_bus() {
+    let r = robot();
+    let (bus, _modules, log, clock) = sim_bus(&r);
+    let mut w = RobotWorld::start(r.clone(), plane(), bus, DT, false).expect("start");
+    eprintln!(
+        "start-up on the simulated bus: {:.2} s virtual (scan, reset, home 1 s, limits, approach), {} frames",
+        w.startup.seconds,
+        log.snapshot().len()
+    );
+    assert!(w.startup.others.is_empty());
+    assert_eq!(w.startup.found, vec![3, 4, 5, 6, 7, 8, 15, 21]);
+    let before = log.snapshot().len();
+    let t_run = clock.now_secs();
+    let mut sensors = vec![0.0; w.sensors().len()];
+    let mut worst = 0.0f64;
+    let steps = 500;
+    for k in 0..steps {
+        let t = k as f64 * DT;
+        w.sense(&mut sensors);
+        let cmd = scripted(t);
+        w.act(&cmd);
+        w.advance(DT).unwrap_or_else(|e| panic!("step {k}: {e}"));
+        if k > 100 {
+            // The racket the plane sees (through FK of the feedback) follows the
+            // scripted command, a few periods behind.
+            let lag = scripted(t - 3.0 * DT);
+            let e = (sensors[port::RACKET_X] - lag[0]).hypot(sensors[port::RACKET_Y] - lag[1]);
+            worst = worst.max(e);
+        }
+        for i in 0..8 {
+            assert!(sensors[THETA0 + i].is_finite());
+        }
+    }
+    let frames = log.snapshot().len() - before;
+    eprintln!(
+        "{steps} periods: {frames} frames ({:.1} per period), racket within {:.1} mm of the command 3 periods earlier, worst ack wait {:.2} ms (virtual, 1 Mbit/s)",
+        frames as f64 / steps as f64,
+        worst * 1e3,
+        w.link().stats().worst_ack * 1e3
+    );
+    assert_eq!(
+        frames,
+        steps * 17,
+        "8 FSTEP_ACK + 8 acks + 1 start per period"
+    );
+    assert!(worst < 0.02, "tracking {worst} m");
+    assert!((clock.now_secs() - t_run - steps as f64 * DT).abs() < 1e-6);
+    // Dropping the world halts the arm.
+    drop(w);
+    assert!(is_halt(log.snapshot().last().unwrap()));
+}
+
+trait Secs {
+    fn now_secs(&self) -> f64;
+}
+impl Secs for VirtualClock {
+    fn now_secs(&self) -> f64 {
+        dfc::robot::clock::Clock::now(self)
+    }
+}
+
+/// Start, run a few periods, inject `kind` on joint 4's module (15) to act at its
+/// next motion command, run until the error; check the halt on the frames.
+fn fault_run(kind: FaultKind) -> (String, f64) {
+    let r = robot();
+    let (bus, modules, log, _clock) = sim_bus(&r);
+    let mut w = RobotWorld::start(r, plane(), bus, DT, false).expect("start");
+    let mut sensors = vec![0.0; w.sensors().len()];
+    for k in 0..20 {
+        w.sense(&mut sensors);
+        w.act(&scripted(k as f64 * DT));
+        w.advance(DT).expect("before the fault");
+    }
+    let motions = modules.lock().unwrap().modules()[4].motions();
+    modules
+        .lock()
+        .unwrap()
+        .inject(Fault {
+            module: 15,
+            kind,
+            at: 0.0,
+            after_motions: Some(motions + 1),
+        })
+        .unwrap();
+    let mut err = None;
+    for k in 20..200 {
+        w.sense(&mut sensors);
+        w.act(&scripted(k as f64 * DT));
+        if let Err(e) = w.advance(DT) {
+            err = Some(e.to_string());
+            break;
+        }
+    }
+    let err = err.unwrap_or_else(|| panic!("{kind:?}: no error"));
+    // When the module went wrong: the fault (no answer), or the error state it led to.
+    let events = modules.lock().unwrap().events().to_vec();
+    let t_fault = events
+        .iter()
+        .filter(|e| e.module == 15)
+        .map(|e| e.t)
+        .reduce(f64::max)
+        .expect("a fault event");
+    let frames = log.snapshot();
+    let halt = frames
+        .iter()
+        .find(|l| l.t >= t_fault - 1e-9 && is_halt(l))
+        .unwrap_or_else(|| panic!("{kind:?}: no halt after the fault"));
+    let delay = halt.t - t_fault;
+    assert!(delay <= DT, "{kind:?}: halt {delay} s after the fault");
+    // Nothing moves after the halt.
+    assert!(
+        !frames.iter().any(|l| l.t > halt.t && is_motion(l)),
+        "{kind:?}: motion after the halt"
+    );
+    (err, delay)
+}
+
+#[test]
+fn every_fault_ends_in_the_broadcast_halt_within_one_period() {
+    for (kind, says) in [
+        (
+            FaultKind::NoAnswer,
+            "no acknowledge within 10 ms to FSTEP_ACK",
+        ),
+        (FaultKind::Error, "NOT_OK"),
+        (FaultKind::PowerFault, "POWERFAULT"),
+        (FaultKind::FollowingError, "TOW_ERROR"),
+        (FaultKind::Missing, "no acknowledge"),
+    ] {
+        let (err, delay) = fault_run(kind);
+        eprintln!(
+            "{:>16}: halt {:5.2} ms after the fault: {err}",
+            kind.name(),
+            delay * 1e3
+        );
+        assert!(err.contains("module 15 (joint 4, elbow)"), "{err}");
+        assert!(err.contains(says), "{kind:?}: {err}");
+        assert!(err.contains("halted every module (0x100 [02])"), "{err}");
+    }
+}
+
+#[test]
+fn a_module_missing_from_the_start_stops_the_start_up_before_anything_moves() {
+    let r = robot();
+    let (bus, modules, log, _) = sim_bus(&r);
+    modules
+        .lock()
+        .unwrap()
+        .inject(Fault {
+            module: 21,
+            kind: FaultKind::Missing,
+            at: 0.0,
+            after_motions: None,
+        })
+        .unwrap();
+    let e = RobotWorld::start(r, plane(), bus, DT, false)
+        .err()
+        .expect("no start");
+    let e = e.to_string();
+    assert!(
+        e.contains("module 21 (joint 5, forearm-roll): missing from the bus"),
+        "{e}"
+    );
+    let frames = log.snapshot();
+    assert!(frames.iter().any(is_halt));
+    assert!(
+        !frames.iter().any(is_motion),
+        "a motion frame before the chain was checked"
+    );
+}
+
+#[test]
+fn a_power_fault_at_power_on_fails_the_start_up() {
+    let r = robot();
+    let (bus, modules, log, _) = sim_bus(&r);
+    modules
+        .lock()
+        .unwrap()
+        .inject(Fault {
+            module: 7,
+            kind: FaultKind::PowerFault,
+            at: 0.0,
+            after_motions: None,
+        })
+        .unwrap();
+    let e = RobotWorld::start(r, plane(), bus, DT, false)
+        .err()
+        .expect("no start")
+        .to_string();
+    assert!(
+        e.contains("module 7 (joint 6, wrist-pitch)") && e.contains("POWERFAULT"),
+        "{e}"
+    );
+    assert!(!log.snapshot().iter().any(is_motion));
+}
+
+fn started() -> (RobotWorld, BusLog) {
+    let r = robot();
+    let (bus, _, log, _) = sim_bus(&r);
+    (
+        RobotWorld::start(r, plane(), bus, DT, false).expect("start"),
+        log,
+    )
+}
+
+#[test]
+fn a_nan_target_halts_in_the_same_period() {
+    let (mut w, log) = started();
+    w.act(&[0.0, -0.08, 1.6]);
+    w.advance(DT).unwrap();
+    let n = log.snapshot().len();
+    w.act(&[f64::NAN, -0.08, 1.6]);
+    let e = w.advance(DT).unwrap_err().to_string();
+    assert!(e.contains("NaN target on racket.x_eef"), "{e}");
+    let after = &log.snapshot()[n..];
+    assert!(
+        is_halt(&after[0]),
+        "the halt is the first frame: {:?}",
+        after.first()
+    );
+    assert!(!after.iter().any(is_motion));
+    // The world stays stopped.
+    assert!(w.advance(DT).is_err());
+}
+
+#[test]
+fn a_target_beyond_a_joint_limit_is_refused_naming_the_joint() {
+    let wide = robot();
+    let mut r = wide.clone();
+    let at = |x: f64, y: f64, deg: f64| dfc::robot::kinematics::TaskPose {
+        x,
+        y,
+        phi: deg.to_radians(),
+    };
+    // The elbow's range: from home (0) to just past the start pose; a racket pose
+    // that folds the elbow further is beyond it.
+    let q = r.kinematics.ik(at(0.0, -0.08, 95.0), None).unwrap();
+    let (lo, hi) = (q[4].min(0.0) - 0.05, q[4].max(0.0) + 0.05);
+    let far = [
+        at(0.0, -0.15, 95.0),
+        at(0.3, -0.15, 70.0),
+        at(-0.3, -0.15, 110.0),
+        at(0.3, 0.0, 70.0),
+    ]
+    .into_iter()
+    .find(|t| {
+        let q = wide.kinematics.ik(*t, None).unwrap();
+        !(lo..=hi).contains(&q[4])
+    })
+    .expect("a pose beyond the narrowed elbow range");
+    r.joints[4].min = lo;
+    r.joints[4].max = hi;
+    r.kinematics.ranges[4].min = lo;
+    r.kinematics.ranges[4].max = hi;
+    // The modules keep their own (wide) limits; the file's narrow ones apply.
+    let clock = VirtualClock::new();
+    let t = SimTransport::new(
+        SimModules::for_robot(&wide),
+        Arc::new(clock.clone()),
+        r.bitrate,
+    );
+    let log = t.log();
+    let bus = Bus {
+        transport: Box::new(t),
+        clock: Arc::new(clock.clone()),
+        virtual_clock: Some(clock),
+        log: Some(log.clone()),
+    };
+    let mut w = RobotWorld::start(r, plane(), bus, DT, false).expect("start");
+    let mut err = None;
+    for k in 0..400 {
+        w.act(&[far.x, far.y, far.phi]);
+        if let Err(e) = w.advance(DT) {
+            err = Some((k, e.to_string()));
+            break;
+        }
+    }
+    let (_, e) = err.unwrap_or_else(|| {
+        panic!(
+            "no limit error: elbow at {} in [{lo}, {hi}], racket {:?}",
+            w.targets()[4],
+            (
+                w.plane().racket().x,
+                w.plane().racket().y,
+                w.plane().racket().phi
+            )
+        )
+    });
+    assert!(
+        e.contains("module 15 (joint 4, elbow)") && e.contains("outside its range"),
+        "{e}"
+    );
+    assert!(halted_after(&log, 0));
+}
+
+#[test]
+fn a_jump_beyond_the_velocity_limit_halts_naming_the_module() {
+    let r = robot();
+    let (bus, _, log, _) = sim_bus(&r);
+    let mut link = Link::new(bus.transport, bus.clock, r, DT);
+    let s = link.startup().expect("startup");
+    let mut q = s.positions;
+    q[2] += 0.5; // 25 rad/s over one period
+    let e = link.cycle(&q).unwrap_err();
+    assert_eq!(e.module, Some(5));
+    assert!(e.to_string().contains("beyond its velocity limit"), "{e}");
+    assert!(halted_after(&log, 0));
+    assert!(
+        link.cycle(&s.positions).is_err(),
+        "halted links do not move"
+    );
+}
+
+#[test]
+fn an_interrupt_halts_at_the_next_period() {
+    let (mut w, log) = started();
+    w.act(&[0.0, -0.08, 1.6]);
+    w.advance(DT).unwrap();
+    w.link_mut().interrupt_flag().store(true, Ordering::Relaxed);
+    w.act(&[0.0, -0.08, 1.6]);
+    let e = w.advance(DT).unwrap_err().to_string();
+    assert!(e.contains("interrupted (SIGINT/SIGTERM)"), "{e}");
+    assert!(halted_after(&log, 0));
+}
+
+#[test]
+fn a_missed_deadline_in_real_time_halts() {
+    let _turn = wall_clock_turn();
+    let r = robot();
+    let clock: SharedClock = Arc::new(WallClock::new());
+    let mut r = r;
+    // A period may take up to 2 dt (40 ms) before it counts as missed.
+    r.link.deadline_slack = 1.0;
+    let m = SimModules::for_robot(&r);
+    let t = SimTransport::new(m, clock.clone(), r.bitrate);
+    let log = t.log();
+    let bus = Bus {
+        transport: Box::new(t),
+        clock,
+        virtual_clock: None,
+        log: Some(log.clone()),
+    };
+    let mut w = RobotWorld::start(r, plane(), bus, DT, true).expect("start");
+    w.act(&[0.0, -0.08, 1.6]);
+    w.advance(DT).unwrap();
+    w.act(&[0.0, -0.08, 1.6]);
+    w.advance(DT).unwrap();
+    let n = log.snapshot().len();
+    std::thread::sleep(Duration::from_millis(150));
+    w.act(&[0.0, -0.08, 1.6]);
+    let e = w.advance(DT).unwrap_err().to_string();
+    assert!(e.contains("missed deadline"), "{e}");
+    assert!(is_halt(&log.snapshot()[n]), "the halt comes first");
+}
+
+/// Serve the simulated modules over SLCAN on a new pseudo-terminal in a thread.
+fn slcan_server(faults: Vec<Fault>) -> (String, Arc<AtomicBool>, std::thread::JoinHandle<u64>) {
+    let r = robot();
+    let (mut adapter, path) = SlcanAdapter::on_new_pty().expect("pty");
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    let h = std::thread::spawn(move || {
+        let mut m = SimModules::for_robot(&r).with_faults(&faults).unwrap();
+        serve(&mut adapter, &mut m, &WallClock::new(), &s, None).unwrap_or(0)
+    });
+    (path.display().to_string(), stop, h)
+}
+
+#[test]
+fn a_run_over_slcan_on_a_pseudo_terminal() {
+    let _turn = wall_clock_turn();
+    let (path, stop, server) = slcan_server(vec![Fault {
+        module: 8,
+        kind: FaultKind::Error,
+        at: 6.0,
+        after_motions: None,
+    }]);
+    let mut r = robot();
+    // A pseudo-terminal and a serving thread on a shared two-core machine where
+    // other builds run: allow 100 ms for a period's acknowledges and run at 10 Hz
+    // (alone, the worst wait is about 6 ms in a debug build).
+    r.link.ack_timeout = 0.1;
+    r.link.command_timeout = 0.3;
+    r.link.deadline_slack = 1.0;
+    const DT: f64 = 0.1;
+    let t0 = Instant::now();
+    let master = SlcanMaster::open_device(&path, r.bitrate).expect("open the SLCAN master");
+    let log = BusLog::default();
+    let bus = Bus {
+        transport: Box::new(Logging::new(master, log.clone())),
+        clock: Arc::new(WallClock::new()),
+        virtual_clock: None,
+        log: None,
+    };
+    let mut w = RobotWorld::start(r, plane(), bus, DT, true).expect("start over SLCAN");
+    let startup = t0.elapsed().as_secs_f64();
+    let frames_startup = log.snapshot().len();
+    let mut sensors = vec![0.0; w.sensors().len()];
+    let mut deadline = Instant::now();
+    let mut err = None;
+    let mut steps = 0;
+    let run0 = Instant::now();
+    for k in 0..400 {
+        w.sense(&mut sensors);
+        w.act(&scripted(k as f64 * DT));
+        if let Err(e) = w.advance(DT) {
+            err = Some(e.to_string());
+            break;
+        }
+        steps += 1;
+        deadline += Duration::from_secs_f64(DT);
+        if let Some(d) = deadline.checked_duration_since(Instant::now()) {
+            std::thread::sleep(d);
+        }
+    }
+    eprintln!(
+        "SLCAN on a pty: start-up {startup:.2} s wall ({frames_startup} frames), then {steps} periods at 10 Hz in {:.2} s, worst ack wait {:.2} ms",
+        run0.elapsed().as_secs_f64(),
+        w.link().stats().worst_ack * 1e3
+    );
+    // The error bit (module 8 at 6 s on the server's clock) stops the run with the halt.
+    let e = err.expect("the injected error");
+    assert!(
+        e.contains("module 8 (joint 7, wrist-roll)") && e.contains("NOT_OK"),
+        "{e}"
+    );
+    assert!(steps > 10, "{steps} periods before the fault");
+    assert!(halted_after(&log, frames_startup));
+    stop.store(true, Ordering::Relaxed);
+    drop(w);
+    assert!(server.join().unwrap() > 100);
+}
+
+fn dfc() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_dfc"))
+}
+
+#[test]
+fn dfc_check_reads_robot_files_with_located_diagnostics() {
+    let out = dfc()
+        .arg("check")
+        .arg(root().join("robots/cora.toml"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.stderr.is_empty());
+    let dir = std::env::temp_dir().join(format!("dfc-cora-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    let text = std::fs::read_to_string(root().join("robots/cora.toml"))
+        .unwrap()
+        .replacen("module = 21", "module = 3", 1);
+    std::fs::write(&bad, text).unwrap();
+    let out = dfc().arg("check").arg(&bad).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("error[dfc::robot-duplicate-module]"), "{err}");
+    assert!(err.contains("bad.toml:72:10"), "{err}");
+    assert!(err.contains("= hint:"), "{err}");
+    let json = dfc()
+        .args(["check", "--format", "json"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    assert_eq!(v["diagnostics"][0]["line"], 72);
+}
+
+#[test]
+fn the_checked_in_robot_schema_is_current() {
+    let on_disk = std::fs::read_to_string(root().join("schemas/robot.schema.json")).unwrap();
+    assert!(
+        on_disk == dfc::robot::description::json_schema(),
+        "schemas/robot.schema.json is stale: run `cargo run -- schema --robot > schemas/robot.schema.json`"
+    );
+    let out = dfc().args(["schema", "--robot"]).output().unwrap();
+    assert_eq!(String::from_utf8_lossy(&out.stdout), on_disk);
+    let first = std::fs::read_to_string(root().join("robots/cora.toml")).unwrap();
+    assert!(first.starts_with("#:schema ../schemas/robot.schema.json"));
+}
+
+#[test]
+fn dfc_run_with_the_robot_over_the_simulated_bus() {
+    let arch = root().join("tests/cora/track.toml");
+    let out = dfc()
+        .current_dir(root())
+        .arg("run")
+        .arg(&arch)
+        .args([
+            "--world",
+            "plane",
+            "--robot",
+            "cora",
+            "--can",
+            "sim",
+            "--duration",
+            "10",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("cora.ready"), "{err}");
+    let hits = err.lines().filter(|l| l.contains(" hit (")).count();
+    assert!(hits >= 2, "{hits} hits: {err}");
+    // An injected fault: exit 1, the module named.
+    let out = dfc()
+        .current_dir(root())
+        .arg("run")
+        .arg(&arch)
+        .args([
+            "--world",
+            "plane",
+            "--robot",
+            "cora",
+            "--can",
+            "sim",
+            "--faults",
+            "6:power-fault@3.5",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("module 6 (joint 3, upper-arm-roll)") && err.contains("POWERFAULT"),
+        "{err}"
+    );
+    // Hardware buses need real time; an unknown transport is a usage error.
+    for can in ["socketcan:can0", "usb:x"] {
+        let out = dfc()
+            .current_dir(root())
+            .arg("run")
+            .arg(&arch)
+            .args(["--world", "plane", "--robot", "cora", "--can", can])
+            .output()
+            .unwrap();
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}
+
+#[test]
+fn sigint_halts_a_real_time_run() {
+    let _turn = wall_clock_turn();
+    let child = dfc()
+        .current_dir(root())
+        .arg("run")
+        .arg(root().join("tests/cora/track.toml"))
+        .args([
+            "--world",
+            "plane",
+            "--robot",
+            "cora",
+            "--can",
+            "sim",
+            "--realtime",
+            "--duration",
+            "30",
+        ])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Start-up (homing 1 s, the approach) plus a little running.
+    std::thread::sleep(Duration::from_secs(5));
+    let pid = child.id() as i32;
+    // SIGINT, as Ctrl-C sends it.
+    let _ = Command::new("kill")
+        .args(["-INT", &pid.to_string()])
+        .status();
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("interrupted (SIGINT/SIGTERM)") && err.contains("halted every module"),
+        "{err}"
+    );
+}
+
+#[test]
+fn dfc_cora_lab_tools_on_the_simulated_bus() {
+    let out = dfc()
+        .args(["cora", "home", "--can", "sim"])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let so = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(so.contains("8 modules homed and checked"), "{so}");
+    let out = dfc()
+        .args(["cora", "scan", "--can", "sim"])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let so = String::from_utf8_lossy(&out.stdout);
+    assert!(so.contains("module 15: joint 4 (elbow)"), "{so}");
+    let out = dfc()
+        .args(["cora", "scan", "--can", "sim", "--faults", "8:missing"])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("modules not on the bus: 8"));
+}
+
+/// Start `dfc cora simulate --can slcan:pty` and read the pty's path.
+fn simulate(extra: &[&str]) -> (std::process::Child, String) {
+    let mut child = dfc()
+        .args(["cora", "simulate", "--can", "slcan:pty", "--seconds", "60"])
+        .args(extra)
+        .current_dir(root())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    (child, line.trim().to_string())
+}
+
+#[test]
+fn our_link_against_dfc_cora_simulate() {
+    let _turn = wall_clock_turn();
+    let (mut child, path) = simulate(&[]);
+    assert!(Path::new(&path).exists(), "{path}");
+    // The shipped file's 50 ms per start-up command, relaxed for a loaded machine.
+    let dir = std::env::temp_dir().join(format!("dfc-cora-link-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("cora.toml");
+    let text = std::fs::read_to_string(root().join("robots/cora.toml"))
+        .unwrap()
+        .replacen("command_timeout = 0.05", "command_timeout = 0.5", 1);
+    std::fs::write(&file, text).unwrap();
+    let out = dfc()
+        .args(["cora", "home", "--robot"])
+        .arg(&file)
+        .args(["--can", &format!("slcan:{path}")])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    eprintln!(
+        "dfc cora home over SLCAN: {}",
+        String::from_utf8_lossy(&out.stdout).trim()
+    );
+}
+
+/// python-can's own SLCAN master (an implementation we did not write) scans,
+/// resets, homes and steps the modules `dfc cora simulate` serves.
+#[test]
+fn python_can_talks_to_dfc_cora_simulate() {
+    let _turn = wall_clock_turn();
+    let py = match Command::new("python3").arg("--version").output() {
+        Ok(o) if o.status.success() => "python3",
+        _ => {
+            eprintln!(
+                "SKIPPED: python3 is not installed; .ci/run installs python-can and pyserial"
+            );
+            return;
+        }
+    };
+    let (mut child, path) = simulate(&[]);
+    let out = Command::new(py)
+        .arg(root().join("tests/cora/python_can_master.py"))
+        .arg(&path)
+        .output()
+        .unwrap();
+    let _ = child.kill();
+    let _ = child.wait();
+    let so = String::from_utf8_lossy(&out.stdout);
+    let se = String::from_utf8_lossy(&out.stderr);
+    eprintln!("python-can said:\n{so}{se}");
+    assert!(
+        out.status.success(),
+        "python-can master failed (is python-can installed? python3 -m pip install python-can pyserial)"
+    );
+    assert!(
+        so.contains("found modules [3, 4, 5, 6, 7, 8, 15, 21]"),
+        "{so}"
+    );
+    assert!(so.contains("all homed"), "{so}");
+}
