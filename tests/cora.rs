@@ -161,7 +161,7 @@ impl Secs for VirtualClock {
 
 /// Start, run a few periods, inject `kind` on joint 4's module (15) to act at its
 /// next motion command, run until the error; check the halt on the frames.
-fn fault_run(kind: FaultKind) -> (String, f64) {
+fn fault_run(kind: FaultKind) -> (String, f64, usize) {
     let r = robot();
     let (bus, modules, log, _clock) = sim_bus(&r);
     let mut w = RobotWorld::start(r, plane(), bus, DT, false).expect("start");
@@ -207,12 +207,16 @@ fn fault_run(kind: FaultKind) -> (String, f64) {
         .unwrap_or_else(|| panic!("{kind:?}: no halt after the fault"));
     let delay = halt.t - t_fault;
     assert!(delay <= DT, "{kind:?}: halt {delay} s after the fault");
+    let between = frames
+        .iter()
+        .filter(|l| l.t > t_fault && l.t < halt.t)
+        .count();
     // Nothing moves after the halt.
     assert!(
         !frames.iter().any(|l| l.t > halt.t && is_motion(l)),
         "{kind:?}: motion after the halt"
     );
-    (err, delay)
+    (err, delay, between)
 }
 
 #[test]
@@ -227,9 +231,9 @@ fn every_fault_ends_in_the_broadcast_halt_within_one_period() {
         (FaultKind::FollowingError, "TOW_ERROR"),
         (FaultKind::Missing, "no acknowledge"),
     ] {
-        let (err, delay) = fault_run(kind);
+        let (err, delay, between) = fault_run(kind);
         eprintln!(
-            "{:>16}: halt {:5.2} ms after the fault: {err}",
+            "{:>16}: halt {:5.2} ms after the fault, {between} frames between: {err}",
             kind.name(),
             delay * 1e3
         );

@@ -581,6 +581,10 @@ impl Link {
                 && let Some(i) = ids.iter().position(|&m| m == id)
             {
                 got[i] = Some((f64::from(pos), state));
+                // One NOT_OK is enough: halt without waiting for the others.
+                if state.has(ShortState::NOT_OK) {
+                    return Some(());
+                }
             }
             got.iter().all(Option::is_some).then_some(())
         });
@@ -588,6 +592,13 @@ impl Link {
             return Err(self.fault_from(e));
         }
         self.stats.worst_ack = self.stats.worst_ack.max(self.clock.now() - t0);
+        if let Some(i) = got
+            .iter()
+            .position(|g| g.is_some_and(|(_, s)| s.has(ShortState::NOT_OK)))
+        {
+            let s = got[i].map(|(_, s)| s).unwrap_or_default();
+            return Err(self.fault(Some(ids[i]), format!("acknowledge says {s}")));
+        }
         for (i, g) in got.iter().enumerate() {
             match g {
                 None => {
@@ -595,9 +606,6 @@ impl Link {
                         Some(ids[i]),
                         format!("no acknowledge within {} ms to FSTEP_ACK", ms(t)),
                     ));
-                }
-                Some((_, s)) if s.has(ShortState::NOT_OK) => {
-                    return Err(self.fault(Some(ids[i]), format!("acknowledge says {s}")));
                 }
                 Some((p, _)) if !p.is_finite() => {
                     return Err(

@@ -959,5 +959,21 @@ mod tests {
         assert!(parse_faults("x:error").is_err());
         assert_eq!(parse_faults("7:power-fault@1.5").unwrap()[0].at, 1.5);
         assert!(SimModules::new([]).with_faults(&faults).is_err());
+        // The same in a TOML file.
+        let f = std::env::temp_dir().join(format!("dfc-faults-{}.toml", std::process::id()));
+        std::fs::write(
+            &f,
+            "[[fault]]\nmodule = 15\nkind = \"following-error\"\nat = 3.0\n\n[[fault]]\nmodule = 7\nkind = \"missing\"\nafter_motions = 10\n",
+        )
+        .unwrap();
+        let v = parse_faults(&f.display().to_string()).unwrap();
+        assert_eq!(v.len(), 2);
+        assert_eq!(
+            (v[0].module, v[0].kind, v[0].at),
+            (15, FaultKind::FollowingError, 3.0)
+        );
+        assert_eq!(v[1].after_motions, Some(10));
+        std::fs::write(&f, "[[fault]]\nmodule = 15\nkind = \"gremlins\"\n").unwrap();
+        assert!(parse_faults(&f.display().to_string()).is_err());
     }
 }
