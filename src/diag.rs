@@ -92,6 +92,15 @@ codes! {
     MissingPort = "missing-port", "A sensor the chosen world does not provide.";
     ExtraPort = "extra-port", "A motor the chosen world does not accept.";
     PortUnit = "port-unit", "A port declared in a unit other than the world's.";
+    MissingSection = "missing-section", "A robot description file lacks a section it needs.";
+    RobotValue = "robot-value", "A robot description value out of range: a non-positive length, speed or time, a zero axis, an angle out of bounds.";
+    RobotLimits = "robot-limits", "A joint's position limits are empty (min not below max) or span more than two turns.";
+    RobotStructure = "robot-structure", "The joints do not form CoRA's chain: a joint off the arm's line in the initial configuration, or an axis the IK cannot use.";
+    RobotJointCount = "robot-joint-count", "A robot description without exactly eight joints (trunk + 7).";
+    RobotModuleId = "robot-module-id", "A PowerCube module id outside the bus's range 1..31.";
+    RobotDuplicateModule = "robot-duplicate-module", "Two joints with the same PowerCube module id.";
+    RobotBitrate = "robot-bitrate", "A CAN bitrate the PowerCube modules do not support.";
+    RobotWorkspace = "robot-workspace", "Part of the declared hitting workspace is out of the arm's reach or its joint limits.";
 }
 
 impl std::fmt::Display for Code {

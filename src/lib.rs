@@ -9,6 +9,7 @@ pub mod compile;
 pub mod diag;
 pub mod plan;
 pub mod plot;
+pub mod robot;
 pub mod runtime;
 pub mod spec;
 pub mod thesis;

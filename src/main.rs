@@ -23,7 +23,7 @@ enum Command {
     Check(cli::check::CheckArgs),
     /// Print the flattened dependency graph as Graphviz DOT (pipe into `dot -Tsvg`).
     Graph(cli::graph::GraphArgs),
-    /// Print the JSON Schema of the architecture format.
+    /// Print the JSON Schema of the architecture format (or, with --robot, of robot files).
     Schema(cli::schema::SchemaArgs),
     /// Run an architecture against a world (lock-step simulation, or real time).
     Run(cli::run::RunArgs),
@@ -35,6 +35,8 @@ enum Command {
     Plot(cli::plot::PlotArgs),
     /// Print a trace's scalar channels as CSV (one row per recorded step).
     Export(cli::export::ExportArgs),
+    /// CoRA lab tools: simulate, scan, status, home, halt (see docs/cora.md).
+    Cora(cli::cora::CoraArgs),
 }
 
 fn main() -> ExitCode {
@@ -47,5 +49,6 @@ fn main() -> ExitCode {
         Command::Diff(a) => cli::diff::run(&a),
         Command::Plot(a) => cli::plot::run(&a),
         Command::Export(a) => cli::export::run(&a),
+        Command::Cora(a) => cli::cora::run(&a),
     }
 }

@@ -1,4 +1,5 @@
-//! `dfc check FILE... [--format human|json] [--plan] [--world NAME]`.
+//! `dfc check FILE... [--format human|json] [--plan] [--world NAME]`: architecture
+//! files, and robot description files (a `[robot]` table).
 
 use std::io::Write as _;
 use std::path::PathBuf;
@@ -56,6 +57,15 @@ pub fn run(args: &CheckArgs) -> ExitCode {
     };
     let mut code = 0u8;
     for file in &args.files {
+        // Robot description files (a [robot] table) have their own checks.
+        if crate::robot::description::is_robot_file(file) {
+            let (_, diags) = crate::robot::description::check_file(file);
+            report(&diags, args.format);
+            if diags.has_errors() && code == 0 {
+                code = 1;
+            }
+            continue;
+        }
         let ports = world_ports
             .as_ref()
             .map(|(name, s, m)| compile::WorldPorts {

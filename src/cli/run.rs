@@ -63,6 +63,9 @@ pub struct RunArgs {
     /// Pace steps on the wall clock at the plan's dt and count missed deadlines.
     #[arg(long)]
     pub realtime: bool,
+    /// Drive the world's racket through a robot arm (`--robot cora --can sim`).
+    #[command(flatten)]
+    pub robot: crate::robot::world::RobotArgs,
 }
 
 /// How `dfc run` failed.
@@ -158,8 +161,14 @@ fn run_plan(plan: &Plan, args: &RunArgs) -> Result<RunSummary, Fail> {
         file: args.world_file.as_deref(),
         seed: args.seed,
     };
-    let mut world =
-        registry::open(&args.world, &world_args, plan).map_err(|e| Fail::Setup(e.to_string()))?;
+    let mut world = match args
+        .robot
+        .open(&args.world, &world_args, plan.dt, args.realtime)
+    {
+        None => registry::open(&args.world, &world_args, plan),
+        Some(w) => w,
+    }
+    .map_err(|e| Fail::Setup(e.to_string()))?;
     let binding = bind(plan, world.as_ref()).map_err(|e| Fail::Setup(e.to_string()))?;
     let mut sim = Simulation::new(plan, args.seed).map_err(|e| Fail::Setup(e.to_string()))?;
     let duration = args
@@ -384,6 +393,7 @@ mod tests {
             every: 1,
             plot: None,
             realtime: false,
+            robot: Default::default(),
         }
     }
 

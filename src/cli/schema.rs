@@ -1,14 +1,23 @@
-//! `dfc schema`: the JSON Schema of the architecture format.
+//! `dfc schema [--robot]`: the JSON Schema of the architecture format, or of
+//! robot description files.
 
 use std::process::ExitCode;
 
 /// Print the JSON Schema of the architecture format (editors with TOML schema
 /// support validate and complete architecture files with it).
 #[derive(Debug, Clone, clap::Args)]
-pub struct SchemaArgs {}
+pub struct SchemaArgs {
+    /// The schema of robot description files (robots/*.toml) instead.
+    #[arg(long)]
+    pub robot: bool,
+}
 
 /// Run `dfc schema`.
-pub fn run(_args: &SchemaArgs) -> ExitCode {
-    print!("{}", crate::spec::json_schema());
+pub fn run(args: &SchemaArgs) -> ExitCode {
+    if args.robot {
+        print!("{}", crate::robot::description::json_schema());
+    } else {
+        print!("{}", crate::spec::json_schema());
+    }
     ExitCode::SUCCESS
 }

@@ -284,8 +284,9 @@ pub(crate) fn valid_name(name: &str) -> bool {
         })
 }
 
-/// Turn serde's message into a diagnostic with a code and a hint.
-fn serde_diag(file: FileId, span: Range<usize>, message: &str) -> Diagnostic {
+/// Turn serde's message into a diagnostic with a code and a hint (also used for
+/// robot description files).
+pub(crate) fn serde_diag(file: FileId, span: Range<usize>, message: &str) -> Diagnostic {
     let msg = first_line(message);
     if let Some(rest) = msg.strip_prefix("unknown field `") {
         let (field, tail) = rest.split_once('`').unwrap_or((rest, ""));
@@ -327,6 +328,7 @@ fn serde_diag(file: FileId, span: Range<usize>, message: &str) -> Diagnostic {
         // serde names Rust types; say what to write instead.
         let expected = match expected {
             "f64" | "f32" => "a number",
+            "i64" | "u64" | "u32" | "u16" | "u8" => "an integer",
             "a boolean" | "bool" => "true or false",
             "a string" | "String" => "a quoted string",
             other => other,

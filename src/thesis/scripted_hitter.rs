@@ -116,7 +116,7 @@ pub struct Sample {
     /// Sensor values, in port order.
     pub sensors: Vec<f64>,
     /// Names of the ground-truth values ([`World::truth_names`]).
-    pub truth_names: &'static [&'static str],
+    pub truth_names: Vec<&'static str>,
     /// Ground truth from [`World::truth`], in `truth_names` order.
     pub truth: Vec<f64>,
 }

@@ -91,8 +91,8 @@ pub trait World {
     /// Names of the ground-truth or diagnostic values worth recording beside the
     /// ports (ball position, joint angles), in the order [`World::truth`] writes
     /// them; asked once, when a recording starts. Empty by default.
-    fn truth_names(&self) -> &'static [&'static str] {
-        &[]
+    fn truth_names(&self) -> Vec<&'static str> {
+        Vec::new()
     }
     /// Write the current ground-truth values into `out` (`out.len() ==
     /// truth_names().len()`); called on recorded steps, so it must not allocate.

@@ -77,6 +77,9 @@ fn run_case(c: &Case, world: &TestWorld) -> Diagnostics {
 /// in the messages).
 pub fn run_case_in(dir: &Path, c: &Case, world: &TestWorld) -> Diagnostics {
     let path = dir.join(&c.file);
+    if dfc::robot::description::is_robot_file(&path) {
+        return dfc::robot::description::check_file(&path).1;
+    }
     let ports = c.world.then(|| world.ports());
     if c.world {
         let text = std::fs::read_to_string(&path).expect("world cases are text");
@@ -208,6 +211,7 @@ fn emitted_codes() -> BTreeSet<String> {
     let mut dirs = vec![
         Path::new(ROOT).join("src/compile"),
         Path::new(ROOT).join("src/spec"),
+        Path::new(ROOT).join("src/robot"),
     ];
     while let Some(dir) = dirs.pop() {
         for e in std::fs::read_dir(&dir).unwrap() {

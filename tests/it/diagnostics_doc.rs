@@ -33,10 +33,16 @@ fn generate() -> String {
         let _ = writeln!(out, "\n## {}\n", code.as_str());
         let _ = writeln!(out, "{} ({})\n", code.summary(), c.severity);
         let file = format!("tests/bad/{}", c.file);
+        let diags = run_case_in(Path::new("tests/bad"), c, &world);
         match std::fs::read(repo(&file)) {
             Ok(bytes) if !bytes.contains(&0) => {
                 let text = String::from_utf8_lossy(&bytes);
-                let _ = writeln!(out, "`{file}`:\n\n```toml\n{}\n```\n", text.trim_end());
+                let _ = writeln!(
+                    out,
+                    "`{file}`{}:\n\n```toml\n{}\n```\n",
+                    excerpt_note(&text),
+                    excerpt(&text, &diags)
+                );
             }
             Ok(_) => {
                 let _ = writeln!(out, "`{file}` (a binary file).\n");
@@ -45,7 +51,6 @@ fn generate() -> String {
                 let _ = writeln!(out, "`{file}` (a file that does not exist).\n");
             }
         }
-        let diags = run_case_in(Path::new("tests/bad"), c, &world);
         let shown = diags.render();
         let _ = writeln!(out, "```text\n{}\n```\n", shown.trim_end());
         let hint = diags
@@ -56,6 +61,40 @@ fn generate() -> String {
         let _ = writeln!(out, "**Fix:** {hint}");
     }
     out
+}
+
+/// Files longer than this are shown around the problem only.
+const SHOWN_LINES: usize = 40;
+
+fn excerpt_note(text: &str) -> &'static str {
+    if text.lines().count() > SHOWN_LINES {
+        " (excerpt)"
+    } else {
+        ""
+    }
+}
+
+/// The whole file, or for a long one the lines around the primary label.
+fn excerpt(text: &str, d: &dfc::diag::Diagnostics) -> String {
+    let lines: Vec<&str> = text.trim_end().lines().collect();
+    if lines.len() <= SHOWN_LINES {
+        return lines.join("\n");
+    }
+    let at = d
+        .items
+        .first()
+        .and_then(|x| x.primary.as_ref())
+        .map_or(1, |p| d.sources.line_col(p.file, p.span.start).0);
+    let (lo, hi) = (at.saturating_sub(4), (at + 3).min(lines.len()));
+    let mut shown = Vec::new();
+    if lo > 0 {
+        shown.push("# ...".to_owned());
+    }
+    shown.extend(lines[lo..hi].iter().map(|l| (*l).to_owned()));
+    if hi < lines.len() {
+        shown.push("# ...".to_owned());
+    }
+    shown.join("\n")
 }
 
 /// GitHub's anchor of a `## dfc::code` heading.

@@ -11,6 +11,7 @@ mod catching_scenarios;
 mod catching_with_timing;
 mod catching_world;
 mod cli;
+mod cora;
 mod diagnostics_doc;
 mod fuzz_compiler;
 mod golden;

@@ -557,8 +557,8 @@ impl World for CatchingWorld {
         out.append(&mut self.events);
     }
 
-    fn truth_names(&self) -> &'static [&'static str] {
-        &["ball.x", "ball.z", "arm.q1", "arm.q2"]
+    fn truth_names(&self) -> Vec<&'static str> {
+        vec!["ball.x", "ball.z", "arm.q1", "arm.q2"]
     }
 
     fn truth(&self, out: &mut [f64]) {

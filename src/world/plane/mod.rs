@@ -638,8 +638,8 @@ impl World for PlaneWorld {
         out.append(&mut self.events);
     }
 
-    fn truth_names(&self) -> &'static [&'static str] {
-        &[
+    fn truth_names(&self) -> Vec<&'static str> {
+        vec![
             "truth.ball.x",
             "truth.ball.y",
             "truth.ball.vx",
