@@ -3,7 +3,7 @@
 //! - [`sim`]: the Euler–Maruyama integrator ([`Simulation`]).
 //! - [`conv`]: lateral convolution, direct or FFT ([`conv::choose_method`]).
 //! - [`math`]: vectorisable `exp` and sigmoid.
-//! - [`normal`]: bulk ziggurat N(0,1) draws from ChaCha8 streams.
+//! - [`normal`]: ziggurat N(0,1) draws from eight-lane xoshiro256++ streams.
 //! - [`bind`]: port binding against a world.
 //! - [`driver`]: lock-step and real-time drivers, observers.
 //! - [`timing`]: timing dynamics (sec. 3.1–3.2).

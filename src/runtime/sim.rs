@@ -24,9 +24,10 @@
 //! has `dt·Σf/τ = 4`). When `Σf < 1e-9` the readout holds its value: the exact
 //! update moves it by less than `1e-9·dt/τ·|x − x∞|`.
 //!
-//! Noise: one ChaCha8 stream per node, field and timing system, all keyed by the
-//! run's seed, stream number `kind << 32 | index` (kind 1 nodes, 2 fields, 3 timing),
-//! kept in the [`Simulation`] so a clone is a snapshot. Draws are taken only for
+//! Noise: one [`normal::Stream`] (eight xoshiro256++ lanes and a side generator)
+//! per node, field and timing system, all keyed by the run's seed, stream number
+//! `kind << 32 | index` (kind 1 nodes, 2 fields, 3 timing), kept in the
+//! [`Simulation`] so a clone is a snapshot. Draws are taken only for
 //! elements with non-zero noise, in sample order. Same binary, plan, seed and sensor
 //! values: the same bits.
 //!
@@ -35,9 +36,6 @@
 
 use std::fmt;
 use std::sync::Arc;
-
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 
 use super::conv::Conv;
 use super::math;
@@ -241,9 +239,9 @@ pub struct Simulation {
     timings: Vec<TimingState>,
     /// `(target, post)` each timing system last read.
     timing_seen: Vec<(f64, f64)>,
-    rng_nodes: Vec<ChaCha8Rng>,
-    rng_fields: Vec<ChaCha8Rng>,
-    rng_timings: Vec<ChaCha8Rng>,
+    rng_nodes: Vec<normal::Stream>,
+    rng_fields: Vec<normal::Stream>,
+    rng_timings: Vec<normal::Stream>,
     sensors: Vec<f64>,
     sensor_stale: Vec<u32>,
     // Derived values and scratch.
@@ -576,12 +574,9 @@ impl Simulation {
             motors: plan.motors.iter().map(|m| m.source).collect(),
         };
 
-        let key = ChaCha8Rng::seed_from_u64(seed);
-        let rng = |kind: u64, i: usize| {
-            let mut r = key.clone();
-            r.set_stream(stream(kind, i));
-            r
-        };
+        // Issue 15: `normal::Stream` (xoshiro256++ lanes) replaces ChaCha8; same
+        // stream numbering.
+        let rng = |kind: u64, i: usize| normal::Stream::new(seed, stream(kind, i));
         let mut u_fields = vec![0.0; plan.field_len];
         for f in &plan.fields {
             u_fields[f.offset..f.offset + f.dim.samples].fill(f.u0);
