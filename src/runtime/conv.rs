@@ -6,7 +6,15 @@
 //!   buffer (zeros outside the field for [`Boundary::Zero`], the wrapped-round
 //!   samples for [`Boundary::Circular`]; the pad positions are precomputed), then
 //!   blocks of 16 outputs accumulate in registers over the taps — a loop the
-//!   compiler vectorises with no bounds checks in the inner body.
+//!   compiler vectorises with no bounds checks in the inner body. A kernel whose
+//!   taps are symmetric (bit for bit, `w(d) = w(−d)`, as every Gaussian and
+//!   Mexican-hat kernel the compiler builds is) is **folded**: the two samples a
+//!   tap pair multiplies are added first, so an output costs `half + 1`
+//!   multiply-adds and `half` adds instead of `2·half + 1` multiply-adds (16 + 15
+//!   instead of 31 for 31 taps), and the pairs alternate between two accumulators,
+//!   halving the chain of dependent multiply-adds the loop waits on. The order of
+//!   the additions is fixed in the source, so every instruction set computes the
+//!   same bits; it differs from the unfolded sum's by rounding only.
 //! - **FFT** (rustfft, complex transform of the real output): the kernel's spectrum
 //!   is computed once, pre-scaled by `1/L`; the transform length `L` is the field
 //!   length for circular fields and the smallest 2^a·3^b·5^c ≥ `n + half` for
@@ -98,6 +106,9 @@ enum Imp {
         wrap: Vec<(usize, usize)>,
         half: usize,
         out: Vec<f64>,
+        /// Symmetric taps only: `w(half), w(half − 1), …, w(0)` of the reversed
+        /// taps, i.e. the pair weights outermost first and the centre tap last.
+        folded: Option<Vec<f64>>,
     },
     Fft {
         fwd: Arc<dyn Fft<f64>>,
@@ -165,8 +176,11 @@ impl Conv {
                         wrap.push((m, j));
                     }
                 }
+                let symmetric = (0..k).all(|j| taps[j].to_bits() == taps[k - 1 - j].to_bits());
+                let rtaps: Vec<f64> = taps.iter().rev().copied().collect();
                 Imp::Direct {
-                    rtaps: taps.iter().rev().copied().collect(),
+                    folded: symmetric.then(|| rtaps[..=half].to_vec()),
+                    rtaps,
                     ext,
                     wrap,
                     half,
@@ -221,12 +235,16 @@ impl Conv {
                 wrap,
                 half,
                 out,
+                folded,
             } => {
                 ext[*half..*half + n].copy_from_slice(f);
                 for &(m, j) in wrap.iter() {
                     ext[m] = f[j];
                 }
-                direct(rtaps, ext, out);
+                match folded {
+                    Some(w) => direct_folded(w, ext, out),
+                    None => direct(rtaps, ext, out),
+                }
                 &out[..n]
             }
             Imp::Fft {
@@ -274,6 +292,57 @@ fn direct(rtaps: &[f64], ext: &[f64], out: &mut [f64]) {
             }
         }
         o.copy_from_slice(&acc);
+    }
+}
+
+/// [`direct`] for symmetric taps: `w` holds the pair weights outermost first and
+/// the centre tap last (`w.len() = half + 1`, the kernel has `2·half + 1` taps).
+/// `out[i] = w[half]·ext[i + half] + Σ_k w[k]·(ext[i + k] + ext[i + 2·half − k])`,
+/// even `k` into one accumulator and odd `k` into another, added at the end.
+#[inline(always)]
+fn direct_folded(w: &[f64], ext: &[f64], out: &mut [f64]) {
+    let half = w.len() - 1;
+    let k = 2 * half + 1;
+    debug_assert_eq!(ext.len(), out.len() + k - 1);
+    let (pairs, centre) = (&w[..half], w[half]);
+    for (b, o) in out.chunks_exact_mut(BLOCK).enumerate() {
+        let base = b * BLOCK;
+        let window = &ext[base..base + BLOCK + k - 1];
+        // The BLOCK samples from `at`; every `at` below is ≤ k − 1, so the block
+        // lies in `window` (asserted once here instead of a bounds check per tap,
+        // which kept the compiler from a tight loop).
+        assert!(window.len() == BLOCK + k - 1);
+        let at = |i: usize| -> &[f64; BLOCK] {
+            debug_assert!(i < k);
+            // SAFETY: i ≤ k − 1, so i + BLOCK ≤ window.len(); f64 has no invalid
+            // bit patterns and the array's alignment is f64's.
+            unsafe { &*window.as_ptr().add(i).cast::<[f64; BLOCK]>() }
+        };
+        let c = at(half);
+        let mut acc0 = [0.0f64; BLOCK];
+        let mut acc1 = [0.0f64; BLOCK];
+        for j in 0..BLOCK {
+            acc0[j] = centre * c[j];
+        }
+        let mut chunks = pairs.chunks_exact(2);
+        for (p, wp) in (&mut chunks).enumerate() {
+            let t = 2 * p;
+            let (l0, r0, l1, r1) = (at(t), at(k - 1 - t), at(t + 1), at(k - 2 - t));
+            for j in 0..BLOCK {
+                acc0[j] = wp[0].mul_add(l0[j] + r0[j], acc0[j]);
+                acc1[j] = wp[1].mul_add(l1[j] + r1[j], acc1[j]);
+            }
+        }
+        if let [wl] = chunks.remainder() {
+            let t = half - 1;
+            let (l, r) = (at(t), at(k - 1 - t));
+            for j in 0..BLOCK {
+                acc0[j] = wl.mul_add(l[j] + r[j], acc0[j]);
+            }
+        }
+        for j in 0..BLOCK {
+            o[j] = acc0[j] + acc1[j];
+        }
     }
 }
 
@@ -346,6 +415,58 @@ mod tests {
                 }
             }
         }
+    }
+
+    fn symmetric_taps(half: usize) -> Vec<f64> {
+        (0..=2 * half)
+            .map(|k| {
+                let d = k as f64 - half as f64;
+                2.0 * (-d * d / 18.0).exp() - 0.3
+            })
+            .collect()
+    }
+
+    #[test]
+    fn symmetric_kernels_are_folded_and_match_the_sum() {
+        // Odd and even numbers of tap pairs, kernels wider than the field (folded
+        // round for circular ends), fields not a multiple of the block.
+        for &(n, half) in &[
+            (100, 15),
+            (100, 16),
+            (37, 5),
+            (20, 30),
+            (7, 3),
+            (1000, 1),
+            (64, 0),
+        ] {
+            let t = symmetric_taps(half);
+            let f = signal(n);
+            for boundary in [Boundary::Zero, Boundary::Circular] {
+                let want = reference(&t, &f, boundary);
+                let mut c = Conv::new(&t, n, boundary, ConvMethod::Direct);
+                let Imp::Direct { folded, .. } = &c.imp else {
+                    panic!("direct")
+                };
+                // (A circular kernel wider than an even field wraps into an
+                // asymmetric one; that stays unfolded and is tested above.)
+                if boundary == Boundary::Zero || 2 * half < n {
+                    assert!(
+                        folded.is_some(),
+                        "n={n} half={half} {boundary:?} not folded"
+                    );
+                }
+                let got = c.apply(&f).to_vec();
+                for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+                    assert!(
+                        (g - w).abs() < 1e-12,
+                        "folded {boundary:?} n={n} half={half} i={i}: {g} vs {w}"
+                    );
+                }
+            }
+        }
+        // An asymmetric kernel is not folded.
+        let c = Conv::new(&taps(15), 100, Boundary::Circular, ConvMethod::Direct);
+        assert!(matches!(&c.imp, Imp::Direct { folded: None, .. }));
     }
 
     #[test]
