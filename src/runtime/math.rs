@@ -1,15 +1,25 @@
 //! Branch-free `exp` and sigmoid over slices that the compiler vectorises.
 //!
 //! `exp(x)` is `2^k · e^r` with `k = round(x / ln 2)`, `r = x − k ln 2` (Cody–Waite
-//! split of ln 2) and `e^r` by its Taylor polynomial of degree 12 on
-//! `|r| ≤ ln2 / 2`, whose truncation error is below 2·10⁻¹⁶ relative. The argument is
-//! clamped to ±700 first (as [`Sigmoid::eval`](crate::plan::Sigmoid::eval) does),
-//! so `2^k` is always a normal number and no branch is needed. Measured against
-//! `f64::exp` the relative error is below 1·10⁻¹⁵ over the whole range (tested).
-//! The polynomial uses `mul_add` (a correctly rounded fused multiply-add): one
-//! instruction in the AVX2/AVX-512 builds of the step, a (slow) software FMA in the
-//! baseline build — with the same bits either way, so results do not depend on the
-//! instruction set.
+//! split of ln 2) and `e^r` by a polynomial of degree 10 on `|r| ≤ ln2 / 2`: the
+//! Chebyshev fit of `benches/exp_fit.py` (mpmath, 50 digits), whose error with its
+//! coefficients rounded to f64 is 3.3·10⁻¹⁶ relative — as accurate as the degree-12
+//! Taylor polynomial it replaces (1.6·10⁻¹⁶) for two multiply-adds fewer. The
+//! argument is clamped to ±700 first (as
+//! [`Sigmoid::eval`](crate::plan::Sigmoid::eval) does), so `2^k` is always a normal
+//! number and no branch is needed. Measured against `f64::exp` the relative error
+//! is below 1·10⁻¹⁵ over the whole range (tested).
+//!
+//! The sigmoid is `1/(1 + e)` with a true division. Replacing it by a division-free
+//! reciprocal (a cubic first guess and three Newton steps, within one unit in the
+//! last place) was measured and rejected: 14 instructions instead of one, and
+//! 5–10 % slower steps on these Xeons, whose divider overlaps with the rest of the
+//! loop (docs/runtime.md, "Levers").
+//!
+//! The polynomial uses `mul_add` (a correctly rounded fused
+//! multiply-add): one instruction in the AVX2/AVX-512 builds of the step, a (slow)
+//! software FMA in the baseline build — with the same bits either way, so results
+//! do not depend on the instruction set.
 
 use crate::plan::Sigmoid;
 
@@ -19,6 +29,22 @@ const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
 /// 1.5 · 2⁵²: adding it rounds to an integer held in the low mantissa bits.
 const SHIFTER: f64 = 6_755_399_441_055_744.0;
 
+/// Coefficients of the degree-10 fit of `e^r` on `|r| ≤ ln2/2`, highest degree
+/// first (`benches/exp_fit.py`).
+const EXP_POLY: [f64; 11] = [
+    2.762_635_724_144_722_3e-7,
+    2.764_018_079_620_985e-6,
+    2.480_150_434_699_768_6e-5,
+    1.984_117_027_044_006_7e-4,
+    1.388_888_893_248_859_9e-3,
+    8.333_333_385_667_782e-3,
+    4.166_666_666_657_314e-2,
+    1.666_666_666_655_440_6e-1,
+    5.000_000_000_000_006e-1,
+    1.000_000_000_000_006_7,
+    1.0,
+];
+
 /// `e^x` for `x` clamped to ±700, branch-free (see the module doc for accuracy).
 #[inline(always)]
 pub fn exp(x: f64) -> f64 {
@@ -27,20 +53,11 @@ pub fn exp(x: f64) -> f64 {
     let k_bits = kf_shifted.to_bits().wrapping_sub(SHIFTER.to_bits());
     let kf = kf_shifted - SHIFTER;
     let r = (x - kf * LN2_HI) - kf * LN2_LO;
-    // Taylor coefficients 1/n!, n = 12 down to 0, in Horner form.
-    let mut p: f64 = 1.0 / 479_001_600.0;
-    p = p.mul_add(r, 1.0 / 39_916_800.0);
-    p = p.mul_add(r, 1.0 / 3_628_800.0);
-    p = p.mul_add(r, 1.0 / 362_880.0);
-    p = p.mul_add(r, 1.0 / 40_320.0);
-    p = p.mul_add(r, 1.0 / 5_040.0);
-    p = p.mul_add(r, 1.0 / 720.0);
-    p = p.mul_add(r, 1.0 / 120.0);
-    p = p.mul_add(r, 1.0 / 24.0);
-    p = p.mul_add(r, 1.0 / 6.0);
-    p = p.mul_add(r, 0.5);
-    p = p.mul_add(r, 1.0);
-    p = p.mul_add(r, 1.0);
+    // Degree-10 fit (see the module doc), Horner form, highest degree first.
+    let mut p: f64 = EXP_POLY[0];
+    for &c in &EXP_POLY[1..] {
+        p = p.mul_add(r, c);
+    }
     // 2^k: k is in [−1010, 1010], so k + 1023 is a valid biased exponent.
     let scale = f64::from_bits(k_bits.wrapping_add(1023) << 52);
     p * scale
