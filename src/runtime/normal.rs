@@ -274,9 +274,9 @@ unsafe fn fill_avx2(s: &mut [[u64; LANES]; 4], out: &mut [u64]) {
         let r = block(&mut st);
         rest.copy_from_slice(&r[..rest.len()]);
     }
-    for (j, w) in s.iter_mut().enumerate() {
-        for h in 0..2 {
-            unsafe { _mm256_storeu_si256(w.as_mut_ptr().add(4 * h).cast::<__m256i>(), st[j][h]) };
+    for (w, halves) in s.iter_mut().zip(st) {
+        for (h, v) in halves.into_iter().enumerate() {
+            unsafe { _mm256_storeu_si256(w.as_mut_ptr().add(4 * h).cast::<__m256i>(), v) };
         }
     }
 }
