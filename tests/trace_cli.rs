@@ -350,3 +350,173 @@ fn export_prints_the_selected_scalar_channels_as_csv() {
     assert_eq!(code, 2);
     assert!(err.contains("no scalar channel"), "{err}");
 }
+
+/// The official Python MCAP reader (`mcap` + `mcap-protobuf-support`, which
+/// `.ci/run` installs), or `None` with a message when there is no python3.
+fn official_reader() -> Option<&'static str> {
+    match Command::new("python3").arg("--version").output() {
+        Ok(o) if o.status.success() => Some(
+            r#"
+import json, sys
+from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
+with open(sys.argv[1], "rb") as f:
+    reader = make_reader(f, decoder_factories=[DecoderFactory()])
+    summary = reader.get_summary()
+    out = {"messages": summary.statistics.message_count,
+           "channels": sorted(c.topic for c in summary.channels.values()),
+           "schemas": sorted({s.encoding for s in summary.schemas.values()}),
+           "counts": {}, "last": {}, "events": []}
+    if sys.argv[2] == "decode":
+        for schema, channel, message, m in reader.iter_decoded_messages():
+            out["counts"][channel.topic] = out["counts"].get(channel.topic, 0) + 1
+            if channel.topic == "events":
+                out["events"].append([m.t, m.source, m.event])
+            elif schema.name == "dfc.Field":
+                out["last"][channel.topic] = [m.t, len(m.values), m.values[-1]]
+            else:
+                out["last"][channel.topic] = {f.name: v for f, v in m.ListFields()}
+print(json.dumps(out))
+"#,
+        ),
+        _ => {
+            eprintln!("SKIPPED: python3 not found, so the official MCAP reader was not run");
+            None
+        }
+    }
+}
+
+/// Run the official reader's script on `path` (`decode`: every message too).
+fn official(script: &str, path: &Path, mode: &str) -> serde_json::Value {
+    let out = Command::new("python3")
+        .args(["-c", script])
+        .arg(path)
+        .arg(mode)
+        .output()
+        .expect("python3");
+    assert!(
+        out.status.success(),
+        "the official reader failed on {}:\n{}",
+        path.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    eprintln!("official reader: {}", text.trim());
+    serde_json::from_str(&text).expect("json from the script")
+}
+
+#[test]
+fn the_official_reader_decodes_a_protobuf_trace_of_the_catch() {
+    let p = tmp("official.mcap");
+    let arch = concat!(env!("CARGO_MANIFEST_DIR"), "/architectures/catching.toml");
+    let (code, _, err) = dfc(&[
+        "run",
+        arch,
+        "--world",
+        "catching",
+        "--scenario",
+        "success",
+        "--encoding",
+        "protobuf",
+        "--out",
+        p.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let Some(script) = official_reader() else {
+        return;
+    };
+    let py = official(script, &p, "decode");
+    let ours = dfc::trace::Trace::open(&p).unwrap();
+    assert_eq!(py["schemas"], serde_json::json!(["protobuf"]));
+    // Every element's last value as the official reader decoded it, by the
+    // protobuf field name (`mtc.int` → `mtc_int`), and ours.
+    let nodes = &py["last"]["/nodes"];
+    let mtc_int = ours.channel("mtc.int").expect("mtc.int");
+    let last = *mtc_int.values.last().unwrap();
+    assert_eq!(nodes["mtc_int"].as_f64(), Some(last), "{nodes}");
+    assert_eq!(nodes["t"].as_f64(), mtc_int.times.last().copied());
+    assert_eq!(py["counts"]["/nodes"].as_u64(), Some(mtc_int.len() as u64));
+    for ch in ours.channels.iter().filter(|c| c.spec.kind.len() > 1) {
+        let f = &py["last"][&ch.spec.name];
+        assert_eq!(
+            f[1].as_u64(),
+            Some(ch.spec.kind.len() as u64),
+            "{}",
+            ch.spec.name
+        );
+        assert_eq!(f[2].as_f64(), ch.values.last().copied(), "{}", ch.spec.name);
+    }
+    let events: Vec<(f64, String, String)> = ours
+        .events
+        .iter()
+        .map(|e| (e.t, e.source.clone(), e.name.clone()))
+        .collect();
+    let theirs: Vec<(f64, String, String)> =
+        serde_json::from_value(py["events"].clone()).expect("events");
+    assert!(!events.is_empty());
+    assert_eq!(theirs, events);
+}
+
+/// `dfc run --out` interrupted by `signal` while it runs: the trace is finished.
+fn interrupted_run(signal: &str, code: i32) {
+    let p = tmp(&format!("signal-{signal}.mcap"));
+    let arch = concat!(env!("CARGO_MANIFEST_DIR"), "/architectures/catching.toml");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_dfc"))
+        .args([
+            "run",
+            arch,
+            "--world",
+            "null",
+            "--duration",
+            "100000",
+            "--encoding",
+        ])
+        .arg("binary")
+        .arg("--out")
+        .arg(&p)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn dfc");
+    // Let it record a while (chunks reach the file every 50 steps).
+    let start = std::time::Instant::now();
+    while std::fs::metadata(&p).map_or(0, |m| m.len()) < 200_000 {
+        assert!(start.elapsed().as_secs() < 60, "dfc run wrote nothing");
+        assert!(child.try_wait().unwrap().is_none(), "dfc run ended early");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let killed = Command::new("kill")
+        .args([&format!("-{signal}"), &child.id().to_string()])
+        .status()
+        .expect("kill");
+    assert!(killed.success());
+    let out = child.wait_with_output().expect("wait");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(code), "{err}");
+    assert!(
+        err.contains(&format!("interrupted by SIG{signal}")),
+        "{err}"
+    );
+    assert!(err.contains("steps recorded"), "{err}");
+    let t = dfc::trace::Trace::open(&p).unwrap();
+    assert!(
+        t.truncated().is_none(),
+        "summary and footer written: {:?}",
+        t.truncated()
+    );
+    let n = t.channel("mtc.int").expect("mtc.int").len();
+    assert!(n > 50, "{n} steps read back");
+    if let Some(script) = official_reader() {
+        let py = official(script, &p, "summary");
+        assert!(py["messages"].as_u64().unwrap() >= n as u64, "{py}");
+    }
+}
+
+#[test]
+fn sigint_finishes_the_trace() {
+    interrupted_run("INT", 130);
+}
+
+#[test]
+fn sigterm_finishes_the_trace() {
+    interrupted_run("TERM", 143);
+}

@@ -5,19 +5,24 @@
 //! plan in lock-step (default) or paced on the wall clock (`--realtime`). Runs longer
 //! than a second show one line of progress on stderr (rewritten in place on a
 //! terminal, at most four updates a second; one line every five seconds otherwise),
-//! and every run ends with a summary. Exit codes: 0 finished, 1 the run stopped with
-//! an error (non-finite value, stale sensor, world failure), 2 usage, I/O or compile
-//! error.
+//! and every run ends with a summary. SIGINT (Ctrl-C) or SIGTERM stops the run
+//! between two steps; the trace is finished (summary and footer written) as after
+//! any other stop, and the exit status is 128 + the signal (130, 143). A second
+//! signal while finishing exits at once (status 1). Exit codes: 0 finished, 1 the
+//! run stopped with an error (non-finite value, stale sensor, world failure), 2
+//! usage, I/O or compile error, 130/143 interrupted.
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use crate::plan::Plan;
 use crate::runtime::Simulation;
 use crate::runtime::bind::bind;
-use crate::runtime::driver::{Observer, RunSummary, run_lockstep, run_realtime};
+use crate::runtime::driver::{Observer, RunError, RunSummary, run_lockstep, run_realtime};
 use crate::trace::{Encoding, Options, RunRecorder};
 use crate::world::World;
 use crate::world::registry;
@@ -46,7 +51,8 @@ pub struct RunArgs {
     /// Record only channels matching these globs (`*`, `?`; repeat or comma-separate).
     #[arg(long, value_name = "GLOB")]
     pub record: Vec<String>,
-    /// Trace message encoding: `json` (Foxglove-readable) or `binary` (compact f32).
+    /// Trace message encoding: `json`, or `binary` (alias `protobuf`: compact, f32
+    /// values, schema in the file); Foxglove reads both.
     #[arg(long, value_name = "E", default_value = "json")]
     pub encoding: String,
     /// Record every k-th step.
@@ -67,6 +73,34 @@ enum Fail {
     Setup(String),
     /// The run stopped (exit 1), after doing `summary`.
     Run(String, RunSummary),
+    /// A signal stopped the run (exit 128 + signal), after doing `summary`.
+    Interrupted(i32, RunSummary),
+}
+
+/// The signal that asked the run to stop (0: none yet), set by the handlers
+/// [`catch_signals`] installs.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Interrupt(Arc<AtomicUsize>);
+
+impl Interrupt {
+    fn signal(&self) -> i32 {
+        self.0.load(Ordering::Relaxed) as i32
+    }
+}
+
+/// Make SIGINT and SIGTERM set `Interrupt` (checked between steps) instead of
+/// killing the process; a second one while the first is handled exits at once.
+fn catch_signals() -> std::io::Result<Interrupt> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let got = Interrupt::default();
+    let armed = Arc::new(AtomicBool::new(false));
+    for sig in [SIGINT, SIGTERM] {
+        // Registered first, so it runs before `armed` is set by this signal.
+        signal_hook::flag::register_conditional_shutdown(sig, 1, Arc::clone(&armed))?;
+        signal_hook::flag::register(sig, Arc::clone(&armed))?;
+        signal_hook::flag::register_usize(sig, Arc::clone(&got.0), sig as usize)?;
+    }
+    Ok(got)
 }
 
 /// Compile the architecture; the error is the rendered diagnostics.
@@ -83,7 +117,14 @@ pub fn run(args: &RunArgs) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    match run_plan(&plan, args) {
+    let interrupt = match catch_signals() {
+        Ok(i) => i,
+        Err(e) => {
+            eprintln!("error: cannot install the signal handlers: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    match run_plan(&plan, args, &interrupt) {
         Ok(s) => {
             eprintln!("{}", summary_line(&s, args.realtime));
             ExitCode::SUCCESS
@@ -96,6 +137,16 @@ pub fn run(args: &RunArgs) -> ExitCode {
             eprintln!("error: {e}");
             eprintln!("{}", summary_line(&s, args.realtime));
             ExitCode::from(1)
+        }
+        Err(Fail::Interrupted(sig, s)) => {
+            let name = if sig == signal_hook::consts::SIGTERM {
+                "SIGTERM"
+            } else {
+                "SIGINT"
+            };
+            eprintln!("interrupted by {name} at t = {:.3} s", s.sim_time);
+            eprintln!("{}", summary_line(&s, args.realtime));
+            ExitCode::from((128 + sig).clamp(129, 255) as u8)
         }
     }
 }
@@ -128,7 +179,7 @@ fn plural(n: u64) -> &'static str {
 /// Simulated seconds when neither `--duration` nor the world's scenario says.
 const DEFAULT_DURATION: f64 = 10.0;
 
-fn run_plan(plan: &Plan, args: &RunArgs) -> Result<RunSummary, Fail> {
+fn run_plan(plan: &Plan, args: &RunArgs, interrupt: &Interrupt) -> Result<RunSummary, Fail> {
     if let Some(d) = args.duration
         && !(d.is_finite() && d > 0.0)
     {
@@ -138,10 +189,10 @@ fn run_plan(plan: &Plan, args: &RunArgs) -> Result<RunSummary, Fail> {
     }
     let encoding = match args.encoding.as_str() {
         "json" => Encoding::Json,
-        "binary" => Encoding::Binary,
+        "binary" | "protobuf" => Encoding::Binary,
         other => {
             return Err(Fail::Setup(format!(
-                "--encoding must be json or binary, not {other}"
+                "--encoding must be json or binary (protobuf), not {other}"
             )));
         }
     };
@@ -175,7 +226,7 @@ fn run_plan(plan: &Plan, args: &RunArgs) -> Result<RunSummary, Fail> {
         None => None,
     };
     let r = {
-        let mut obs = Tee(&mut progress, recorder.as_mut());
+        let mut obs = Tee(&mut progress, recorder.as_mut(), interrupt);
         if args.realtime {
             run_realtime(&mut sim, world.as_mut(), &binding, steps, &mut obs)
         } else {
@@ -194,7 +245,10 @@ fn run_plan(plan: &Plan, args: &RunArgs) -> Result<RunSummary, Fail> {
             draw(out, plot);
         }
     }
-    r.map_err(|f| Fail::Run(f.error.to_string(), f.summary))
+    r.map_err(|f| match f.error {
+        RunError::Interrupted { .. } => Fail::Interrupted(interrupt.signal(), f.summary),
+        e => Fail::Run(e.to_string(), f.summary),
+    })
 }
 
 /// Draw the trace at `out` with the default layout into `plot`.
@@ -212,8 +266,8 @@ fn draw(out: &Path, plot: &Path) {
     }
 }
 
-/// Two observers as one.
-struct Tee<'a>(&'a mut Progress, Option<&'a mut RunRecorder>);
+/// Two observers as one, stopping when a signal came.
+struct Tee<'a>(&'a mut Progress, Option<&'a mut RunRecorder>, &'a Interrupt);
 
 impl Observer for Tee<'_> {
     fn on_step(&mut self, sim: &Simulation, world: &dyn World) {
@@ -227,6 +281,9 @@ impl Observer for Tee<'_> {
         if let Some(r) = self.1.as_mut() {
             r.on_events(events);
         }
+    }
+    fn should_stop(&self) -> bool {
+        self.2.signal() != 0
     }
 }
 
@@ -413,7 +470,7 @@ mod tests {
         let out = dir.join("t.mcap");
         let mut a = args("null", None);
         a.out = Some(out.clone());
-        let s = run_plan(&plan(), &a).expect("run");
+        let s = run_plan(&plan(), &a, &Interrupt::default()).expect("run");
         let t = crate::trace::Trace::open(&out).expect("trace");
         assert!(t.truncated().is_none());
         let n = t
@@ -431,7 +488,10 @@ mod tests {
         .unwrap();
         let mut a = args("null", Some(scen.display().to_string()));
         a.out = Some(dir.join("stopped.mcap"));
-        assert!(matches!(run_plan(&plan(), &a), Err(Fail::Run(..))));
+        assert!(matches!(
+            run_plan(&plan(), &a, &Interrupt::default()),
+            Err(Fail::Run(..))
+        ));
         let t =
             crate::trace::Trace::open(&dir.join("stopped.mcap")).expect("trace of a stopped run");
         let n = t.channels.iter().find(|c| c.spec.name == "n").unwrap();
@@ -439,8 +499,30 @@ mod tests {
     }
 
     #[test]
+    fn a_signal_stops_the_run_and_the_trace_is_finished() {
+        let dir = std::env::temp_dir().join(format!("dfc-run-int-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = dir.join("int.mcap");
+        let mut a = args("null", None);
+        a.out = Some(out.clone());
+        let interrupt = Interrupt::default();
+        interrupt
+            .0
+            .store(signal_hook::consts::SIGTERM as usize, Ordering::Relaxed);
+        match run_plan(&plan(), &a, &interrupt) {
+            Err(Fail::Interrupted(sig, s)) => {
+                assert_eq!(sig, signal_hook::consts::SIGTERM);
+                assert_eq!(s.steps, 0);
+            }
+            other => panic!("expected an interrupted run, got {other:?}"),
+        }
+        let t = crate::trace::Trace::open(&out).expect("trace");
+        assert!(t.truncated().is_none(), "summary and footer written");
+    }
+
+    #[test]
     fn runs_against_the_null_world() {
-        let s = run_plan(&plan(), &args("null", None)).expect("run");
+        let s = run_plan(&plan(), &args("null", None), &Interrupt::default()).expect("run");
         assert_eq!(s.steps, 100);
         assert!((s.sim_time - 1.0).abs() < 1e-12);
     }
@@ -448,11 +530,14 @@ mod tests {
     #[test]
     fn exit_kinds() {
         assert!(
-            matches!(run_plan(&plan(), &args("nowhere", None)), Err(Fail::Setup(m)) if m.contains("known worlds: null"))
+            matches!(run_plan(&plan(), &args("nowhere", None), &Interrupt::default()), Err(Fail::Setup(m)) if m.contains("known worlds: null"))
         );
         let mut a = args("null", None);
         a.duration = Some(-1.0);
-        assert!(matches!(run_plan(&plan(), &a), Err(Fail::Setup(_))));
+        assert!(matches!(
+            run_plan(&plan(), &a, &Interrupt::default()),
+            Err(Fail::Setup(_))
+        ));
         let dir = std::env::temp_dir().join(format!("dfc-run-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("tmp");
         let sc = dir.join("stale.toml");
@@ -461,7 +546,11 @@ mod tests {
             "[s]\npoints = [[0.0, 1.0], [0.5, 1.0], [0.5000001, nan]]\n",
         )
         .expect("write");
-        match run_plan(&plan(), &args("null", Some(sc.display().to_string()))) {
+        match run_plan(
+            &plan(),
+            &args("null", Some(sc.display().to_string())),
+            &Interrupt::default(),
+        ) {
             Err(Fail::Run(m, s)) => {
                 assert!(m.contains("sensor `s`"), "{m}");
                 assert!(s.steps >= 50 && s.steps < 60, "{}", s.steps);
@@ -475,7 +564,7 @@ mod tests {
         let mut a = args("null", None);
         a.duration = Some(0.2);
         a.realtime = true;
-        let s = run_plan(&plan(), &a).expect("run");
+        let s = run_plan(&plan(), &a, &Interrupt::default()).expect("run");
         assert_eq!(s.steps, 20);
         assert!(s.wall_time >= 0.19, "wall {}", s.wall_time);
         assert!(summary_line(&s, true).contains("missed deadline"));

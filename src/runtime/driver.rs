@@ -4,6 +4,9 @@
 //! ([`Simulation::set_sensors`]) → [`Simulation::step`] → `act` with the new motor
 //! commands → `advance(dt)` → drain the world's events → [`Observer::on_step`].
 //!
+//! Between steps both drivers ask [`Observer::should_stop`]; when it says yes the run
+//! ends with [`RunError::Interrupted`] (how `dfc run` finishes its trace on Ctrl-C).
+//!
 //! [`run_lockstep`] runs as fast as it can (simulated worlds). [`run_realtime`] paces
 //! step `k` to end at `start + k·dt` on the wall clock; a step that ends after its
 //! deadline counts as missed, and the schedule is re-anchored at that moment (no
@@ -24,6 +27,11 @@ pub trait Observer {
     /// Called with the events the world reported during the last step (non-empty).
     fn on_events(&mut self, events: &[WorldEvent]) {
         let _ = events;
+    }
+    /// Asked before every step: `true` ends the run with [`RunError::Interrupted`]
+    /// (e.g. a signal arrived). One relaxed atomic load is cheap enough per step.
+    fn should_stop(&self) -> bool {
+        false
     }
 }
 
@@ -67,6 +75,12 @@ pub enum RunError {
         /// The world's error.
         error: WorldError,
         /// Simulated time, s.
+        t: f64,
+    },
+    /// The observer asked to stop ([`Observer::should_stop`]).
+    #[error("interrupted at t = {t} s")]
+    Interrupted {
+        /// Simulated time reached, s.
         t: f64,
     },
 }
@@ -149,6 +163,12 @@ pub fn run_lockstep(
     let mut io = Io::new(sim, world);
     let start = Instant::now();
     for k in 0..steps {
+        if obs.should_stop() {
+            return Err(RunFailure {
+                error: RunError::Interrupted { t: sim.time() },
+                summary: summary(sim, start, k, 0, io.n_events),
+            });
+        }
         if let Err(error) = io.one(sim, world, binding, obs) {
             return Err(RunFailure {
                 error,
@@ -173,6 +193,12 @@ pub fn run_realtime(
     let mut deadline = start + period;
     let mut missed = 0;
     for k in 0..steps {
+        if obs.should_stop() {
+            return Err(RunFailure {
+                error: RunError::Interrupted { t: sim.time() },
+                summary: summary(sim, start, k, missed, io.n_events),
+            });
+        }
         if let Err(error) = io.one(sim, world, binding, obs) {
             return Err(RunFailure {
                 error,

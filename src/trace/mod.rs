@@ -12,15 +12,20 @@
 //!   a field (vector) message `{"t": 0.34, "values": [..], "min": 0.0, "max": 1.0}`
 //!   (`min`/`max` the metric range of the dimension, samples evenly spaced). A
 //!   non-finite value is written as `null` and read back as NaN.
-//! - **Binary**: message encoding `dfc.f32le`, no schema: the time as an `f64`
-//!   little-endian, then each value as an `f32` little-endian (so values keep ~7
-//!   significant digits; compare with a matching `--rtol`). About 40 % of the JSON
-//!   size after compression (a catching-sized run of 100 s: 12.6 MB against
-//!   32.1 MB); Foxglove cannot decode it.
+//! - **Binary** (compact): protobuf messages with their schema in the file (a
+//!   serialized `FileDescriptorSet`, schema encoding `protobuf`), so Foxglove and the
+//!   official MCAP readers decode it too — see the `proto` module for the messages.
+//!   Each field is a `dfc.Field` channel; the scalars of each group (nodes, ports,
+//!   timing variables, readouts, world values) share one message per step
+//!   (`/nodes`, `/ports`, …), which keeps recording cheap. Values are `f32` (~7
+//!   significant digits; compare with a matching `--rtol`), times `f64`. Files of the
+//!   earlier compact encoding (`dfc.f32le`, no schema) are still read.
 //!
-//! Chunks are zstd-compressed. The recorder finishes a chunk (and flushes the file)
-//! every [`Options::flush_every`] recorded steps, so a run stopped by an error or
-//! Ctrl-C leaves every finished chunk readable; [`Trace::open`] reads a file that was
+//! Chunks are zstd-compressed (the compact encoding at level 1: its `f32` samples
+//! shrink 1.5× at any level, and level 3 cost four times a catching step). The recorder finishes a chunk (and flushes the file)
+//! every [`Options::flush_every`] recorded steps, so a run killed outright leaves
+//! every finished chunk readable (`dfc run` finishes the file properly on SIGINT
+//! and SIGTERM); [`Trace::open`] reads a file that was
 //! cut short (no summary or footer) up to the last complete record and reports it
 //! through [`Trace::truncated`].
 
@@ -31,6 +36,7 @@ pub mod events;
 mod glob;
 pub mod golden;
 pub mod layout;
+mod proto;
 mod read;
 mod record;
 mod run;
@@ -44,7 +50,8 @@ use crate::plan::{Plan, TimingVar};
 
 /// Topic of the events channel.
 pub const EVENTS_TOPIC: &str = "events";
-/// Message encoding of the compact binary encoding.
+/// Message encoding of the earlier compact encoding (`f64` time, `f32` values,
+/// little-endian, no schema), still read; [`Encoding::Binary`] now writes protobuf.
 pub const BINARY_ENCODING: &str = "dfc.f32le";
 
 /// What a channel carries.
@@ -365,7 +372,8 @@ pub enum Encoding {
     /// JSON Schema + JSON messages (Foxglove-readable).
     #[default]
     Json,
-    /// `f64` time + `f32` values, little-endian ([`BINARY_ENCODING`]).
+    /// Compact: protobuf with the schema in the file (Foxglove-readable too);
+    /// `f32` values, scalars grouped into one message per group and step.
     Binary,
 }
 

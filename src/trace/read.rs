@@ -7,6 +7,7 @@ use mcap::records::Record;
 use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
 use serde::Deserialize;
 
+use super::proto;
 use super::{
     BINARY_ENCODING, ChannelKind, ChannelSpec, EVENTS_TOPIC, Event, Group, META_RECORD, Metadata,
     SOURCES_RECORD, TraceError,
@@ -124,9 +125,29 @@ struct JsonEvent {
     detail: String,
 }
 
+/// How a channel's messages are read.
+#[derive(Clone, Copy, PartialEq)]
+enum Decode {
+    Json,
+    /// The old compact encoding: `f64` time, then `f32` values, little-endian.
+    F32le,
+    Protobuf,
+}
+
 enum Slot {
-    Data { index: usize, binary: bool },
-    Events,
+    /// One element per message.
+    Data {
+        index: usize,
+        decode: Decode,
+    },
+    /// A protobuf group message: elements `first..first + count`.
+    Scalars {
+        first: usize,
+        count: usize,
+    },
+    Events {
+        protobuf: bool,
+    },
 }
 
 fn spec_from_channel(topic: &str, meta: &BTreeMap<String, String>) -> Option<ChannelSpec> {
@@ -146,6 +167,28 @@ fn spec_from_channel(topic: &str, meta: &BTreeMap<String, String>) -> Option<Cha
         unit: meta.get("unit").cloned().unwrap_or_default(),
         group,
     })
+}
+
+/// The elements of a protobuf group channel, from its `names` and `units`.
+fn group_specs(meta: &BTreeMap<String, String>) -> Option<Vec<ChannelSpec>> {
+    let group = Group::from_name(meta.get("group")?)?;
+    let names: Vec<String> = serde_json::from_str(meta.get("names")?).ok()?;
+    let units: Vec<String> = serde_json::from_str(meta.get("units")?).ok()?;
+    if names.len() != units.len() {
+        return None;
+    }
+    Some(
+        names
+            .into_iter()
+            .zip(units)
+            .map(|(name, unit)| ChannelSpec {
+                name,
+                kind: ChannelKind::Scalar,
+                unit,
+                group,
+            })
+            .collect(),
+    )
 }
 
 impl Trace {
@@ -186,6 +229,9 @@ impl Trace {
         let mut messages = 0usize;
         let mut last_time = f64::NAN;
         let mut scratch: Vec<f64> = Vec::new();
+        // Position of each channel in the recorder's list, where the file says
+        // (the compact encoding groups scalars, so file order is not list order).
+        let mut order: Vec<Option<usize>> = Vec::new();
 
         let mut reader = LinearReader::new_with_options(
             LinearReaderOptions::default()
@@ -228,16 +274,51 @@ impl Trace {
                             if slots.contains_key(&c.id) {
                                 continue;
                             }
+                            let protobuf = c.message_encoding == "protobuf";
                             if c.topic == EVENTS_TOPIC {
-                                slots.insert(c.id, Slot::Events);
+                                slots.insert(c.id, Slot::Events { protobuf });
+                            } else if protobuf
+                                && c.metadata.get("kind").map(String::as_str) == Some("scalars")
+                            {
+                                let specs = group_specs(&c.metadata).ok_or_else(|| {
+                                    format(format!("{}: bad group channel metadata", c.topic))
+                                })?;
+                                slots.insert(
+                                    c.id,
+                                    Slot::Scalars {
+                                        first: trace.channels.len(),
+                                        count: specs.len(),
+                                    },
+                                );
+                                let indices: Option<Vec<usize>> = c
+                                    .metadata
+                                    .get("indices")
+                                    .and_then(|s| serde_json::from_str(s).ok());
+                                match indices {
+                                    Some(ix) if ix.len() == specs.len() => {
+                                        order.extend(ix.into_iter().map(Some));
+                                    }
+                                    _ => order.extend(specs.iter().map(|_| None)),
+                                }
+                                trace
+                                    .channels
+                                    .extend(specs.into_iter().map(ChannelData::new));
                             } else if let Some(spec) = spec_from_channel(&c.topic, &c.metadata) {
+                                let decode = if protobuf {
+                                    Decode::Protobuf
+                                } else if c.message_encoding == BINARY_ENCODING {
+                                    Decode::F32le
+                                } else {
+                                    Decode::Json
+                                };
                                 slots.insert(
                                     c.id,
                                     Slot::Data {
                                         index: trace.channels.len(),
-                                        binary: c.message_encoding == BINARY_ENCODING,
+                                        decode,
                                     },
                                 );
+                                order.push(c.metadata.get("index").and_then(|s| s.parse().ok()));
                                 trace.channels.push(ChannelData::new(spec));
                             }
                         }
@@ -246,7 +327,18 @@ impl Trace {
                                 continue;
                             };
                             match *slot {
-                                Slot::Events => {
+                                Slot::Events { protobuf: true } => {
+                                    let (t, source, name, detail) = proto::decode_event(&data)
+                                        .map_err(|e| format(format!("bad event message: {e}")))?;
+                                    trace.events.push(super::Event {
+                                        t,
+                                        source,
+                                        name,
+                                        at: None,
+                                        detail,
+                                    });
+                                }
+                                Slot::Events { protobuf: false } => {
                                     let e: JsonEvent = serde_json::from_slice(&data)
                                         .map_err(|e| format(format!("bad event message: {e}")))?;
                                     trace.events.push(super::Event {
@@ -257,11 +349,35 @@ impl Trace {
                                         detail: e.detail,
                                     });
                                 }
-                                Slot::Data { index, binary } => {
+                                Slot::Scalars { first, count } => {
+                                    scratch.clear();
+                                    scratch.resize(count, 0.0);
+                                    let t = proto::decode_scalars(&data, &mut scratch).map_err(
+                                        |e| {
+                                            format(format!(
+                                                "{}: bad message: {e}",
+                                                trace.channels[first].spec.name
+                                            ))
+                                        },
+                                    )?;
+                                    for (ch, &v) in trace.channels[first..first + count]
+                                        .iter_mut()
+                                        .zip(&scratch)
+                                    {
+                                        ch.push(t, &[v]);
+                                    }
+                                    messages += 1;
+                                    last_time = t;
+                                }
+                                Slot::Data { index, decode } => {
                                     let ch = &mut trace.channels[index];
                                     let n = ch.spec.kind.len();
                                     scratch.clear();
-                                    let t = if binary {
+                                    let t = if decode == Decode::Protobuf {
+                                        proto::decode_field(&data, &mut scratch).map_err(|e| {
+                                            format(format!("{}: bad message: {e}", ch.spec.name))
+                                        })?
+                                    } else if decode == Decode::F32le {
                                         if data.len() != 8 + 4 * n {
                                             return Err(format(format!(
                                                 "{}: binary message of {} bytes, expected {}",
@@ -309,6 +425,14 @@ impl Trace {
                     }
                 }
             }
+        }
+        if !order.is_empty() && order.iter().all(Option::is_some) {
+            let mut keyed: Vec<(Option<usize>, ChannelData)> = order
+                .into_iter()
+                .zip(std::mem::take(&mut trace.channels))
+                .collect();
+            keyed.sort_by_key(|(k, _)| *k);
+            trace.channels = keyed.into_iter().map(|(_, c)| c).collect();
         }
         trace.metadata = Metadata::from_records(&main_meta, &texts);
         if let Some(reason) = stop {

@@ -7,22 +7,41 @@ use std::path::Path;
 
 use mcap::records::MessageHeader;
 
+use super::proto;
 use super::{
-    BINARY_ENCODING, ChannelKind, ChannelSpec, EVENTS_TOPIC, Encoding, META_RECORD, Metadata,
-    Options, SOURCES_RECORD, Selector, TraceError,
+    ChannelKind, ChannelSpec, EVENTS_TOPIC, Encoding, Group, META_RECORD, Metadata, Options,
+    SOURCES_RECORD, Selector, TraceError,
 };
 
 const SCALAR_SCHEMA: &str = r#"{"title":"dfc scalar","type":"object","properties":{"t":{"type":"number","description":"time, s"},"value":{"type":"number"}},"required":["t","value"]}"#;
 const VECTOR_SCHEMA: &str = r#"{"title":"dfc field","type":"object","properties":{"t":{"type":"number","description":"time, s"},"values":{"type":"array","items":{"type":"number"}},"min":{"type":"number","description":"metric position of the first sample"},"max":{"type":"number","description":"metric position of the last sample"}},"required":["t","values"]}"#;
 const EVENT_SCHEMA: &str = r#"{"title":"dfc event","type":"object","properties":{"t":{"type":"number","description":"time, s"},"source":{"type":"string"},"event":{"type":"string"},"detail":{"type":"string"}},"required":["t","source","event"]}"#;
 
+/// One MCAP channel being written.
 struct Slot {
-    /// Index into the caller's channel list.
-    index: usize,
     /// MCAP channel id.
     id: u16,
-    spec: ChannelSpec,
     sequence: u32,
+    body: Body,
+}
+
+enum Body {
+    /// JSON: one element (`index` into the caller's channel list).
+    Json { index: usize, spec: ChannelSpec },
+    /// Protobuf `dfc.Field`: one vector element.
+    PbVector {
+        index: usize,
+        spec: ChannelSpec,
+        min: f64,
+        max: f64,
+    },
+    /// Protobuf group message: every selected scalar of one [`Group`], `members`
+    /// `(index, name, position of its 4 value bytes in template)`; `template` is
+    /// the encoded message with the tags in place, so a step only writes values.
+    PbScalars {
+        members: Vec<(usize, String, usize)>,
+        template: Vec<u8>,
+    },
 }
 
 /// Writes one MCAP trace. Call [`record`](Recorder::record) once per step,
@@ -34,6 +53,8 @@ pub struct Recorder {
     slots: Vec<Slot>,
     events_id: u16,
     event_seq: u32,
+    /// Events as protobuf `dfc.Event` (compact encoding) rather than JSON.
+    pb_events: bool,
     options: Options,
     calls: u64,
     recorded: u64,
@@ -61,6 +82,28 @@ fn push_num(buf: &mut Vec<u8>, x: f64) {
     let _ = serde_json::to_writer(&mut *buf, &x);
 }
 
+/// Channel metadata every encoding writes: the element's group and unit.
+fn channel_meta(spec: &ChannelSpec) -> BTreeMap<String, String> {
+    let mut meta = BTreeMap::new();
+    meta.insert("group".to_string(), spec.group.name().to_string());
+    meta.insert("unit".to_string(), spec.unit.clone());
+    meta
+}
+
+/// `v` if it has the channel's length.
+fn checked<'a>(v: &'a [f64], spec: &ChannelSpec) -> Result<&'a [f64], TraceError> {
+    let expected = spec.kind.len();
+    if v.len() == expected {
+        Ok(v)
+    } else {
+        Err(TraceError::Length {
+            channel: spec.name.clone(),
+            expected,
+            got: v.len(),
+        })
+    }
+}
+
 impl Recorder {
     /// Create `path` and write the metadata and channel declarations. Channels not
     /// selected by `options.select` are left out (their index is never asked for).
@@ -75,8 +118,18 @@ impl Recorder {
             path: p.clone(),
             source: e,
         })?;
+        // Both zstd. JSON compresses well at the default level; the compact
+        // encoding's f32 samples hardly do (catching: 3.3 kB a step raw, 2.2 kB at
+        // level 3 and at level 1 alike, 2.9 kB with LZ4), and level 3 cost four
+        // times the catching step itself, level 1 about a third of that
+        // (docs/runtime.md, "Traces").
+        let level = match options.encoding {
+            Encoding::Json => 0,
+            Encoding::Binary => 1,
+        };
         let mut writer = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
+            .compression_level(level)
             .profile("")
             .library(format!("dfc {}", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::new(file))
@@ -95,56 +148,155 @@ impl Recorder {
             })
             .map_err(|e| mcap_err(&p, e))?;
 
-        let (scalar_schema, vector_schema, msg_encoding) = match options.encoding {
-            Encoding::Json => (
-                writer
-                    .add_schema("dfc.Scalar", "jsonschema", SCALAR_SCHEMA.as_bytes())
-                    .map_err(|e| mcap_err(&p, e))?,
-                writer
-                    .add_schema("dfc.Field", "jsonschema", VECTOR_SCHEMA.as_bytes())
-                    .map_err(|e| mcap_err(&p, e))?,
-                "json",
-            ),
-            Encoding::Binary => (0, 0, BINARY_ENCODING),
-        };
         let select = Selector::new(&options.select);
+        let chosen: Vec<(usize, ChannelSpec)> = channels
+            .into_iter()
+            .enumerate()
+            .filter(|(_, spec)| select.matches(&spec.name))
+            .collect();
+        let err = |e| mcap_err(&p, e);
         let mut slots = Vec::new();
-        for (index, spec) in channels.into_iter().enumerate() {
-            if !select.matches(&spec.name) {
-                continue;
-            }
-            let mut meta = BTreeMap::new();
-            meta.insert("group".to_string(), spec.group.name().to_string());
-            meta.insert("unit".to_string(), spec.unit.clone());
-            let schema = match spec.kind {
-                ChannelKind::Scalar => {
-                    meta.insert("kind".into(), "scalar".into());
-                    scalar_schema
+        let (events_id, pb_events) = match options.encoding {
+            Encoding::Json => {
+                let scalar = writer
+                    .add_schema("dfc.Scalar", "jsonschema", SCALAR_SCHEMA.as_bytes())
+                    .map_err(err)?;
+                let vector = writer
+                    .add_schema("dfc.Field", "jsonschema", VECTOR_SCHEMA.as_bytes())
+                    .map_err(err)?;
+                for (index, spec) in chosen {
+                    let mut meta = channel_meta(&spec);
+                    let schema = match spec.kind {
+                        ChannelKind::Scalar => {
+                            meta.insert("kind".into(), "scalar".into());
+                            scalar
+                        }
+                        ChannelKind::Vector { len, min, max } => {
+                            meta.insert("kind".into(), "vector".into());
+                            meta.insert("len".into(), len.to_string());
+                            meta.insert("min".into(), format!("{min:?}"));
+                            meta.insert("max".into(), format!("{max:?}"));
+                            vector
+                        }
+                    };
+                    let id = writer
+                        .add_channel(schema, &spec.name, "json", &meta)
+                        .map_err(err)?;
+                    slots.push(Slot {
+                        id,
+                        sequence: 0,
+                        body: Body::Json { index, spec },
+                    });
                 }
-                ChannelKind::Vector { len, min, max } => {
+                let ev = writer
+                    .add_schema("dfc.Event", "jsonschema", EVENT_SCHEMA.as_bytes())
+                    .map_err(err)?;
+                let id = writer
+                    .add_channel(ev, EVENTS_TOPIC, "json", &BTreeMap::new())
+                    .map_err(err)?;
+                (id, false)
+            }
+            Encoding::Binary => {
+                // Scalars grouped by kind of element, one message per group and step.
+                let mut groups: Vec<(Group, Vec<(usize, ChannelSpec)>)> = Vec::new();
+                let mut vectors = Vec::new();
+                for (index, spec) in chosen {
+                    match spec.kind {
+                        ChannelKind::Vector { .. } => vectors.push((index, spec)),
+                        ChannelKind::Scalar => {
+                            match groups.iter_mut().find(|g| g.0 == spec.group) {
+                                Some(g) => g.1.push((index, spec)),
+                                None => groups.push((spec.group, vec![(index, spec)])),
+                            }
+                        }
+                    }
+                }
+                let mut messages = vec![proto::field_message(), proto::event_message()];
+                let group_names: Vec<(String, Vec<String>)> = groups
+                    .iter()
+                    .map(|(g, m)| {
+                        (
+                            proto::group_message_name(*g).to_string(),
+                            m.iter().map(|(_, s)| s.name.clone()).collect(),
+                        )
+                    })
+                    .collect();
+                for (name, members) in &group_names {
+                    messages.push(proto::group_message(name, members));
+                }
+                let descriptor = proto::file_descriptor_set(messages);
+                let schema = |w: &mut mcap::Writer<BufWriter<File>>, name: &str| {
+                    w.add_schema(&format!("dfc.{name}"), "protobuf", &descriptor)
+                };
+                let field_schema = schema(&mut writer, "Field").map_err(err)?;
+                for (index, spec) in vectors {
+                    let ChannelKind::Vector { len, min, max } = spec.kind else {
+                        unreachable!("vectors only")
+                    };
+                    let mut meta = channel_meta(&spec);
                     meta.insert("kind".into(), "vector".into());
                     meta.insert("len".into(), len.to_string());
                     meta.insert("min".into(), format!("{min:?}"));
                     meta.insert("max".into(), format!("{max:?}"));
-                    vector_schema
+                    meta.insert("index".into(), index.to_string());
+                    let id = writer
+                        .add_channel(field_schema, &spec.name, "protobuf", &meta)
+                        .map_err(err)?;
+                    slots.push(Slot {
+                        id,
+                        sequence: 0,
+                        body: Body::PbVector {
+                            index,
+                            spec,
+                            min,
+                            max,
+                        },
+                    });
                 }
-            };
-            let id = writer
-                .add_channel(schema, &spec.name, msg_encoding, &meta)
-                .map_err(|e| mcap_err(&p, e))?;
-            slots.push(Slot {
-                index,
-                id,
-                spec,
-                sequence: 0,
-            });
-        }
-        let ev_schema = writer
-            .add_schema("dfc.Event", "jsonschema", EVENT_SCHEMA.as_bytes())
-            .map_err(|e| mcap_err(&p, e))?;
-        let events_id = writer
-            .add_channel(ev_schema, EVENTS_TOPIC, "json", &BTreeMap::new())
-            .map_err(|e| mcap_err(&p, e))?;
+                for ((group, members), (msg_name, _)) in groups.into_iter().zip(&group_names) {
+                    let sid = schema(&mut writer, msg_name).map_err(err)?;
+                    let mut meta = BTreeMap::new();
+                    meta.insert("group".to_string(), group.name().to_string());
+                    meta.insert("kind".to_string(), "scalars".to_string());
+                    let names: Vec<&str> = members.iter().map(|(_, s)| s.name.as_str()).collect();
+                    let units: Vec<&str> = members.iter().map(|(_, s)| s.unit.as_str()).collect();
+                    meta.insert(
+                        "names".into(),
+                        serde_json::to_string(&names).unwrap_or_default(),
+                    );
+                    meta.insert(
+                        "units".into(),
+                        serde_json::to_string(&units).unwrap_or_default(),
+                    );
+                    let indices: Vec<usize> = members.iter().map(|(i, _)| *i).collect();
+                    meta.insert(
+                        "indices".into(),
+                        serde_json::to_string(&indices).unwrap_or_default(),
+                    );
+                    let id = writer
+                        .add_channel(sid, proto::group_topic(group), "protobuf", &meta)
+                        .map_err(err)?;
+                    let (template, positions) = proto::scalars_template(members.len());
+                    slots.push(Slot {
+                        id,
+                        sequence: 0,
+                        body: Body::PbScalars {
+                            members: members
+                                .into_iter()
+                                .zip(positions)
+                                .map(|((i, s), pos)| (i, s.name, pos))
+                                .collect(),
+                            template,
+                        },
+                    });
+                }
+                let ev = schema(&mut writer, "Event").map_err(err)?;
+                let id = writer
+                    .add_channel(ev, EVENTS_TOPIC, "protobuf", &BTreeMap::new())
+                    .map_err(err)?;
+                (id, true)
+            }
+        };
         let options = Options {
             every: options.every.max(1),
             flush_every: options.flush_every.max(1),
@@ -156,6 +308,7 @@ impl Recorder {
             slots,
             events_id,
             event_seq: 0,
+            pb_events,
             options,
             calls: 0,
             recorded: 0,
@@ -166,7 +319,16 @@ impl Recorder {
     /// Indices (into the list given to [`create`](Recorder::create)) of the
     /// channels recorded.
     pub fn selected(&self) -> impl Iterator<Item = usize> + '_ {
-        self.slots.iter().map(|s| s.index)
+        self.slots
+            .iter()
+            .flat_map(|s| -> Box<dyn Iterator<Item = usize> + '_> {
+                match &s.body {
+                    Body::Json { index, .. } | Body::PbVector { index, .. } => {
+                        Box::new(std::iter::once(*index))
+                    }
+                    Body::PbScalars { members, .. } => Box::new(members.iter().map(|m| m.0)),
+                }
+            })
     }
 
     /// Whether the next call of [`record`](Recorder::record) writes (every k-th
@@ -197,21 +359,13 @@ impl Recorder {
         }
         let lt = log_time(t);
         for slot in &mut self.slots {
-            let v = value(slot.index);
-            let expected = slot.spec.kind.len();
-            if v.len() != expected {
-                return Err(TraceError::Length {
-                    channel: slot.spec.name.clone(),
-                    expected,
-                    got: v.len(),
-                });
-            }
             self.buf.clear();
-            match self.options.encoding {
-                Encoding::Json => {
+            match &mut slot.body {
+                Body::Json { index, spec } => {
+                    let v = checked(value(*index), spec)?;
                     self.buf.extend_from_slice(b"{\"t\":");
                     push_num(&mut self.buf, t);
-                    match slot.spec.kind {
+                    match spec.kind {
                         ChannelKind::Scalar => {
                             self.buf.extend_from_slice(b",\"value\":");
                             push_num(&mut self.buf, v[0]);
@@ -232,11 +386,29 @@ impl Recorder {
                     }
                     self.buf.push(b'}');
                 }
-                Encoding::Binary => {
-                    self.buf.extend_from_slice(&t.to_le_bytes());
-                    for &x in v {
-                        self.buf.extend_from_slice(&(x as f32).to_le_bytes());
+                Body::PbVector {
+                    index,
+                    spec,
+                    min,
+                    max,
+                } => {
+                    let v = checked(value(*index), spec)?;
+                    proto::encode_field(&mut self.buf, t, v, *min, *max);
+                }
+                Body::PbScalars { members, template } => {
+                    template[1..9].copy_from_slice(&t.to_le_bytes());
+                    for (index, name, pos) in members.iter() {
+                        let v = value(*index);
+                        if v.len() != 1 {
+                            return Err(TraceError::Length {
+                                channel: name.clone(),
+                                expected: 1,
+                                got: v.len(),
+                            });
+                        }
+                        template[*pos..*pos + 4].copy_from_slice(&(v[0] as f32).to_le_bytes());
                     }
+                    self.buf.extend_from_slice(template);
                 }
             }
             let header = MessageHeader {
@@ -269,15 +441,19 @@ impl Recorder {
         detail: &str,
     ) -> Result<(), TraceError> {
         self.buf.clear();
-        self.buf.extend_from_slice(b"{\"t\":");
-        push_num(&mut self.buf, t);
-        self.buf.extend_from_slice(b",\"source\":");
-        let _ = serde_json::to_writer(&mut self.buf, source);
-        self.buf.extend_from_slice(b",\"event\":");
-        let _ = serde_json::to_writer(&mut self.buf, name);
-        self.buf.extend_from_slice(b",\"detail\":");
-        let _ = serde_json::to_writer(&mut self.buf, detail);
-        self.buf.push(b'}');
+        if self.pb_events {
+            proto::encode_event(&mut self.buf, t, source, name, detail);
+        } else {
+            self.buf.extend_from_slice(b"{\"t\":");
+            push_num(&mut self.buf, t);
+            self.buf.extend_from_slice(b",\"source\":");
+            let _ = serde_json::to_writer(&mut self.buf, source);
+            self.buf.extend_from_slice(b",\"event\":");
+            let _ = serde_json::to_writer(&mut self.buf, name);
+            self.buf.extend_from_slice(b",\"detail\":");
+            let _ = serde_json::to_writer(&mut self.buf, detail);
+            self.buf.push(b'}');
+        }
         let lt = log_time(t);
         let header = MessageHeader {
             channel_id: self.events_id,
