@@ -5,6 +5,11 @@
 //! `/proc/thread-self/schedstat` around ~0.5 s of steps and reports
 //! `steps / cpu_seconds`, for each instruction set. Run:
 //! `cargo bench --bench steps [-- FILTER]`.
+//!
+//! `DFC_BENCH_STEPS=N` instead runs exactly 200 + N steps of each matching workload
+//! once, on the widest instruction set, and prints no timing: for instruction
+//! counts under `valgrind --tool=callgrind` (divide `Simulation::step`'s inclusive
+//! count by its calls), which do not depend on the machine's load.
 
 mod common;
 
@@ -58,8 +63,19 @@ fn main() {
         "{:<34} {:>8} {:>14} {:>14}",
         "workload", "isa", "steps/s (cpu)", "steps/s (wall)"
     );
+    let fixed: Option<u64> = std::env::var("DFC_BENCH_STEPS")
+        .ok()
+        .and_then(|s| s.parse().ok());
     for (id, plan) in &list {
         if filter.as_ref().is_some_and(|f| !id.contains(f.as_str())) {
+            continue;
+        }
+        if let Some(n) = fixed {
+            let mut sim = Simulation::new(plan, 1).expect("plan");
+            for _ in 0..200 + n {
+                sim.step().expect("step");
+            }
+            println!("{id:<34} {:>8} {n:>14} steps", format!("{:?}", sim.isa()));
             continue;
         }
         // The baseline build is only timed with DFC_BENCH_BASELINE=1: its software
