@@ -420,6 +420,12 @@ impl World for RobotWorld {
         self.plane.drain_events(out);
     }
 
+    fn stop(&mut self) -> Option<String> {
+        // A fault has halted the chain already; otherwise halt it now.
+        self.link.finish();
+        Some("every module halted (broadcast halt 0x100 [02])".to_owned())
+    }
+
     fn truth_names(&self) -> Vec<&'static str> {
         let mut v = self.plane.truth_names();
         v.extend(TARGET_NAMES);

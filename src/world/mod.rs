@@ -84,6 +84,12 @@ pub trait World {
     fn duration(&self) -> Option<f64> {
         None
     }
+    /// The run ends early (an error, an interruption): bring the world to rest —
+    /// a robot halts its motors — and say what was done. Called at most once; the
+    /// default does nothing.
+    fn stop(&mut self) -> Option<String> {
+        None
+    }
     /// Move the events that happened since the last call into `out`.
     fn drain_events(&mut self, out: &mut Vec<WorldEvent>) {
         let _ = out;

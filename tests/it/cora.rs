@@ -682,9 +682,11 @@ fn sigint_halts_a_real_time_run() {
         .status();
     let out = child.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{err}");
+    // The run stops between steps (exit 128 + SIGINT) and the robot world halts
+    // every module on the way out.
+    assert_eq!(out.status.code(), Some(130), "{err}");
     assert!(
-        err.contains("interrupted (SIGINT/SIGTERM)") && err.contains("halted every module"),
+        err.contains("interrupted by SIGINT") && err.contains("world: every module halted"),
         "{err}"
     );
 }

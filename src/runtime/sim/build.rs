@@ -5,9 +5,6 @@
 
 use std::sync::Arc;
 
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-
 use super::{FieldField, FieldStatic, GaussCache, Isa, NodeNode, Simulation, Static};
 use crate::plan::{InputPlan, Plan, PlanError};
 use crate::runtime::conv::{self, Conv};
@@ -158,12 +155,7 @@ impl Simulation {
             motors: plan.motors.iter().map(|m| m.source).collect(),
         };
 
-        let key = ChaCha8Rng::seed_from_u64(seed);
-        let rng = |kind: u64, i: usize| {
-            let mut r = key.clone();
-            r.set_stream(stream(kind, i));
-            r
-        };
+        let rng = |kind: u64, i: usize| normal::Stream::new(seed, stream(kind, i));
         let mut u_fields = vec![0.0; plan.field_len];
         for f in &plan.fields {
             u_fields[f.offset..f.offset + f.dim.samples].fill(f.u0);

@@ -27,9 +27,10 @@
 //! Files: `build.rs` (the plan's tables laid out for the hot loops), `step.rs`
 //! (the step itself), `isa.rs` (the instruction sets it is compiled for).
 //!
-//! Noise: one ChaCha8 stream per node, field and timing system, all keyed by the
-//! run's seed, stream number `kind << 32 | index` (kind 1 nodes, 2 fields, 3 timing),
-//! kept in the [`Simulation`] so a clone is a snapshot. Draws are taken only for
+//! Noise: one `normal::Stream` (eight xoshiro256++ lanes and a side generator)
+//! per node, field and timing system, all keyed by the run's seed, stream number
+//! `kind << 32 | index` (kind 1 nodes, 2 fields, 3 timing), kept in the
+//! [`Simulation`] so a clone is a snapshot. Draws are taken only for
 //! elements with non-zero noise, in sample order. Same binary, plan, seed and sensor
 //! values: the same bits.
 //!
@@ -41,8 +42,6 @@ mod isa;
 mod step;
 
 use std::sync::Arc;
-
-use rand_chacha::ChaCha8Rng;
 
 pub use isa::Isa;
 
@@ -176,9 +175,9 @@ pub struct Simulation {
     timings: Vec<TimingState>,
     /// `(target, post)` each timing system last read.
     timing_seen: Vec<(f64, f64)>,
-    rng_nodes: Vec<ChaCha8Rng>,
-    rng_fields: Vec<ChaCha8Rng>,
-    rng_timings: Vec<ChaCha8Rng>,
+    rng_nodes: Vec<normal::Stream>,
+    rng_fields: Vec<normal::Stream>,
+    rng_timings: Vec<normal::Stream>,
     sensors: Vec<f64>,
     sensor_stale: Vec<u32>,
     // Derived values and scratch.
