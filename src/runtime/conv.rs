@@ -44,7 +44,7 @@ use crate::plan::{Boundary, ConvMethod};
 /// N = 10 000, 5001 taps: 174 vs 2550. The crossover lies near 150–200 taps at
 /// every size from 100 to 10 000 samples. Circular fields transform at `L = n`,
 /// slightly cheaper; the model keeps the zero-end length (the conservative side).
-pub fn choose_method(samples: usize, taps: usize) -> ConvMethod {
+pub(super) fn choose_method(samples: usize, taps: usize) -> ConvMethod {
     let n = samples.max(1) as f64;
     // Taps beyond the field's length add nothing but cost (zero ends) or fold.
     let k = taps.min(2 * samples + 1) as f64;
@@ -90,7 +90,7 @@ fn fft_len(n: usize, half: usize, boundary: Boundary) -> usize {
 
 /// A lateral convolution with its buffers, built for one field.
 #[derive(Clone)]
-pub struct Conv {
+pub(super) struct Conv {
     n: usize,
     imp: Imp,
 }
@@ -133,7 +133,7 @@ impl std::fmt::Debug for Conv {
 impl Conv {
     /// Build the convolution of `taps` (`2·half + 1` values for `d = −half..=half`)
     /// over `n` samples.
-    pub fn new(taps: &[f64], n: usize, boundary: Boundary, method: ConvMethod) -> Self {
+    pub(super) fn new(taps: &[f64], n: usize, boundary: Boundary, method: ConvMethod) -> Self {
         let half0 = taps.len() / 2;
         // Keep |d| < n for zero ends (farther taps never meet a sample); fold taps
         // round for circular fields so each offset mod n appears once.
@@ -216,7 +216,8 @@ impl Conv {
     }
 
     /// The method in use.
-    pub fn method(&self) -> ConvMethod {
+    #[cfg(test)]
+    pub(super) fn method(&self) -> ConvMethod {
         match self.imp {
             Imp::Direct { .. } => ConvMethod::Direct,
             Imp::Fft { .. } => ConvMethod::Fft,
@@ -225,7 +226,7 @@ impl Conv {
 
     /// Convolve `f` (length `n`); the result lives in the convolution's buffer.
     #[inline(always)]
-    pub fn apply(&mut self, f: &[f64]) -> &[f64] {
+    pub(super) fn apply(&mut self, f: &[f64]) -> &[f64] {
         let n = self.n;
         let f = &f[..n];
         match &mut self.imp {

@@ -47,7 +47,7 @@ const EXP_POLY: [f64; 11] = [
 
 /// `e^x` for `x` clamped to ±700, branch-free (see the module doc for accuracy).
 #[inline(always)]
-pub fn exp(x: f64) -> f64 {
+pub(super) fn exp(x: f64) -> f64 {
     let x = x.clamp(-700.0, 700.0);
     let kf_shifted = x * LOG2E + SHIFTER;
     let k_bits = kf_shifted.to_bits().wrapping_sub(SHIFTER.to_bits());
@@ -65,7 +65,7 @@ pub fn exp(x: f64) -> f64 {
 
 /// `out[i] = f(u[i])` for the sigmoid of eq. 2.7, vectorised.
 #[inline(always)]
-pub fn sigmoid_into(s: Sigmoid, u: &[f64], out: &mut [f64]) {
+pub(super) fn sigmoid_into(s: Sigmoid, u: &[f64], out: &mut [f64]) {
     let (beta, x0) = (s.beta, s.x0);
     for (o, &x) in out.iter_mut().zip(u) {
         *o = 1.0 / (1.0 + exp(-beta * (x - x0)));
@@ -74,13 +74,13 @@ pub fn sigmoid_into(s: Sigmoid, u: &[f64], out: &mut [f64]) {
 
 /// Scalar sigmoid with the same arithmetic as [`sigmoid_into`].
 #[inline(always)]
-pub fn sigmoid(s: Sigmoid, u: f64) -> f64 {
+pub(super) fn sigmoid(s: Sigmoid, u: f64) -> f64 {
     1.0 / (1.0 + exp(-s.beta * (u - s.x0)))
 }
 
 /// Sum with eight independent partial sums (vectorisable, deterministic order).
 #[inline(always)]
-pub fn sum(x: &[f64]) -> f64 {
+pub(super) fn sum(x: &[f64]) -> f64 {
     let mut acc = [0.0f64; 8];
     let chunks = x.chunks_exact(8);
     let rest = chunks.remainder();
@@ -98,7 +98,7 @@ pub fn sum(x: &[f64]) -> f64 {
 
 /// Dot product with eight partial sums.
 #[inline(always)]
-pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
     let n = a.len().min(b.len());
     let (a, b) = (&a[..n], &b[..n]);
     let mut acc = [0.0f64; 8];
@@ -120,7 +120,7 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// Index of the first non-finite value, if any (an integer OR-reduction that
 /// vectorises; the scan for the index runs only when one is found).
 #[inline(always)]
-pub fn first_non_finite(x: &[f64]) -> Option<usize> {
+pub(super) fn first_non_finite(x: &[f64]) -> Option<usize> {
     const EXP: u64 = 0x7ff0_0000_0000_0000;
     let mut bad = 0u64;
     for &v in x {

@@ -10,10 +10,10 @@
 //! - [`timing`]: timing dynamics (sec. 3.1–3.2).
 
 pub mod bind;
-pub mod conv;
+mod conv;
 pub mod driver;
-pub mod math;
-pub mod normal;
+mod math;
+mod normal;
 mod sim;
 pub mod timing;
 

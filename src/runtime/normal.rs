@@ -31,12 +31,12 @@
 use std::sync::OnceLock;
 
 /// Generators advanced together by [`Stream::fill_bits`].
-pub const LANES: usize = 8;
+pub(super) const LANES: usize = 8;
 
 /// One element's noise: [`LANES`] xoshiro256++ states in structure-of-arrays form
 /// (`lanes[j][l]` is word `j` of lane `l`) and a side generator.
 #[derive(Clone, PartialEq, Eq)]
-pub struct Stream {
+pub(super) struct Stream {
     lanes: [[u64; LANES]; 4],
     side: [u64; 4],
 }
@@ -95,7 +95,7 @@ fn advance(s: &mut [[u64; LANES]; 4]) -> [u64; LANES] {
 
 impl Stream {
     /// The stream numbered `stream` of the run keyed by `seed`.
-    pub fn new(seed: u64, stream: u64) -> Self {
+    pub(super) fn new(seed: u64, stream: u64) -> Self {
         let mut sm = mix(mix(seed) ^ stream);
         let mut next = || {
             sm = sm.wrapping_add(GOLDEN);
@@ -113,7 +113,8 @@ impl Stream {
 
     /// A stream with the given raw states (for tests against the reference
     /// implementation; an all-zero lane would stay zero).
-    pub fn from_states(lanes: [[u64; 4]; LANES], side: [u64; 4]) -> Self {
+    #[cfg(test)]
+    pub(super) fn from_states(lanes: [[u64; 4]; LANES], side: [u64; 4]) -> Self {
         let mut s = [[0u64; LANES]; 4];
         for (l, st) in lanes.iter().enumerate() {
             for j in 0..4 {
@@ -125,7 +126,7 @@ impl Stream {
 
     /// Next word of the side generator (single draws, rejections).
     #[inline]
-    pub fn next_u64(&mut self) -> u64 {
+    pub(super) fn next_u64(&mut self) -> u64 {
         xoshiro(&mut self.side)
     }
 
@@ -140,7 +141,7 @@ impl Stream {
     /// portable loop over the lanes, which the compiler leaves scalar (it does not
     /// vectorise the rotates).
     #[inline]
-    pub fn fill_bits(&mut self, out: &mut [u64]) {
+    pub(super) fn fill_bits(&mut self, out: &mut [u64]) {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx512f") {
@@ -287,7 +288,7 @@ const R: f64 = 3.654_152_885_361_009;
 const V: f64 = 0.004_928_673_233_99;
 
 /// Layer tables: `x[0] = V/f(R)`, `x[1] = R`, …, `x[256] = 0`, `f[i] = exp(−x[i]²/2)`.
-pub struct Tables {
+pub(super) struct Tables {
     x: [f64; 257],
     f: [f64; 257],
 }
@@ -299,7 +300,7 @@ impl std::fmt::Debug for Tables {
 }
 
 /// The tables, computed once.
-pub fn tables() -> &'static Tables {
+pub(super) fn tables() -> &'static Tables {
     static T: OnceLock<Tables> = OnceLock::new();
     T.get_or_init(|| {
         let pdf = |x: f64| (-0.5 * x * x).exp();
@@ -365,7 +366,7 @@ fn resolve(t: &Tables, rng: &mut Stream, mut bits: u64) -> f64 {
 
 /// One N(0,1) draw, from the stream's side generator.
 #[inline]
-pub fn one(t: &Tables, rng: &mut Stream) -> f64 {
+pub(super) fn one(t: &Tables, rng: &mut Stream) -> f64 {
     let bits = rng.next_u64();
     let i = (bits & 0xff) as usize;
     let x = signed_unit(bits) * t.x[i];
@@ -383,7 +384,7 @@ pub fn one(t: &Tables, rng: &mut Stream) -> f64 {
 /// the fast test fails; pass 3, only when some failed, resolves each NaN from its
 /// own bits and the side generator.
 #[inline(always)]
-pub fn fill(t: &Tables, rng: &mut Stream, bits: &mut [u64], out: &mut [f64]) {
+pub(super) fn fill(t: &Tables, rng: &mut Stream, bits: &mut [u64], out: &mut [f64]) {
     let n = out.len();
     let bits = &mut bits[..n];
     rng.fill_bits(bits);
