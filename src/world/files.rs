@@ -69,8 +69,13 @@ pub const PLANE: Shipped = Shipped {
         ),
         ("deviate", include_str!("../../worlds/plane/deviate.toml")),
         ("multi", include_str!("../../worlds/plane/multi.toml")),
+        (
+            "reactivate",
+            include_str!("../../worlds/plane/reactivate.toml"),
+        ),
         ("reflect", include_str!("../../worlds/plane/reflect.toml")),
         ("side", include_str!("../../worlds/plane/side.toml")),
+        ("success", include_str!("../../worlds/plane/success.toml")),
         ("throw", include_str!("../../worlds/plane/throw.toml")),
     ],
 };

@@ -35,6 +35,19 @@ pub struct WorldEvent {
     pub detail: String,
 }
 
+impl WorldEvent {
+    /// The number after `key=` in the detail (details are written as
+    /// space-separated `key=value` words where machines read them, e.g. the plane's
+    /// `hit`: `x=0.0123 ... deviation_mm=4.20 b_tim=0.0310`).
+    pub fn value(&self, key: &str) -> Option<f64> {
+        self.detail.split_whitespace().find_map(|w| {
+            w.strip_prefix(key)
+                .and_then(|r| r.strip_prefix('='))
+                .and_then(|v| v.parse().ok())
+        })
+    }
+}
+
 /// A world failed in a way the run cannot continue from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WorldError {

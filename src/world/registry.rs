@@ -48,7 +48,7 @@ pub const WORLDS: &[WorldEntry] = &[
     },
     WorldEntry {
         name: "plane",
-        doc: "ball on an inclined plane hit by a racket (thesis ch. 4); scenarios: campaign10, deviate, multi, reflect, side, throw, or a path",
+        doc: "ball on an inclined plane hit by a racket (thesis ch. 4); scenarios: campaign10, deviate, multi, reactivate, reflect, side, success, throw, or a path",
         open: open_plane,
     },
 ];

@@ -41,6 +41,11 @@ pub struct PhysicsConfig {
     pub length_unit: f64,
     /// Gravitational acceleration, m/s².
     pub gravity: f64,
+    /// Integrate the ball in closed form on sub-steps where it cannot touch any
+    /// surface, and call rapier only near one (default true; docs/plane.md,
+    /// "Speed"). `false`: rapier steps every sub-step.
+    #[serde(default = "yes")]
+    pub free_flight: bool,
 }
 
 /// `[plane]`: geometry of the inclined plane, in the plane frame Σ_P (x along the
@@ -112,6 +117,12 @@ pub struct LaunchConfig {
     pub delay: f64,
     /// Relaunch after the ball is lost.
     pub relaunch: bool,
+    /// A ball lost after crossing the hitting line inside a safety margin is
+    /// re-injected (a new launch `delay` s later, `reinjected` event instead of
+    /// `lost`), also when `relaunch = false`: the sequence mode of sec. 4.3.1's
+    /// statistics (default false).
+    #[serde(default)]
+    pub margin_reinject: bool,
 }
 
 /// `[camera]`: pinhole camera (A.1–A.6).
@@ -222,6 +233,9 @@ pub struct ObstacleConfig {
     pub restitution: f64,
 }
 
+fn yes() -> bool {
+    true
+}
 fn default_half_thickness() -> f64 {
     0.005
 }
@@ -254,6 +268,10 @@ pub struct PlaneConfig {
     /// Obstacles (normally from a scenario file).
     #[serde(default, rename = "obstacle")]
     pub obstacles: Vec<ObstacleConfig>,
+    /// How long a run lasts, s, when nobody says (`dfc run` without
+    /// `--duration`); normally from a scenario file.
+    #[serde(default)]
+    pub duration: Option<f64>,
 }
 
 /// A scenario file `worlds/plane/NAME.toml`: overrides on top of the world file.
@@ -266,6 +284,11 @@ pub struct ScenarioFile {
     pub inclination_deg: Option<f64>,
     /// Launch override (the whole table).
     pub launch: Option<LaunchConfig>,
+    /// How long the scenario takes to play out, s (`dfc run` runs this long
+    /// unless told `--duration`).
+    pub duration: Option<f64>,
+    /// Restitution of the racket for this scenario (a weak hit: `reactivate`).
+    pub racket_restitution: Option<f64>,
     /// Obstacles.
     #[serde(default, rename = "obstacle")]
     pub obstacles: Vec<ObstacleConfig>,
@@ -306,6 +329,12 @@ impl PlaneConfig {
         }
         if let Some(l) = sc.launch {
             self.launch = l;
+        }
+        if let Some(d) = sc.duration {
+            self.duration = Some(d);
+        }
+        if let Some(e) = sc.racket_restitution {
+            self.racket.restitution = e;
         }
         self.obstacles.extend(sc.obstacles);
     }
@@ -456,6 +485,14 @@ impl PlaneConfig {
         pos("stroke.t_hit_prime", s.t_hit_prime)?;
         if s.aim.iter().any(|x| !x.is_finite()) || s.aim[1] <= b.radius {
             return bad("stroke.aim", "must be a point above the hitting line");
+        }
+        if let Some(d) = self.duration
+            && !(d.is_finite() && d > 0.0 && d <= 1.0e6)
+        {
+            return bad(
+                "duration",
+                &format!("must be a positive number of seconds, got {d}"),
+            );
         }
         for (i, ob) in self.obstacles.iter().enumerate() {
             let key = format!("obstacle[{i}]");

@@ -141,7 +141,11 @@ pub struct PlaneWorld {
     geom: HitGeometry,
     a_y: f64,
     last_contact: Option<(Surface, f64)>,
+    /// x where the true ball centre last crossed `s_d` (y = r_b) going down, since
+    /// the last launch or hit.
+    x_cross: Option<f64>,
     hits: u64,
+    reinjections: u64,
     events: Vec<WorldEvent>,
     sensors: Vec<PortDecl>,
     motors: Vec<PortDecl>,
@@ -290,7 +294,9 @@ impl PlaneWorld {
             geom,
             a_y,
             last_contact: None,
+            x_cross: None,
             hits: 0,
+            reinjections: 0,
             events: Vec::new(),
             sensors,
             motors,
@@ -311,6 +317,12 @@ impl PlaneWorld {
     /// Number of hits so far.
     pub fn hits(&self) -> u64 {
         self.hits
+    }
+
+    /// Number of re-injections after a ball was lost in a safety margin
+    /// (`launch.margin_reinject`).
+    pub fn reinjections(&self) -> u64 {
+        self.reinjections
     }
 
     /// Whether the ball is on the plane.
@@ -384,6 +396,7 @@ impl PlaneWorld {
         self.physics
             .place_ball([x, y], [speed * angle.cos(), speed * angle.sin()]);
         self.ball = BallState::InPlay;
+        self.x_cross = None;
         self.reset_filters();
         self.emit(
             "launched",
@@ -464,12 +477,17 @@ impl PlaneWorld {
             self.launch();
         }
         self.move_racket();
-        let (_, v0) = self.physics.ball();
+        let (p0, v0) = self.physics.ball();
         self.physics.step(self.racket);
         self.steps += 1;
         self.t = self.steps as f64 * self.h;
         if self.ball_in_play() {
             let (p, v1) = self.physics.ball();
+            let r_b = self.cfg.ball.radius;
+            if p0[1] >= r_b && p[1] < r_b {
+                let f = (p0[1] - r_b) / (p0[1] - p[1]);
+                self.x_cross = Some(p0[0] + f * (p[0] - p0[0]));
+            }
             self.detect_contact(p, v0, v1);
             if p[1] < -self.cfg.plane.bottom {
                 self.lose_ball(p);
@@ -509,17 +527,32 @@ impl PlaneWorld {
                 let after = v1[0] * n[0] + v1[1] * n[1];
                 if before < 0.0 && after > 0.0 {
                     self.hits += 1;
+                    // What the architecture saw at the hit, before the reset.
+                    let b_tim = self.prediction().b_tim;
+                    // Offset of the ball centre from the racket centre along the
+                    // racket face (Table 4.1's ball ↔ racket deviation).
+                    let r = self.racket;
+                    let along = (p[0] - r.x) * -r.phi.sin() + (p[1] - r.y) * r.phi.cos();
                     self.emit(
                         "hit",
                         format!(
-                            "{at} v_in=({:.3},{:.3}) v_out=({:.3},{:.3}) phi_deg={:.1}",
+                            "x={:.4} y={:.4} racket_x={:.4} racket_y={:.4} \
+                             racket_phi_deg={:.2} deviation_mm={:.2} b_tim={:.4} \
+                             vx_in={:.3} vy_in={:.3} vx_out={:.3} vy_out={:.3}",
+                            p[0],
+                            p[1],
+                            r.x,
+                            r.y,
+                            r.phi.to_degrees(),
+                            along * 1000.0,
+                            b_tim,
                             v0[0],
                             v0[1],
                             v1[0],
                             v1[1],
-                            self.racket.phi.to_degrees()
                         ),
                     );
+                    self.x_cross = None;
                     self.reset_filters();
                 }
             }
@@ -536,11 +569,29 @@ impl PlaneWorld {
     }
 
     fn lose_ball(&mut self, p: [f64; 2]) {
-        self.emit("lost", format!("x={:.3}", p[0]));
+        let (lo, hi) = self.geom.region;
+        let in_margin = self.x_cross.filter(|x| *x < lo || *x > hi);
+        let reinject = match in_margin {
+            Some(x) if self.cfg.launch.margin_reinject => {
+                self.reinjections += 1;
+                self.emit(
+                    "reinjected",
+                    format!("x={:.4} x_cross={x:.4} (lost in a safety margin)", p[0]),
+                );
+                true
+            }
+            _ => {
+                let at = self
+                    .x_cross
+                    .map_or(String::new(), |x| format!(" x_cross={x:.4}"));
+                self.emit("lost", format!("x={:.3}{at}", p[0]));
+                false
+            }
+        };
         self.physics.remove_ball();
         self.reset_filters();
         self.last_meas_t = f64::NEG_INFINITY;
-        self.ball = if self.cfg.launch.relaunch {
+        self.ball = if self.cfg.launch.relaunch || reinject {
             BallState::Waiting {
                 launch_at: self.t + self.cfg.launch.delay,
             }
@@ -632,6 +683,10 @@ impl World for PlaneWorld {
 
     fn time(&self) -> f64 {
         self.t
+    }
+
+    fn duration(&self) -> Option<f64> {
+        self.cfg.duration
     }
 
     fn drain_events(&mut self, out: &mut Vec<WorldEvent>) {

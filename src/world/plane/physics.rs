@@ -215,11 +215,14 @@ impl Physics {
                 .translation(Vector::new(0.0, -10.0))
                 .enabled(false),
         );
+        // The ball combines by Min and the racket too, so a racket contact has
+        // min(e_ball, e_racket) (a scenario's weak racket takes effect); borders and
+        // obstacles combine by Max, which outranks Min: max(e_ball, e_surface).
         colliders.insert_with_parent(
             ColliderBuilder::ball(b.radius as f32)
                 .mass(b.mass as f32)
                 .restitution(b.restitution as f32)
-                .restitution_combine_rule(CoefficientCombineRule::Max)
+                .restitution_combine_rule(CoefficientCombineRule::Min)
                 .friction(0.0)
                 .friction_combine_rule(CoefficientCombineRule::Min),
             ball,
@@ -239,7 +242,7 @@ impl Physics {
         colliders.insert_with_parent(
             ColliderBuilder::cuboid((r.diameter / 2.0) as f32, (r.thickness / 2.0) as f32)
                 .restitution(r.restitution as f32)
-                .restitution_combine_rule(CoefficientCombineRule::Max)
+                .restitution_combine_rule(CoefficientCombineRule::Min)
                 .friction(0.0)
                 .friction_combine_rule(CoefficientCombineRule::Min),
             racket,
