@@ -35,6 +35,9 @@ enum Command {
     Plot(cli::plot::PlotArgs),
     /// Print a trace's scalar channels as CSV (one row per recorded step).
     Export(cli::export::ExportArgs),
+    /// Run many hitting sequences on the plane (thesis sec. 4.3.1, Table 4.1), in
+    /// parallel or as one shard of a cluster job; `campaign merge` joins shards.
+    Campaign(cli::campaign::CampaignArgs),
 }
 
 fn main() -> ExitCode {
@@ -47,5 +50,6 @@ fn main() -> ExitCode {
         Command::Diff(a) => cli::diff::run(&a),
         Command::Plot(a) => cli::plot::run(&a),
         Command::Export(a) => cli::export::run(&a),
+        Command::Campaign(a) => cli::campaign::run(&a),
     }
 }

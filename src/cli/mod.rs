@@ -3,6 +3,7 @@
 //!
 //! Exit codes: 0 success, 1 a finding (e.g. traces differ), 2 usage or I/O error.
 
+pub mod campaign;
 pub mod check;
 pub mod diff;
 pub mod events;

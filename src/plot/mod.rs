@@ -4,6 +4,8 @@
 //! Text is drawn with an embedded DejaVu Sans (assets/), so plotting needs no
 //! system fonts or C libraries.
 
+pub mod histogram;
+
 use std::path::Path;
 use std::sync::Once;
 

@@ -7,6 +7,7 @@
 mod common;
 
 mod bad_corpus;
+mod campaign;
 mod catching_scenarios;
 mod catching_with_timing;
 mod catching_world;

@@ -1,0 +1,384 @@
+//! `dfc campaign ARCH --world plane --inclination DEG --sequences N --seed S
+//! [--jobs J] [--shard K/M] [--out results.jsonl] [--resume] [--max-seconds T]
+//! [--figures DIR] [--scripted] [--replay I --trace PATH]` and
+//! `dfc campaign merge FILE... [--out PATH] [--figures DIR]`.
+//!
+//! The multiple-trials scenario of thesis sec. 4.3.1 (see `dfc::campaign` and
+//! docs/campaign.md). Results go to a JSON-lines file as each sequence finishes;
+//! the summary (Table 4.1's columns, with 95 % intervals) goes to stdout and, as
+//! the file's last line, to the file. A progress bar with an ETA is drawn on a
+//! terminal; nothing is drawn when stderr is not one. Ctrl-C (or SIGTERM, as a
+//! batch scheduler sends) stops after the running sequences are abandoned and
+//! leaves a file that `--resume` continues; a second Ctrl-C exits at once.
+//!
+//! Exit codes: 0 done (failed sequences are recorded and warned about), 2 usage,
+//! I/O, compile or corrupt-file error, 130 interrupted.
+
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use crate::campaign::results::{End, Header, ResultsFile, Sequence, Shard, Writer};
+use crate::campaign::sequence::{Controller, Setup, campaign_world};
+use crate::campaign::stats::{Summary, summarize};
+use crate::campaign::{figures, header, merge};
+use crate::trace::{Options, RunRecorder};
+use crate::world::plane::PlaneWorld;
+
+/// Arguments of `dfc campaign`.
+#[derive(Debug, Clone, clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct CampaignArgs {
+    /// `merge`, or nothing to run a campaign.
+    #[command(subcommand)]
+    pub command: Option<CampaignCommand>,
+    /// The campaign to run.
+    #[command(flatten)]
+    pub run: RunCampaignArgs,
+}
+
+/// Subcommands of `dfc campaign`.
+#[derive(Debug, Clone, clap::Subcommand)]
+pub enum CampaignCommand {
+    /// Merge results files of one campaign (its shards) and print the summary the
+    /// unsplit run prints.
+    Merge(MergeArgs),
+}
+
+/// Arguments of `dfc campaign merge`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct MergeArgs {
+    /// Results files (JSON lines) of one campaign.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// Write the merged results (sequences in index order, then the summary).
+    #[arg(long, value_name = "PATH")]
+    pub out: Option<PathBuf>,
+    /// Draw the histograms (Figs. 4.18, 4.31, 4.32) into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub figures: Option<PathBuf>,
+}
+
+/// Arguments of a campaign run.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RunCampaignArgs {
+    /// Architecture file (TOML) that plays; omit with --scripted.
+    pub file: Option<PathBuf>,
+    /// World (campaigns run on `plane`).
+    #[arg(long, value_name = "NAME", default_value = "plane")]
+    pub world: String,
+    /// A plane world file of your own instead of the shipped one.
+    #[arg(long, value_name = "PATH")]
+    pub world_file: Option<PathBuf>,
+    /// A scenario on top of the world file (obstacles, launch ranges).
+    #[arg(long, value_name = "S")]
+    pub scenario: Option<String>,
+    /// Plane inclination, degrees [default: the world file's, 5].
+    #[arg(long, value_name = "DEG")]
+    pub inclination: Option<f64>,
+    /// Sequences in the whole campaign (all shards).
+    #[arg(long, value_name = "N")]
+    pub sequences: Option<u64>,
+    /// Campaign seed; sequence i is seeded with SplitMix64(S, i).
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// Threads [default: the available cores].
+    #[arg(long, value_name = "J")]
+    pub jobs: Option<usize>,
+    /// Run only shard K of M (the sequences with index mod M = K).
+    #[arg(long, value_name = "K/M")]
+    pub shard: Option<String>,
+    /// Results file (JSON lines).
+    #[arg(long, value_name = "PATH", default_value = "results.jsonl")]
+    pub out: PathBuf,
+    /// Continue an unfinished results file: run only the missing sequences.
+    #[arg(long)]
+    pub resume: bool,
+    /// Simulated-time cap per sequence, s (a perfect player would not stop).
+    #[arg(long, value_name = "T", default_value_t = 600.0)]
+    pub max_seconds: f64,
+    /// Draw the histograms (Figs. 4.18, 4.31, 4.32) into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub figures: Option<PathBuf>,
+    /// Play with the scripted hitter (a baseline without neural dynamics).
+    #[arg(long)]
+    pub scripted: bool,
+    /// Run only sequence I and record it to --trace (MCAP), printing its line.
+    #[arg(long, value_name = "I", requires = "trace")]
+    pub replay: Option<u64>,
+    /// Trace file of --replay.
+    #[arg(long, value_name = "PATH", requires = "replay")]
+    pub trace: Option<PathBuf>,
+}
+
+/// Run `dfc campaign`.
+pub fn run(args: &CampaignArgs) -> ExitCode {
+    let r = match &args.command {
+        Some(CampaignCommand::Merge(m)) => run_merge(m),
+        None => run_campaign(&args.run),
+    };
+    match r {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run_campaign(a: &RunCampaignArgs) -> Result<ExitCode, String> {
+    if a.world != "plane" {
+        return Err(format!(
+            "campaigns run on the plane world (thesis sec. 4.3.1), not `{}`",
+            a.world
+        ));
+    }
+    let plan = match (&a.file, a.scripted) {
+        (Some(_), true) => return Err("give an architecture file or --scripted, not both".into()),
+        (None, false) => {
+            return Err("give an architecture file (or --scripted for the scripted hitter)".into());
+        }
+        (Some(f), false) => Some(crate::compile(f).map_err(|d| d.render())?),
+        (None, true) => None,
+    };
+    let controller = match &plan {
+        Some(p) => Controller::Plan(p),
+        None => Controller::Scripted,
+    };
+    let name = match &a.file {
+        Some(f) => f.file_name().map_or_else(
+            || f.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        ),
+        None => "scripted".to_owned(),
+    };
+    let world = campaign_world(
+        a.world_file.as_deref(),
+        a.scenario.as_deref(),
+        a.inclination,
+    )
+    .map_err(|e| e.to_string())?;
+    let setup = Setup::new(world, controller, a.max_seconds, a.seed)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    if let (Some(i), Some(trace)) = (a.replay, &a.trace) {
+        return replay(&setup, i, trace, &stop);
+    }
+    let n = a
+        .sequences
+        .ok_or("--sequences N: how many sequences the campaign has")?;
+    if n == 0 {
+        return Err("--sequences must be at least 1".into());
+    }
+    let shard = a.shard.as_deref().map(Shard::parse).transpose()?;
+    let jobs = a.jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+    });
+    if jobs == 0 {
+        return Err("--jobs must be at least 1".into());
+    }
+    let head = header(&setup, &name, n, shard);
+    let (mut writer, mut done) = open_results(&a.out, &head, a.resume)?;
+    let todo: Vec<u64> = head
+        .indices()
+        .into_iter()
+        .filter(|i| !done.contains_key(i))
+        .collect();
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        // The second signal exits at once; the first asks the workers to stop.
+        let _ = signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&stop));
+        let _ = signal_hook::flag::register(sig, Arc::clone(&stop));
+    }
+    let bar = progress_bar(todo.len() as u64, done.len() as u64);
+    let mut hits = done.values().map(|s| s.hits).sum::<u64>();
+    let mut failed = done.values().filter(|s| s.end == End::Failed).count();
+    let out = a.out.display().to_string();
+    let stats = crate::campaign::run::run(&setup, &todo, jobs, &stop, |s| {
+        writer
+            .sequence(&s)
+            .map_err(|e| format!("cannot write {out}: {e}"))?;
+        hits += s.hits;
+        if s.end == End::Failed {
+            failed += 1;
+        }
+        bar.inc(1);
+        bar.set_message(format!("{hits} hits, {failed} failed"));
+        done.insert(s.index, s);
+        Ok::<(), String>(())
+    })?;
+    bar.finish_and_clear();
+    eprintln!(
+        "{} sequences in {:.1} s wall on {} thread{} ({:.2} sequences/s, {:.0} plan steps/s of world + controller, {:.0}× real time)",
+        stats.done,
+        stats.wall_s,
+        jobs,
+        if jobs == 1 { "" } else { "s" },
+        stats.done as f64 / stats.wall_s.max(1e-9),
+        stats.steps_per_s(),
+        stats.simulated_s / stats.wall_s.max(1e-9),
+    );
+    if stats.interrupted {
+        eprintln!(
+            "interrupted: {} of {} sequences are in {out}; the same command with --resume runs the rest",
+            done.len(),
+            head.indices().len()
+        );
+        return Ok(ExitCode::from(130));
+    }
+    let summary = summarize(done.values(), head.indices().len() as u64);
+    writer
+        .summary(&summary)
+        .map_err(|e| format!("cannot write {out}: {e}"))?;
+    report(&head, &summary, &done);
+    eprintln!("results: {out}");
+    if let Some(dir) = &a.figures {
+        draw(dir, &head, &done)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Open the results file: a new one, or (with `resume`) the existing one, whose
+/// finished sequences are returned.
+fn open_results(
+    path: &Path,
+    head: &Header,
+    resume: bool,
+) -> Result<(Writer, BTreeMap<u64, Sequence>), String> {
+    if resume && path.exists() {
+        let f = ResultsFile::read(path, true).map_err(|e| e.to_string())?;
+        if f.header.shard != head.shard {
+            return Err(format!(
+                "{} holds shard {}, not {}",
+                path.display(),
+                f.header.shard.map_or("all".to_owned(), |s| s.to_string()),
+                head.shard.map_or("all".to_owned(), |s| s.to_string())
+            ));
+        }
+        if let Some(why) = head.mismatch(&f.header) {
+            return Err(format!(
+                "{} was written by another campaign (this run vs the file: {why}); remove it or give another --out",
+                path.display()
+            ));
+        }
+        if f.torn_tail {
+            eprintln!(
+                "warning: {}: dropping an unfinished last line",
+                path.display()
+            );
+        }
+        let w = Writer::resume(&f).map_err(|e| e.to_string())?;
+        eprintln!(
+            "resuming {}: {} of {} sequences done",
+            path.display(),
+            f.sequences.len(),
+            head.indices().len()
+        );
+        Ok((w, f.sequences))
+    } else {
+        let w = Writer::create(path, head).map_err(|e| e.to_string())?;
+        Ok((w, BTreeMap::new()))
+    }
+}
+
+fn progress_bar(todo: u64, done: u64) -> indicatif::ProgressBar {
+    if !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(todo);
+    let style = indicatif::ProgressStyle::with_template(
+        "{elapsed_precise} [{wide_bar}] {pos}/{len} sequences · {msg} · ETA {eta}",
+    )
+    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    bar.set_style(style.progress_chars("=> "));
+    if done > 0 {
+        bar.set_message(format!("{done} done before"));
+    }
+    bar
+}
+
+fn report(head: &Header, summary: &Summary, seqs: &BTreeMap<u64, Sequence>) {
+    println!("{}", summary.line(head.inclination_deg));
+    println!("{}", summary.counts());
+    let failed: Vec<&Sequence> = seqs.values().filter(|s| s.end == End::Failed).collect();
+    for s in failed.iter().take(10) {
+        eprintln!(
+            "warning: sequence {} (seed {}) failed: {}",
+            s.index,
+            s.seed,
+            s.error.as_deref().unwrap_or("?")
+        );
+    }
+    if failed.len() > 10 {
+        eprintln!(
+            "warning: ... {} more failed sequences in the results",
+            failed.len() - 10
+        );
+    }
+}
+
+fn draw(dir: &Path, head: &Header, seqs: &BTreeMap<u64, Sequence>) -> Result<(), String> {
+    let all: Vec<&Sequence> = seqs.values().collect();
+    let (half, region) = (head.line_half_width_m, head.region_half_width_m);
+    let title = format!("{}°, {}", head.inclination_deg, head.controller);
+    let paths = figures::write(dir, "", &title, &all, half, region).map_err(|e| e.to_string())?;
+    for p in paths {
+        eprintln!("figure: {}", p.display());
+    }
+    Ok(())
+}
+
+fn replay(
+    setup: &Setup<'_>,
+    index: u64,
+    trace: &Path,
+    stop: &AtomicBool,
+) -> Result<ExitCode, String> {
+    let Controller::Plan(plan) = setup.controller else {
+        return Err("--replay records the architecture's trace: not with --scripted".into());
+    };
+    let seed = crate::campaign::seed::sequence_seed(setup.seed, index);
+    let w = PlaneWorld::new(setup.world.clone(), seed).map_err(|e| e.to_string())?;
+    let mut rec = RunRecorder::create(
+        trace,
+        plan,
+        &w,
+        &format!("campaign sequence {index}"),
+        seed,
+        Options::default(),
+    )
+    .map_err(|e| e.to_string())?;
+    let s = setup
+        .run_observed(index, stop, &mut rec)
+        .ok_or("interrupted")?;
+    let n = rec.finish().map_err(|e| e.to_string())?;
+    println!("{}", serde_json::to_string(&s).map_err(|e| e.to_string())?);
+    eprintln!("trace: {} ({n} steps recorded)", trace.display());
+    Ok(ExitCode::SUCCESS)
+}
+
+fn run_merge(m: &MergeArgs) -> Result<ExitCode, String> {
+    let files = m
+        .files
+        .iter()
+        .map(|p| ResultsFile::read(p, false).map_err(|e| e.to_string()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let (head, seqs) = merge(&files)?;
+    let summary = summarize(seqs.values(), head.sequences);
+    if summary.missing > 0 {
+        eprintln!(
+            "warning: {} of the campaign's {} sequences are in none of the files",
+            summary.missing, head.sequences
+        );
+    }
+    report(&head, &summary, &seqs);
+    if let Some(out) = &m.out {
+        Writer::write_all(out, &head, &seqs, &summary).map_err(|e| e.to_string())?;
+        eprintln!("results: {}", out.display());
+    }
+    if let Some(dir) = &m.figures {
+        draw(dir, &head, &seqs)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,483 @@
+//! `dfc campaign` (issue 17): determinism over jobs and shards, merge, resume,
+//! Ctrl-C, bad input; and the plane world's side of it (issue 12 item 3): hit
+//! events, margin re-injection, scenario durations and the `success` /
+//! `reactivate` scenarios.
+//!
+//! The stand-in controller is `tests/arch/plane_follow.toml` (racket at x_hp on the
+//! hitting line) in a world whose racket is slow enough to miss; the scripted
+//! hitter runs where only the file handling is under test (it needs no
+//! simulation and is faster in a debug build).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::atomic::AtomicBool;
+
+use dfc::campaign::results::{End, ResultsFile};
+use dfc::campaign::sequence::{Controller, Setup, campaign_world};
+use dfc::runtime::Simulation;
+use dfc::runtime::bind::bind;
+use dfc::runtime::driver::{Observer, run_lockstep};
+use dfc::thesis::scripted_hitter::play;
+use dfc::world::plane::{PlaneConfig, PlaneWorld, open};
+use dfc::world::{World, WorldEvent};
+
+use crate::common::{compile, dfc, repo, scratch};
+
+const ARCH: &str = "tests/arch/plane_follow.toml";
+
+/// The shipped world with a racket slow enough (0.3 m/s) for the stand-in to miss.
+fn slow_world(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(repo("worlds/plane.toml")).unwrap();
+    let slow = text.replace("max_speed = 1.5", "max_speed = 0.3");
+    assert_ne!(slow, text);
+    let p = dir.join("plane.toml");
+    std::fs::write(&p, slow).unwrap();
+    p
+}
+
+fn ok(args: &[&str]) -> (String, String) {
+    let (code, out, err) = dfc(args);
+    assert_eq!(code, 0, "dfc {args:?}\nstdout: {out}\nstderr: {err}");
+    (out, err)
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// The lines of a results file that are not the header.
+fn body(p: &Path) -> Vec<String> {
+    read(p).lines().skip(1).map(str::to_owned).collect()
+}
+
+#[test]
+fn jobs_and_shards_give_the_same_results_and_merge_gives_the_same_summary() {
+    let dir = scratch("campaign-det");
+    let world = slow_world(&dir);
+    let w = world.to_str().unwrap();
+    let out = |n: &str| dir.join(n).to_str().unwrap().to_owned();
+    let common = [
+        ARCH,
+        "--world-file",
+        w,
+        "--inclination",
+        "10",
+        "--sequences",
+        "5",
+        "--seed",
+        "7",
+        "--max-seconds",
+        "5",
+    ];
+    let run = |extra: &[&str]| {
+        let mut a: Vec<&str> = vec!["campaign"];
+        a.extend_from_slice(&common);
+        a.extend_from_slice(extra);
+        ok(&a)
+    };
+    let (sum1, _) = run(&["--jobs", "1", "--out", &out("j1.jsonl")]);
+    let (sum2, _) = run(&["--jobs", "2", "--out", &out("j2.jsonl")]);
+    // Written in index order whatever the threads: the same bytes.
+    assert_eq!(read(&dir.join("j1.jsonl")), read(&dir.join("j2.jsonl")));
+    assert_eq!(sum1, sum2);
+    let f = ResultsFile::read(&dir.join("j1.jsonl"), false).unwrap();
+    assert_eq!(f.sequences.len(), 5);
+    assert!(f.has_summary);
+    let ends: Vec<End> = f.sequences.values().map(|s| s.end).collect();
+    assert!(
+        ends.contains(&End::Miss) && ends.iter().any(|e| *e != End::Miss),
+        "the stand-in should both miss and keep playing: {ends:?}"
+    );
+    // One shard of one: the same sequences and summary.
+    run(&["--shard", "0/1", "--out", &out("s01.jsonl")]);
+    assert_eq!(body(&dir.join("s01.jsonl")), body(&dir.join("j1.jsonl")));
+    // Two shards, merged (given in either order): the unsplit run's file.
+    run(&["--shard", "1/2", "--jobs", "1", "--out", &out("s12.jsonl")]);
+    run(&["--shard", "0/2", "--jobs", "2", "--out", &out("s02.jsonl")]);
+    assert_eq!(body(&dir.join("s02.jsonl")).len(), 3 + 1);
+    assert_eq!(body(&dir.join("s12.jsonl")).len(), 2 + 1);
+    let (merged, _) = ok(&[
+        "campaign",
+        "merge",
+        &out("s12.jsonl"),
+        &out("s02.jsonl"),
+        "--out",
+        &out("merged.jsonl"),
+        "--figures",
+        &out("fig"),
+    ]);
+    assert_eq!(merged, sum1);
+    assert_eq!(read(&dir.join("merged.jsonl")), read(&dir.join("j1.jsonl")));
+    for name in dfc::campaign::figures::FILES {
+        let len = std::fs::metadata(dir.join("fig").join(name))
+            .map(|m| m.len())
+            .unwrap_or(0);
+        assert!(len > 2000, "{name}: {len} bytes");
+    }
+    // A merge missing a shard says so and still summarises what it has.
+    let (code, _, err) = dfc(&["campaign", "merge", &out("s02.jsonl")]);
+    assert_eq!(code, 0);
+    assert!(err.contains("2 of the campaign's 5 sequences"), "{err}");
+}
+
+#[test]
+fn resume_runs_only_the_missing_sequences_after_a_torn_line() {
+    let dir = scratch("campaign-resume");
+    let out = |n: &str| dir.join(n).to_str().unwrap().to_owned();
+    let args = |o: &str| {
+        vec![
+            "campaign".to_owned(),
+            "--scripted".into(),
+            "--inclination".into(),
+            "10".into(),
+            "--sequences".into(),
+            "5".into(),
+            "--seed".into(),
+            "3".into(),
+            "--max-seconds".into(),
+            "4".into(),
+            "--out".into(),
+            o.to_owned(),
+        ]
+    };
+    let refs = |v: &[String]| {
+        v.iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>()
+            .join("\u{1}")
+    };
+    let call = |v: Vec<String>| {
+        let joined = refs(&v);
+        let a: Vec<&str> = joined.split('\u{1}').collect();
+        ok(&a)
+    };
+    let (full_summary, _) = call(args(&out("full.jsonl")));
+    let full = read(&dir.join("full.jsonl"));
+    let lines: Vec<&str> = full.lines().collect();
+    assert_eq!(lines.len(), 1 + 5 + 1);
+    // As a run killed while writing its fourth line would leave it.
+    let cut = format!(
+        "{}\n{}\n{}\n{}",
+        lines[0],
+        lines[1],
+        lines[2],
+        &lines[3][..lines[3].len() / 2]
+    );
+    std::fs::write(dir.join("cut.jsonl"), &cut).unwrap();
+    let mut a = args(&out("cut.jsonl"));
+    a.push("--resume".into());
+    let (summary, err) = call(a.clone());
+    assert!(err.contains("dropping an unfinished last line"), "{err}");
+    assert!(err.contains("2 of 5 sequences done"), "{err}");
+    assert_eq!(summary, full_summary);
+    assert_eq!(read(&dir.join("cut.jsonl")), full);
+    // Resuming a finished file runs nothing and writes the same file.
+    let (again, err) = call(a);
+    assert!(err.contains("5 of 5 sequences done"), "{err}");
+    assert_eq!(again, full_summary);
+    assert_eq!(read(&dir.join("cut.jsonl")), full);
+    // Without --resume an existing file is not overwritten.
+    let joined = refs(&args(&out("full.jsonl")));
+    let v: Vec<&str> = joined.split('\u{1}').collect();
+    let (code, _, err) = dfc(&v);
+    assert_eq!(code, 2);
+    assert!(err.contains("exists: --resume"), "{err}");
+}
+
+#[test]
+fn ctrl_c_leaves_a_valid_resumable_file() {
+    let dir = scratch("campaign-sigint");
+    let path = dir.join("r.jsonl");
+    let p = path.to_str().unwrap();
+    let args = [
+        "campaign",
+        "--scripted",
+        "--sequences",
+        "40",
+        "--seed",
+        "5",
+        "--jobs",
+        "1",
+        "--max-seconds",
+        "20",
+        "--out",
+        p,
+    ];
+    let child = Command::new(env!("CARGO_BIN_EXE_dfc"))
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn dfc");
+    let t0 = std::time::Instant::now();
+    while std::fs::read_to_string(&path).map_or(0, |t| t.lines().count()) < 3 {
+        assert!(
+            t0.elapsed().as_secs() < 120,
+            "no sequence finished in 120 s"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("kill");
+    assert!(kill.success());
+    let out = child.wait_with_output().expect("wait");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(err.contains("--resume runs the rest"), "{err}");
+    let f = ResultsFile::read(&path, false).expect("a valid results file");
+    assert!(!f.has_summary);
+    let n = f.sequences.len();
+    assert!((2..40).contains(&n), "{n} sequences");
+    // The finished ones are exactly the first n (one thread, index order).
+    assert!(f.sequences.keys().copied().eq(0..n as u64));
+    assert_eq!(f.missing().len(), 40 - n);
+}
+
+#[test]
+fn bad_input_gives_clear_errors() {
+    let dir = scratch("campaign-bad");
+    let s = |n: &str| dir.join(n).to_str().unwrap().to_owned();
+    let good = s("good.jsonl");
+    ok(&[
+        "campaign",
+        "--scripted",
+        "--sequences",
+        "2",
+        "--max-seconds",
+        "2",
+        "--out",
+        &good,
+    ]);
+    let text = read(Path::new(&good));
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines[2] = "{\"index\": 1, \"seed\": oops}";
+    std::fs::write(s("corrupt.jsonl"), lines.join("\n") + "\n").unwrap();
+    std::fs::write(s("empty.jsonl"), "").unwrap();
+    let other = s("other.jsonl");
+    ok(&[
+        "campaign",
+        "--scripted",
+        "--sequences",
+        "2",
+        "--seed",
+        "9",
+        "--max-seconds",
+        "2",
+        "--out",
+        &other,
+    ]);
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec!["--scripted", "--sequences", "2", "--shard", "2/2"],
+            "--shard must be K/M",
+        ),
+        (
+            vec!["--scripted", "--sequences", "2", "--shard", "x"],
+            "--shard must be K/M",
+        ),
+        (vec!["--scripted"], "--sequences N"),
+        (vec!["--scripted", "--sequences", "0"], "at least 1"),
+        (vec!["--sequences", "2"], "give an architecture file"),
+        (
+            vec!["--scripted", "--sequences", "2", "--world", "catching"],
+            "plane world",
+        ),
+        (
+            vec!["--scripted", "--sequences", "2", "--inclination", "75"],
+            "inclination_deg",
+        ),
+        (
+            vec!["--scripted", "--sequences", "2", "--max-seconds", "0"],
+            "--max-seconds",
+        ),
+        (
+            vec!["tests/arch/none.toml", "--sequences", "2"],
+            "none.toml",
+        ),
+        (
+            vec!["--scripted", "--sequences", "2", "--out", &good],
+            "exists",
+        ),
+        (
+            vec![
+                "--scripted",
+                "--sequences",
+                "2",
+                "--seed",
+                "1",
+                "--max-seconds",
+                "2",
+                "--resume",
+                "--out",
+                &good,
+            ],
+            "another campaign (this run vs the file: seed 1 vs 0)",
+        ),
+        (
+            vec![
+                "--scripted",
+                "--sequences",
+                "2",
+                "--shard",
+                "0/2",
+                "--resume",
+                "--out",
+                &good,
+            ],
+            "holds shard all, not 0/2",
+        ),
+        (
+            vec![
+                "--scripted",
+                "--sequences",
+                "2",
+                "--resume",
+                "--out",
+                &s("corrupt.jsonl"),
+            ],
+            "corrupt.jsonl: line 3: not a results line",
+        ),
+        (vec!["merge", &s("missing.jsonl")], "cannot read"),
+        (vec!["merge", &s("corrupt.jsonl")], "line 3"),
+        (vec!["merge", &s("empty.jsonl")], "no header line"),
+        (vec!["merge", &good, &other], "not of the same campaign"),
+    ]
+    .into_iter()
+    .map(|(a, m)| (a.into_iter().map(str::to_owned).collect(), m))
+    .collect();
+    for (a, want) in cases {
+        let mut v = vec!["campaign"];
+        v.extend(a.iter().map(String::as_str));
+        let (code, _, err) = dfc(&v);
+        assert_eq!(code, 2, "{v:?}: {err}");
+        assert!(err.contains(want), "{v:?}: expected `{want}` in\n{err}");
+        assert!(!err.contains("panicked"), "{v:?}: {err}");
+    }
+}
+
+/// Collects a run's events and counts its steps.
+#[derive(Default)]
+struct Events(Vec<WorldEvent>, u64);
+
+impl Observer for Events {
+    fn on_step(&mut self, _: &Simulation, _: &dyn World) {
+        self.1 += 1;
+    }
+    fn on_events(&mut self, e: &[WorldEvent]) {
+        self.0.extend_from_slice(e);
+    }
+}
+
+#[test]
+fn a_sequence_steps_exactly_as_the_lockstep_driver() {
+    let plan = compile(ARCH);
+    let cfg = campaign_world(None, None, Some(10.0)).unwrap();
+    let setup = Setup::new(cfg.clone(), Controller::Plan(&plan), 4.0, 11).unwrap();
+    let mut seen = Events::default();
+    let s = setup
+        .run_observed(2, &AtomicBool::new(false), &mut seen)
+        .unwrap();
+    assert_eq!(seen.1, s.steps);
+    assert!(s.hits >= 1, "{s:?}");
+    let mut world = PlaneWorld::new(cfg, s.seed).unwrap();
+    let b = bind(&plan, &world).unwrap();
+    let mut sim = Simulation::new(&plan, s.seed).unwrap();
+    let mut driven = Events::default();
+    run_lockstep(&mut sim, &mut world, &b, s.steps, &mut driven).unwrap();
+    assert_eq!(seen.0, driven.0);
+}
+
+#[test]
+fn hit_events_carry_the_racket_the_deviation_and_b_tim() {
+    let mut w = open(Some("success"), 1).unwrap();
+    let p = play(&mut w, 0.02, 4.0, true).unwrap();
+    let hits: Vec<&WorldEvent> = p.hits().collect();
+    assert_eq!(hits.len(), 1, "{:?}", p.events);
+    let h = hits[0];
+    let v = |k: &str| h.value(k).unwrap_or_else(|| panic!("{k} in {}", h.detail));
+    let (x, rx, ry, phi) = (v("x"), v("racket_x"), v("racket_y"), v("racket_phi_deg"));
+    let dev = v("deviation_mm");
+    // The deviation is the ball's offset from the racket centre along the face.
+    let t = phi.to_radians();
+    let along = (x - rx) * -t.sin() + (v("y") - ry) * t.cos();
+    assert!((dev - along * 1000.0).abs() < 0.2, "{}", h.detail);
+    assert!(dev.abs() < 55.0, "within the racket: {dev} mm");
+    let b = v("b_tim");
+    assert!((0.0..0.1).contains(&b), "b_tim at the hit {b}");
+    assert!(v("vy_in") < 0.0 && v("vy_out") > 0.0);
+    assert_eq!(w.duration(), Some(4.0));
+}
+
+#[test]
+fn a_ball_lost_in_a_safety_margin_is_reinjected() {
+    let mut cfg = PlaneConfig::load(None, Some("throw")).unwrap();
+    cfg.launch.x = dfc::world::plane::config::Draw::Fixed(0.44);
+    cfg.launch.angle_deg = dfc::world::plane::config::Draw::Fixed(90.0);
+    cfg.launch.speed = dfc::world::plane::config::Draw::Fixed(0.5);
+    cfg.launch.margin_reinject = true;
+    let mut w = PlaneWorld::new(cfg.clone(), 1).unwrap();
+    let park = [-0.38, -0.15, 1.66];
+    let mut ev = Vec::new();
+    while w.time() < 8.0 {
+        w.act(&park);
+        w.advance(0.02).unwrap();
+        w.drain_events(&mut ev);
+    }
+    let names: Vec<&str> = ev.iter().map(|e| e.name.as_str()).collect();
+    assert_eq!(
+        &names[..4],
+        ["launched", "reinjected", "launched", "reinjected"],
+        "{ev:?}"
+    );
+    assert!(!names.contains(&"lost"));
+    assert!(w.reinjections() >= 2);
+    let x = ev[1].value("x_cross").unwrap();
+    assert!(x > 0.38, "{x}");
+    // The same ball lost in the hitting region is a loss, and without
+    // re-injection a margin loss is one too.
+    cfg.launch.margin_reinject = false;
+    let mut w = PlaneWorld::new(cfg, 1).unwrap();
+    let mut ev = Vec::new();
+    while w.time() < 4.0 {
+        w.act(&park);
+        w.advance(0.02).unwrap();
+        w.drain_events(&mut ev);
+    }
+    assert!(ev.iter().any(|e| e.name == "lost"), "{ev:?}");
+}
+
+#[test]
+fn plane_scenarios_tell_their_story_with_the_scripted_hitter() {
+    let story = |name: &str| {
+        let mut w = open(Some(name), 1).unwrap();
+        let d = w
+            .duration()
+            .unwrap_or_else(|| panic!("{name}: no duration"));
+        let p = play(&mut w, 0.02, d, false).unwrap();
+        let ev: Vec<(f64, String)> = p.events.iter().map(|e| (e.t, e.name.clone())).collect();
+        eprintln!("{name} ({d} s): {ev:?}");
+        ev
+    };
+    let names = |ev: &[(f64, String)]| ev.iter().map(|e| e.1.clone()).collect::<Vec<_>>();
+    // success: one hit, and the run ends before the ball comes back.
+    assert_eq!(names(&story("success")), ["launched", "hit"]);
+    // reactivate: a weak hit, the ball is back within 2 s and hit again.
+    let ev = story("reactivate");
+    let hits: Vec<f64> = ev.iter().filter(|e| e.1 == "hit").map(|e| e.0).collect();
+    assert!(hits.len() >= 2, "{ev:?}");
+    assert!(hits[1] - hits[0] < 2.0, "{hits:?}");
+    // The first hit returns less than half the speed of a success hit.
+    for name in ["reflect", "deviate", "multi"] {
+        let ev = story(name);
+        let first = ev
+            .iter()
+            .position(|e| e.1 == "reflected" || e.1 == "deviated");
+        let hit = ev.iter().position(|e| e.1 == "hit");
+        assert!(first.is_some(), "{name}: {ev:?}");
+        if let Some(h) = hit {
+            assert!(first < Some(h), "{name}: perturbed before the hit: {ev:?}");
+        }
+    }
+}
