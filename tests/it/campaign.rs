@@ -481,3 +481,47 @@ fn plane_scenarios_tell_their_story_with_the_scripted_hitter() {
         }
     }
 }
+
+#[test]
+fn free_flight_agrees_with_rapier_stepping() {
+    // Closed-form sub-steps between contacts move the ball as rapier does to its
+    // f32 precision (0.2 mm over 1.5 s at 600 Hz, docs/plane.md): the first hit
+    // comes within a sub-step or two. A rally then diverges as any perturbation
+    // makes it (the swing's timing shifts by a sub-step, the hit's outgoing
+    // velocity by a few mm/s), so only its length is compared.
+    for (incl, seed) in [(5.0, 1), (10.0, 2)] {
+        let run = |free: bool| {
+            let mut cfg = PlaneConfig::load(None, None).unwrap();
+            cfg.plane.inclination_deg = incl;
+            cfg.physics.free_flight = free;
+            let mut w = PlaneWorld::new(cfg, seed).unwrap();
+            let p = play(&mut w, 0.02, 20.0, true).unwrap();
+            (p.events, w.physics_step_counts())
+        };
+        let (fast, counts) = run(true);
+        let (exact, rapier_only) = run(false);
+        eprintln!(
+            "{incl}°: free flight on {} of {} sub-steps (rapier {} vs {})",
+            counts[1],
+            counts[0] + counts[1],
+            counts[0],
+            rapier_only[0]
+        );
+        assert!(counts[1] > 20 * counts[0], "{counts:?}");
+        let hit = |e: &[WorldEvent]| e.iter().find(|e| e.name == "hit").cloned().unwrap();
+        let (a, b) = (hit(&fast), hit(&exact));
+        let dx = (a.value("x").unwrap() - b.value("x").unwrap()).abs();
+        eprintln!(
+            "{incl}°: first hit {:.4} s vs {:.4} s, x differs by {dx:.4} m",
+            a.t, b.t
+        );
+        assert!((a.t - b.t).abs() < 0.004 && dx < 0.001, "{a:?} vs {b:?}");
+        let n = |e: &[WorldEvent]| e.iter().filter(|e| e.name == "hit").count() as i64;
+        assert!(
+            (n(&fast) - n(&exact)).abs() <= 1,
+            "{} vs {} hits",
+            n(&fast),
+            n(&exact)
+        );
+    }
+}

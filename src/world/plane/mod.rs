@@ -325,6 +325,12 @@ impl PlaneWorld {
         self.reinjections
     }
 
+    /// Physics sub-steps so far: `[stepped by rapier, in free flight or without a
+    /// ball]` (see `physics`, "Free flight").
+    pub fn physics_step_counts(&self) -> [u64; 2] {
+        self.physics.step_counts()
+    }
+
     /// Whether the ball is on the plane.
     pub fn ball_in_play(&self) -> bool {
         self.ball == BallState::InPlay
@@ -433,7 +439,7 @@ impl PlaneWorld {
     fn move_racket(&mut self) {
         let r = &self.cfg.racket;
         let (dx, dy) = (self.cmd.x - self.racket.x, self.cmd.y - self.racket.y);
-        let d = dx.hypot(dy);
+        let d = (dx * dx + dy * dy).sqrt();
         let max = r.max_speed * self.h;
         let f = if d > max { max / d } else { 1.0 };
         self.racket.x += dx * f;
@@ -505,7 +511,7 @@ impl PlaneWorld {
     fn detect_contact(&mut self, p: [f64; 2], v0: [f64; 2], v1: [f64; 2]) {
         let dvx = v1[0] - v0[0];
         let dvy = v1[1] - v0[1] + self.a_y * self.h;
-        if dvx.hypot(dvy) < 0.02 {
+        if dvx * dvx + dvy * dvy < 0.02 * 0.02 {
             return;
         }
         let (surface, gap) = self.physics.nearest_surface(p, self.racket);

@@ -10,6 +10,17 @@
 //! Contacts are found by the change of the ball's velocity over a sub-step (rapier's
 //! contact-started events fire up to 0.1 s early, within the prediction distance) and
 //! attributed to the nearest surface.
+//!
+//! **Free flight** (`[physics] free_flight`, on by default): a sub-step on which the
+//! ball cannot reach any surface — its gap to the nearest one exceeds twice the
+//! distance ball and racket move in that sub-step (the ball's `|v| h + a h²/2`, the
+//! racket's translation plus turn times its half diagonal), plus 1 mm — is integrated in
+//! closed form (`p += v h + a h²/2`, `v += a h`, in f64), and rapier is stepped only
+//! near a surface (the ball's state handed over in both directions) or not at all
+//! while no ball is in play (the racket is then teleported to its pose). Between
+//! contacts this is the exact solution of the rolling model, so it is more accurate
+//! than rapier's f32 integration; it skips rapier on about 95 % of the sub-steps of a
+//! rally (docs/plane.md, "Speed").
 
 use rapier2d::prelude::*;
 
@@ -49,11 +60,17 @@ enum Geom {
     },
 }
 
+/// `√(x² + y²)` without `hypot`'s overflow care (4× faster; the plane's lengths are
+/// metres).
+fn norm(x: f64, y: f64) -> f64 {
+    (x * x + y * y).sqrt()
+}
+
 fn seg_dist(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
     let len2 = dx * dx + dy * dy;
     let t = (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2).clamp(0.0, 1.0);
-    (p[0] - a[0] - t * dx).hypot(p[1] - a[1] - t * dy)
+    norm(p[0] - a[0] - t * dx, p[1] - a[1] - t * dy)
 }
 
 impl Geom {
@@ -61,7 +78,7 @@ impl Geom {
         match *self {
             Geom::Wall { axis, at, sign } => sign * (at - p[axis]),
             Geom::Segment { a, b, half } => seg_dist(p, a, b) - half,
-            Geom::Circle { c, r } => (p[0] - c[0]).hypot(p[1] - c[1]) - r,
+            Geom::Circle { c, r } => norm(p[0] - c[0], p[1] - c[1]) - r,
         }
     }
 }
@@ -109,6 +126,20 @@ pub struct Physics {
     racket_len: f64,
     racket_half_thickness: f64,
     ball_radius: f64,
+    /// The ball's state while rapier is not stepping it (free flight).
+    free: Option<([f64; 2], [f64; 2])>,
+    free_flight: bool,
+    /// Rolling acceleration (positive; the ball accelerates toward −y), m/s².
+    a_y: f64,
+    h: f64,
+    /// Distance from the racket's centre to its corners, m.
+    racket_half_diagonal: f64,
+    /// Sub-steps stepped by rapier and in free flight.
+    counts: [u64; 2],
+    /// The racket's pose at the end of the last sub-step, and whether rapier's
+    /// racket body is there too (free-flight sub-steps do not move it).
+    racket_pose: RacketPose,
+    racket_synced: bool,
 }
 
 impl Physics {
@@ -272,7 +303,20 @@ impl Physics {
             racket_len: r.diameter,
             racket_half_thickness: r.thickness / 2.0,
             ball_radius: b.radius,
+            free: None,
+            free_flight: cfg.physics.free_flight,
+            a_y,
+            h,
+            racket_half_diagonal: (r.diameter / 2.0).hypot(r.thickness / 2.0),
+            counts: [0; 2],
+            racket_pose: start,
+            racket_synced: true,
         }
+    }
+
+    /// Sub-steps so far: `[stepped by rapier, in free flight or without a ball]`.
+    pub fn step_counts(&self) -> [u64; 2] {
+        self.counts
     }
 
     fn pose(p: RacketPose) -> Pose {
@@ -289,10 +333,16 @@ impl Physics {
         b.set_enabled(true);
         b.set_translation(Vector::new(p[0] as f32, p[1] as f32), true);
         b.set_linvel(Vector::new(v[0] as f32, v[1] as f32), true);
+        // Rapier's f32 copy is what the ball starts from in either mode.
+        self.free = None;
+        if self.free_flight {
+            self.free = Some(self.rapier_ball());
+        }
     }
 
     /// Take the ball off the plane.
     pub fn remove_ball(&mut self) {
+        self.free = None;
         let b = &mut self.bodies[self.ball];
         b.set_linvel(Vector::ZERO, false);
         b.set_translation(Vector::new(0.0, -10.0), false);
@@ -301,6 +351,13 @@ impl Physics {
 
     /// Ball centre and velocity.
     pub fn ball(&self) -> ([f64; 2], [f64; 2]) {
+        match self.free {
+            Some(s) => s,
+            None => self.rapier_ball(),
+        }
+    }
+
+    fn rapier_ball(&self) -> ([f64; 2], [f64; 2]) {
         let b = &self.bodies[self.ball];
         let (p, v) = (b.translation(), b.linvel());
         (
@@ -311,6 +368,64 @@ impl Physics {
 
     /// One sub-step with the racket moved to `racket` by its end.
     pub fn step(&mut self, racket: RacketPose) {
+        if self.free_flight {
+            let in_play = self.bodies[self.ball].is_enabled();
+            let free = in_play && {
+                let (p, v) = self.ball();
+                // How far any point of the racket moves this sub-step, at most.
+                let last = self.racket_pose;
+                let moved = norm(racket.x - last.x, racket.y - last.y)
+                    + (racket.phi - last.phi).abs() * self.racket_half_diagonal;
+                let reach = norm(v[0], v[1]) * self.h + 0.5 * self.a_y * self.h * self.h + moved;
+                self.clear_of_all(p, racket, 2.0 * reach + 1e-3)
+            };
+            if !in_play || free {
+                if free {
+                    let ([x, y], [vx, vy]) = self.free.unwrap_or_else(|| self.rapier_ball());
+                    let (h, a) = (self.h, -self.a_y);
+                    self.free =
+                        Some(([x + vx * h, y + vy * h + 0.5 * a * h * h], [vx, vy + a * h]));
+                }
+                // Nothing can touch the racket this sub-step; rapier's body is
+                // moved when rapier steps again.
+                self.racket_pose = racket;
+                self.racket_synced = false;
+                self.counts[1] += 1;
+                return;
+            }
+            if let Some(([x, y], [vx, vy])) = self.free.take() {
+                let b = &mut self.bodies[self.ball];
+                b.set_translation(Vector::new(x as f32, y as f32), true);
+                b.set_linvel(Vector::new(vx as f32, vy as f32), true);
+            }
+            if !self.racket_synced {
+                // Teleport to where the racket was at the end of the last sub-step,
+                // so that this one moves it at its commanded speed.
+                let pose = Self::pose(self.racket_pose);
+                self.bodies[self.racket].set_position(pose, false);
+                self.racket_synced = true;
+            }
+        }
+        self.counts[0] += 1;
+        self.racket_pose = racket;
+        self.rapier_step(racket);
+    }
+
+    /// Whether the ball at `p` is more than `margin` away from every surface (the
+    /// racket at pose `racket`): cheap bounds first, the exact distance only near.
+    fn clear_of_all(&self, p: [f64; 2], racket: RacketPose, margin: f64) -> bool {
+        let r = self.ball_radius + margin;
+        if self.static_geoms.iter().any(|(_, g)| g.distance(p) <= r) {
+            return false;
+        }
+        let reach = self.racket_len / 2.0 + self.racket_half_thickness;
+        if norm(p[0] - racket.x, p[1] - racket.y) - reach > r {
+            return true;
+        }
+        self.nearest_surface(p, racket).1 > margin
+    }
+
+    fn rapier_step(&mut self, racket: RacketPose) {
         self.bodies[self.racket].set_next_kinematic_position(Self::pose(racket));
         self.pipeline.step(
             self.gravity,
