@@ -121,12 +121,20 @@ fn draw_one<DB: DrawingBackend>(
         .caption(&h.title, ("sans-serif", 17))
         .margin(10)
         .x_label_area_size(40)
-        .y_label_area_size(56)
+        .y_label_area_size(70)
         .build_cartesian_2d(x0..x1, 0.0..top)
         .map_err(e)?;
     chart
         .configure_mesh()
         .disable_x_mesh()
+        .max_light_lines(0)
+        .y_label_formatter(&|v| {
+            if v.fract() == 0.0 {
+                format!("{v:.0}")
+            } else {
+                format!("{v:.1}")
+            }
+        })
         .x_desc(h.x_label.as_str())
         .y_desc(h.y_label.as_str())
         .label_style(("sans-serif", 13))

@@ -461,6 +461,12 @@ fn plane_scenarios_tell_their_story_with_the_scripted_hitter() {
         ev
     };
     let names = |ev: &[(f64, String)]| ev.iter().map(|e| e.1.clone()).collect::<Vec<_>>();
+    // side: the stroke rule brings the ball to the middle in a few hits.
+    let side = story("side");
+    assert!(
+        side.iter().filter(|e| e.1 == "hit").count() >= 4,
+        "{side:?}"
+    );
     // success: one hit, and the run ends before the ball comes back.
     assert_eq!(names(&story("success")), ["launched", "hit"]);
     // reactivate: a weak hit, the ball is back within 2 s and hit again.
@@ -523,5 +529,53 @@ fn free_flight_agrees_with_rapier_stepping() {
             n(&fast),
             n(&exact)
         );
+    }
+}
+
+#[test]
+fn bad_scenario_durations_and_restitutions_are_named() {
+    let dir = scratch("campaign-bad-scenario");
+    for (text, key) in [
+        ("duration = -1.0\n", "`duration`"),
+        ("duration = nan\n", "`duration`"),
+        ("duration = \"long\"\n", "duration"),
+        ("racket_restitution = 2.0\n", "`racket.restitution`"),
+    ] {
+        let p = dir.join("s.toml");
+        std::fs::write(&p, text).unwrap();
+        let e = PlaneConfig::load(None, p.to_str()).expect_err(text);
+        assert!(e.message.contains(key), "{text}: {}", e.message);
+        assert!(e.message.contains("s.toml"), "{text}: {}", e.message);
+    }
+}
+
+#[test]
+fn a_failing_sequence_is_recorded_and_the_campaign_goes_on() {
+    // `ball.x` is NaN while the ball is not tracked (the first 0.3 s): with a hold
+    // of 2 steps the stale-sensor policy stops every sequence.
+    let dir = scratch("campaign-fail");
+    let text = std::fs::read_to_string(repo(ARCH)).unwrap()
+        + "\n[sensor.\"ball.x\"]\nunit = \"m\"\nhold = 2\n";
+    let arch = dir.join("stale.toml");
+    std::fs::write(&arch, text).unwrap();
+    let out = dir.join("r.jsonl");
+    let (code, stdout, err) = dfc(&[
+        "campaign",
+        arch.to_str().unwrap(),
+        "--sequences",
+        "3",
+        "--max-seconds",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("3 failed"), "{stdout}");
+    assert!(err.contains("failed: sensor `ball.x`"), "{err}");
+    let f = ResultsFile::read(&out, false).unwrap();
+    for s in f.sequences.values() {
+        assert_eq!(s.end, End::Failed);
+        assert!(s.error.as_deref().unwrap().contains("ball.x"), "{s:?}");
+        assert_eq!(s.seed, dfc::campaign::seed::sequence_seed(0, s.index));
     }
 }

@@ -42,6 +42,7 @@ const FORBIDDEN: &[(&str, &[&str])] = &[
         ],
     ),
     ("trace", &["spec", "compile", "cli", "thesis"]),
+    ("campaign", &["spec", "compile", "trace", "cli"]),
     (
         "plot",
         &[
