@@ -37,6 +37,9 @@ enum Command {
     Export(cli::export::ExportArgs),
     /// CoRA lab tools: simulate, scan, status, home, halt (see docs/cora.md).
     Cora(cli::cora::CoraArgs),
+    /// Run many hitting sequences on the plane (thesis sec. 4.3.1, Table 4.1), in
+    /// parallel or as one shard of a cluster job; `campaign merge` joins shards.
+    Campaign(cli::campaign::CampaignArgs),
 }
 
 fn main() -> ExitCode {
@@ -50,5 +53,6 @@ fn main() -> ExitCode {
         Command::Plot(a) => cli::plot::run(&a),
         Command::Export(a) => cli::export::run(&a),
         Command::Cora(a) => cli::cora::run(&a),
+        Command::Campaign(a) => cli::campaign::run(&a),
     }
 }
