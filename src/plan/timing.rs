@@ -33,8 +33,14 @@ pub struct TimingParams {
     pub rule: TimeRule,
     /// Coupling strength `c_w` of eq. 3.6 (only for [`TimeRule::Coupling`]).
     pub coupling: f64,
-    /// Distance to the target under which the oscillation is switched off.
+    /// Distance to the target under which the oscillation is switched off
+    /// (only with `arrival_guard`).
     pub arrive: f64,
+    /// Whether the timing system itself ends a movement at its target (the
+    /// guard latches `c_hopf = 0` on arrival). Without it the movement is ended
+    /// by the dynamics alone, as sec. 3.2.1 has it: the 'move' CoS switches the
+    /// 'move' intention off and 'fix' takes over.
+    pub arrival_guard: bool,
     /// Lower bound on `T_hcycle`, s.
     pub min_half_cycle: f64,
     /// Euler sub-steps per plan step.
@@ -57,6 +63,7 @@ impl Default for TimingParams {
             rule: TimeRule::Frequency,
             coupling: 3.0,
             arrive: 1e-3,
+            arrival_guard: true,
             min_half_cycle: 0.05,
             substeps: 10,
             length_scale: 1.0,

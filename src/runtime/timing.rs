@@ -20,8 +20,15 @@
 //!   Arrival counts only once the oscillator has turned a quarter cycle: when a
 //!   movement starts, the target readout may still hold the last target, on which
 //!   the effector sits. `T_hcycle` is never computed from `d < arrive`, so the
-//!   rule never divides by zero. A non-positive or non-finite `b_tim` keeps the last
-//!   frequency; `T_hcycle` is bounded below by `min_half_cycle`.
+//!   rule never divides by zero. A non-positive or non-finite `b_tim` keeps the
+//!   last frequency — except without the guard (below), where a `b_tim` that has
+//!   run out (≤ 0) while the rule is in force and the oscillator turns stops it
+//!   turning (ω = 0: the landing time has come, x holds on its cycle until 'move'
+//!   ends). `T_hcycle` is bounded below by `min_half_cycle`.
+//!   The guard is a timing key (`arrival_guard`, default on): switched off, the
+//!   oscillation runs until `c_hopf` falls, i.e. until the 'move' CoS ends the
+//!   movement (sec. 3.2.1); under eq. 3.3 the oscillator slows by itself near the
+//!   target (`T_hcycle` grows as `d(t)` shrinks faster than `b_tim`).
 //! - **Analytic solution (3.4, 3.5)** is taken relative to `x_init`,
 //!   `x' = x_init + r (1 − cos φ)`, `y' = −r sin φ`, with the phase `φ` integrated
 //!   as `φ̇ = ω/τ` from the moment `c_hopf` rises above ½ (the thesis's timer).
@@ -159,10 +166,22 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
     // Movement time: fixed, or eq. 3.3 blended in by the rule gate.
     let fixed = inp.half_cycle;
     let distance = (inp.target - s.x).abs();
+    let g = inp.rule_gate.clamp(0.0, 1.0);
+    // Time is up: the rule is in force and b_tim has run out while the oscillator
+    // turns. Eq. 3.3's `T = 2|r| b_tim / d` has no value at b_tim = 0 (it tends to
+    // ∞ as the effector lands on time). Without the guard the rule's part of the
+    // frequency is then 0, so x holds on its cycle where it landed until 'move'
+    // ends (its CoS); with the guard the last frequency carries x onto the target,
+    // where the guard stops it.
+    let due = !p.arrival_guard
+        && p.rule == TimeRule::Frequency
+        && g > 0.0
+        && osc
+        && inp.time_to_impact.is_finite()
+        && inp.time_to_impact <= 0.0;
     let mut t_half = match p.rule {
         TimeRule::Fixed | TimeRule::Coupling => fixed,
         TimeRule::Frequency => {
-            let g = inp.rule_gate.clamp(0.0, 1.0);
             if g > 0.0 {
                 match frequency_rule(r, inp.time_to_impact, distance, p.arrive) {
                     Some(t) => g * t + (1.0 - g) * fixed,
@@ -186,6 +205,14 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
         s.half_cycle = t_half;
         s.omega = std::f64::consts::PI * p.tau / t_half;
     }
+    if due {
+        // Blended as frequencies: (1 − g) of the fixed half cycle's, 0 at g = 1.
+        s.omega = if fixed.is_finite() && fixed > 0.0 {
+            (1.0 - g) * std::f64::consts::PI * p.tau / fixed
+        } else {
+            0.0
+        };
+    }
     let omega = if s.omega.is_finite() { s.omega } else { 0.0 };
 
     let len = if p.length_scale.is_finite() && p.length_scale > 0.0 {
@@ -199,7 +226,7 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
     if osc && s.phase >= std::f64::consts::FRAC_PI_2 {
         s.departed = true;
     }
-    if osc && s.departed && gap.abs() < p.arrive {
+    if p.arrival_guard && osc && s.departed && gap.abs() < p.arrive {
         s.arrived = true;
         c_hopf = 0.0;
     }
@@ -236,7 +263,12 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
         // as reaching it: under eq. 3.3 the oscillator may turn by more than a
         // radian in one plan step near the end of a movement.
         let now = inp.target - s.x;
-        if osc && !s.arrived && s.departed && (now.abs() < p.arrive || now * gap < 0.0) {
+        if p.arrival_guard
+            && osc
+            && !s.arrived
+            && s.departed
+            && (now.abs() < p.arrive || now * gap < 0.0)
+        {
             s.arrived = true;
             c_hopf = 0.0;
         }
@@ -304,6 +336,67 @@ mod tests {
         let held = s.x;
         step(&p, &mut s, &inp, 0.02, [0.0; 2]);
         assert_eq!(s.x, held, "x must hold after arrival");
+    }
+
+    #[test]
+    fn without_the_guard_only_c_hopf_ends_the_movement() {
+        // Fixed rule: the half cycle tops out at the target and carries on back.
+        let p = TimingParams {
+            rule: TimeRule::Fixed,
+            arrival_guard: false,
+            ..TimingParams::default()
+        };
+        let mut s = TimingState::at_rest(0.0);
+        let inp = moving(2.0, 1.0);
+        let mut top = f64::MIN;
+        for _ in 0..180 {
+            step(&p, &mut s, &inp, 0.01, [0.0; 2]);
+            top = top.max(s.x);
+        }
+        assert!(!s.arrived);
+        assert!((top - 2.0).abs() < 0.01, "top {top}");
+        assert!(s.x < 0.5, "x = {}: the oscillation must go on", s.x);
+    }
+
+    #[test]
+    fn without_the_guard_eq_3_3_lands_on_time_and_fix_holds_it() {
+        // A 0.2 m catch in 0.3 s with b_tim counting down to 0: eq. 3.3 lands x on
+        // the target at b_tim = 0 with nothing switching the oscillation off; one
+        // b_tim = 0 stops the oscillator turning, and when 'move' hands over to 'fix'
+        // (c_hopf 0, c_post 1 at x_post = x, as the 'move' CoS and the 'fix' field
+        // do) x stays there.
+        let p = TimingParams {
+            arrival_guard: false,
+            length_scale: 0.05,
+            ..TimingParams::default()
+        };
+        let mut s = TimingState::at_rest(0.25);
+        let dt = 0.02;
+        let mut inp = TimingInputs {
+            rule_gate: 1.0,
+            ..moving(0.45, 0.8)
+        };
+        for k in 1..=15 {
+            inp.time_to_impact = 0.3 - f64::from(k - 1) * dt;
+            step(&p, &mut s, &inp, dt, [0.0; 2]);
+        }
+        assert!(!s.arrived);
+        let landed = s.x;
+        assert!((landed - 0.45).abs() < 5e-3, "x at b_tim = 0: {landed}");
+        // b_tim has run out: the oscillator stops turning and x holds.
+        inp.time_to_impact = 0.0;
+        for _ in 0..5 {
+            step(&p, &mut s, &inp, dt, [0.0; 2]);
+        }
+        assert_eq!(s.omega, 0.0);
+        assert!((s.x - landed).abs() < 1e-3, "x drifted to {}", s.x);
+        inp.c_hopf = 0.0;
+        inp.c_post = 1.0;
+        inp.post = s.x;
+        for _ in 0..10 {
+            step(&p, &mut s, &inp, dt, [0.0; 2]);
+        }
+        assert!((s.x - 0.45).abs() < 5e-3, "x 0.2 s later: {}", s.x);
     }
 
     #[test]

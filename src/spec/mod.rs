@@ -428,9 +428,13 @@ pub struct TimingSpec {
     /// Coupling strength c_w of eq. 3.6.
     #[schemars(with = "Option<Num>")]
     pub coupling: Option<Spanned<Num>>,
-    /// Distance to the target under which the oscillation stops.
+    /// Distance to the target under which the oscillation stops (with `arrival_guard`).
     #[schemars(with = "Option<Num>")]
     pub arrive: Option<Spanned<Num>>,
+    /// Whether the timing system stops the oscillation at the target itself
+    /// (default true); false leaves ending a movement to the 'move' CoS.
+    #[schemars(with = "Option<bool>")]
+    pub arrival_guard: Option<Spanned<bool>>,
     /// Lower bound on the half-cycle time, s.
     #[schemars(with = "Option<Num>")]
     pub min_half_cycle: Option<Spanned<Num>>,

@@ -9,7 +9,7 @@ use dfc::plan::Plan;
 use dfc::trace::events::{EventOptions, extract};
 use dfc::trace::{Encoding, Options};
 
-use crate::common::{catching_run, compile};
+use crate::common::{catching_run, compile, scratch_file};
 
 const SEEDS: std::ops::RangeInclusive<u64> = 1..=20;
 /// The base station, m (`worlds/catching.toml`).
@@ -23,6 +23,11 @@ struct Log {
     events: Vec<(f64, String)>,
     arm_x: f64,
     arm_max: f64,
+    /// Times at which the oscillation starts: 'move' intention output above ½
+    /// (u > 0), the `c_hopf` gate of the timing system.
+    move_starts: Vec<f64>,
+    /// (t, catch point sensor, x_target of the timing system) per step.
+    targets: Vec<(f64, f64, f64)>,
 }
 
 impl Log {
@@ -104,10 +109,38 @@ fn run(plan: &Plan, scenario: &str, seed: u64) -> Log {
         .find(|c| c.spec.name == "arm.x")
         .unwrap();
     let xs: Vec<f64> = arm.points().into_iter().map(|(_, x)| x).collect();
+    let channel = |name: &str| {
+        trace
+            .channels
+            .iter()
+            .find(|c| c.spec.name == name)
+            .unwrap_or_else(|| panic!("no channel {name}"))
+            .points()
+    };
+    let move_int = channel("mm.move.int");
+    let move_starts = move_int
+        .windows(2)
+        .filter(|w| w[0].1 <= 0.0 && w[1].1 > 0.0)
+        .map(|w| w[1].0)
+        .collect();
+    // Sensors and timing variables are separate channels: pair them by time.
+    let x_target = channel("mm.timing.x_target");
+    let targets = channel("ball.catch_point")
+        .into_iter()
+        .filter_map(|(t, cp)| {
+            let i = x_target.partition_point(|p| p.0 < t - 1e-9);
+            x_target
+                .get(i)
+                .filter(|p| (p.0 - t).abs() < 1e-9)
+                .map(|p| (t, cp, p.1))
+        })
+        .collect();
     Log {
         events,
         arm_x: *xs.last().unwrap(),
         arm_max: xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        move_starts,
+        targets,
     }
 }
 
@@ -176,6 +209,17 @@ fn success_catches_and_returns_to_base_for_20_seeds() {
             "{r}:\n{}",
             log.render()
         );
+        // Sec. 3.5.1: the movement starts at 0.42 s, 'move to base' at 0.78 s, the
+        // return at 0.98 s; each within 0.04 s (two steps).
+        let starts = &log.move_starts;
+        assert_eq!(starts.len(), 2, "{r}: movement starts {starts:?}");
+        assert!(near(Some(starts[0]), 0.42, 0.04 + 1e-9), "{r}: {starts:?}");
+        assert!(
+            near(log.first("mtb.int on"), 0.78, 0.04 + 1e-9),
+            "{r}:\n{}",
+            log.render()
+        );
+        assert!(near(Some(starts[1]), 0.98, 0.04 + 1e-9), "{r}: {starts:?}");
         assert_back_at_base(&log, &r);
     }
 }
@@ -281,8 +325,9 @@ fn deviate_accelerates_and_still_catches_for_20_seeds() {
             &[
                 "world detected",
                 "mtc.int on",
-                "world deviated",
                 "mm.move.int on",
+                // One third into the movement (0.53 s).
+                "world deviated",
                 "world caught",
                 "mtc.int off",
                 "mtb.int on",
@@ -301,5 +346,62 @@ fn deviate_accelerates_and_still_catches_for_20_seeds() {
         );
         log.assert_count("mtc.int on", 1, &r);
         assert_back_at_base(&log, &r);
+        // The shift reaches x_target two steps after the sensor shows it.
+        let latency = target_latency(&log);
+        assert!(
+            latency <= 0.04 + 1e-9,
+            "{r}: x_target followed in {latency:.3} s"
+        );
+    }
+}
+
+/// From the step at which the catch-point sensor jumps to the step at which the
+/// timing system's x_target is within 5 mm of the new value, s.
+fn target_latency(log: &Log) -> f64 {
+    // The last jump: the first is the detection (0.25 m → the catch point).
+    let jump = log
+        .targets
+        .windows(2)
+        .rfind(|w| (w[1].1 - w[0].1).abs() > 0.03)
+        .map(|w| w[1])
+        .expect("the catch point never jumps");
+    let (t0, cp, _) = jump;
+    let reached = log
+        .targets
+        .iter()
+        .find(|(t, _, xt)| *t >= t0 && (xt - cp).abs() < 0.005)
+        .expect("x_target never follows the shift");
+    reached.0 - t0
+}
+
+/// Sec. 3.5.4's perturbation at any time from the movement's start (0.46 s) to
+/// half-way into it (0.5675 s): the arm re-times the movement and catches.
+#[test]
+fn shifts_up_to_half_way_into_the_movement_are_caught_for_20_seeds() {
+    let plan = plan();
+    for at in [0.46, 0.49, 0.52, 0.55, 0.5675] {
+        let file = scratch_file(
+            "catching-sweep",
+            &format!("deviate-{at}.toml"),
+            &format!(
+                "description = \"shift at {at} s\"\nball_x = 0.45\nduration = 1.2\n\n[deviate]\nat = {at}\nshift = 0.06\n"
+            ),
+        );
+        for seed in SEEDS {
+            let log = run(&plan, file.to_str().unwrap(), seed);
+            let r = format!("shift at {at} s, seed {seed}");
+            log.assert_in_order(&["world deviated", "world caught"], &r);
+            log.assert_count("world missed", 0, &r);
+            assert!(
+                log.arm_max > 0.49,
+                "{r}: the arm reached {:.3} m",
+                log.arm_max
+            );
+            let latency = target_latency(&log);
+            assert!(
+                latency <= 0.04 + 1e-9,
+                "{r}: x_target followed in {latency:.3} s"
+            );
+        }
     }
 }

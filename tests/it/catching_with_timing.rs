@@ -178,10 +178,18 @@ fn length_scale_lets_the_deviated_catch_reach_the_new_point() {
     // Thesis form, metres: the radius grows 0.10 -> 0.13 m at 0.42 s, but the
     // amplitude relaxes at 2 r² = 0.03 /s, so the basket stays about 2 cm short of
     // 0.51 m and the ball lands in it only thanks to its 3 cm half width.
-    let (_, x1) = basket_at_catch(&run_with("deviate", 1.0));
+    // The shift of the thesis's text, at 0.42 s (the shipped scenario shifts one
+    // third into the architecture's movement, 0.53 s).
+    let early = crate::common::scratch_file(
+        "catching-with-timing",
+        "deviate-042.toml",
+        "description = \"shift at 0.42 s\"\nball_x = 0.45\nduration = 2.5\n[deviate]\nat = 0.42\nshift = 0.06\n",
+    );
+    let early = early.to_str().unwrap();
+    let (_, x1) = basket_at_catch(&run_with(early, 1.0));
     assert!(0.51 - x1 > 0.015, "basket at {x1}");
     // Evaluated in units of 5 cm (stiffness 2 (r/L)² = 13.5 /s): within 1 cm.
-    let (t, x) = basket_at_catch(&run_with("deviate", LENGTH_SCALE));
+    let (t, x) = basket_at_catch(&run_with(early, LENGTH_SCALE));
     assert!((x - 0.51).abs() < 0.01, "basket at {x}");
     assert!((t - 0.675).abs() < 1e-3);
     // The undisturbed catch is as good either way.

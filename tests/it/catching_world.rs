@@ -236,10 +236,10 @@ fn deviate_timeline_needs_the_updated_catch_point() {
     let base = base_x(&w);
     let r = run(&mut w, follower(base));
     assert_eq!(r.names(), ["launched", "detected", "deviated", "caught"]);
-    assert!(near(r.event("deviated").unwrap(), 0.42, 1e-3));
+    assert!(near(r.event("deviated").unwrap(), 0.53, 1e-3));
     assert!(near(r.event("caught").unwrap(), T_FALL, 1e-3));
-    let before = r.samples.iter().rfind(|s| s.t < 0.41).unwrap();
-    let after = r.samples.iter().find(|s| s.t > 0.43).unwrap();
+    let before = r.samples.iter().rfind(|s| s.t < 0.52).unwrap();
+    let after = r.samples.iter().find(|s| s.t > 0.54).unwrap();
     assert!(near(before.catch_point, 0.45, 1e-9));
     assert!(near(after.catch_point, 0.51, 1e-9), "{}", after.catch_point);
     // An arm that stays at the first prediction misses.

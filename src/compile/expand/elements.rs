@@ -361,6 +361,10 @@ impl Expander {
             rule,
             coupling: self.opt_num(cx, s.coupling.as_ref()).unwrap_or(d.coupling),
             arrive: self.opt_num(cx, s.arrive.as_ref()).unwrap_or(d.arrive),
+            arrival_guard: s
+                .arrival_guard
+                .as_ref()
+                .map_or(d.arrival_guard, |g| *g.get_ref()),
             min_half_cycle: self
                 .opt_num(cx, s.min_half_cycle.as_ref())
                 .unwrap_or(d.min_half_cycle),

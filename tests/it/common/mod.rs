@@ -88,8 +88,12 @@ pub fn recorded_run(
     let binding = bind(plan, world.as_ref()).expect("binding");
     let mut sim = Simulation::new(plan, seed).expect("plan");
     let steps = (world.duration().expect("a scenario duration") / plan.dt).round() as u64;
+    // A scenario may be a path: only its stem names the trace file.
+    let stem = std::path::Path::new(scenario)
+        .file_stem()
+        .map_or(scenario.into(), |s| s.to_string_lossy());
     let path = std::env::temp_dir().join(format!(
-        "dfc-it-{}-{tag}-{scenario}-{seed}.mcap",
+        "dfc-it-{}-{tag}-{stem}-{seed}.mcap",
         std::process::id()
     ));
     let mut rec = RunRecorder::create(&path, plan, world.as_ref(), scenario, seed, options)
