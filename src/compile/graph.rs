@@ -111,6 +111,12 @@ pub(crate) fn build(c: &Checked) -> Graph {
                 std::iter::once(*center).chain(*gain).collect()
             }
             InputKind::Near { a, b, .. } => vec![*a, *b],
+            InputKind::Window {
+                signal,
+                above,
+                below,
+                ..
+            } => vec![*signal, *above, *below],
         }
     };
     for (i, n) in ir.nodes.iter().enumerate() {

@@ -156,6 +156,17 @@ pub(crate) enum InputKind {
         /// Weight.
         weight: f64,
     },
+    /// Boost while a signal lies between two others.
+    Window {
+        /// The signal compared.
+        signal: SigId,
+        /// Lower bound (exclusive).
+        above: SigId,
+        /// Upper bound (exclusive).
+        below: SigId,
+        /// Weight.
+        weight: f64,
+    },
 }
 
 /// An input and where it was written.

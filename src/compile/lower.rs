@@ -259,6 +259,17 @@ fn lower_input(
             within: *within,
             weight: *weight,
         },
+        InputKind::Window {
+            signal,
+            above,
+            below,
+            weight,
+        } => InputPlan::Window {
+            signal: sig(*signal),
+            above: sig(*above),
+            below: sig(*below),
+            weight: *weight,
+        },
     })
 }
 

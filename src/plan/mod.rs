@@ -203,17 +203,42 @@ pub enum InputPlan {
         /// Weight.
         weight: f64,
     },
+    /// Homogeneous `weight` while `above < signal < below`, else 0 (and 0 when any
+    /// of them is NaN): a perceptual condition such as sec. 4.2.3's
+    /// `0 < b_tim < t_thr`, crisp as the thesis states it.
+    Window {
+        /// The signal compared.
+        signal: Signal,
+        /// Lower bound (exclusive).
+        above: Signal,
+        /// Upper bound (exclusive).
+        below: Signal,
+        /// Weight.
+        weight: f64,
+    },
 }
 
 impl InputPlan {
     /// Every signal the input reads.
     pub fn signals(&self) -> impl Iterator<Item = Signal> {
-        let (a, b) = match *self {
-            InputPlan::Boost { signal, .. } => (signal, None),
-            InputPlan::Gauss { center, gain, .. } => (center, gain),
-            InputPlan::Near { a, b, .. } => (a, Some(b)),
+        let (a, b, c) = match *self {
+            InputPlan::Boost { signal, .. } => (signal, None, None),
+            InputPlan::Gauss { center, gain, .. } => (center, gain, None),
+            InputPlan::Near { a, b, .. } => (a, Some(b), None),
+            InputPlan::Window {
+                signal,
+                above,
+                below,
+                ..
+            } => (signal, Some(above), Some(below)),
         };
-        std::iter::once(a).chain(b)
+        std::iter::once(a).chain(b).chain(c)
+    }
+
+    /// Value of a `Window` input for the signal and its bounds.
+    #[inline]
+    pub fn window_value(v: f64, above: f64, below: f64, weight: f64) -> f64 {
+        if above < v && v < below { weight } else { 0.0 }
     }
 
     /// Steepness of the logistic of [`InputPlan::Near`].

@@ -138,11 +138,15 @@ pub struct TimingReads<S> {
     pub time_to_impact: S,
     /// How much the update rule is in force, in [0, 1].
     pub rule_gate: S,
+    /// What the rule's distance `d(t)` is measured to (eq. 3.3: the target;
+    /// eq. 4.21: the desired racket orientation φ_des, which the swing passes at
+    /// the hit on its way to its target).
+    pub rule_target: S,
 }
 
 impl<S> TimingReads<S> {
     /// The keys of `[timing.NAME]` that give each input, in [`TimingReads::each`]'s order.
-    pub const NAMES: [&'static str; 9] = [
+    pub const NAMES: [&'static str; 10] = [
         "c_post",
         "c_hopf",
         "c_up",
@@ -152,10 +156,11 @@ impl<S> TimingReads<S> {
         "half_cycle",
         "time_to_impact",
         "rule_gate",
+        "rule_target",
     ];
 
     /// Every input, in the order of [`TimingReads::NAMES`].
-    pub fn each(&self) -> [&S; 9] {
+    pub fn each(&self) -> [&S; 10] {
         [
             &self.c_post,
             &self.c_hopf,
@@ -166,6 +171,7 @@ impl<S> TimingReads<S> {
             &self.half_cycle,
             &self.time_to_impact,
             &self.rule_gate,
+            &self.rule_target,
         ]
     }
 
@@ -182,6 +188,7 @@ impl<S> TimingReads<S> {
             half_cycle: f(&self.half_cycle),
             time_to_impact: f(&self.time_to_impact),
             rule_gate: f(&self.rule_gate),
+            rule_target: f(&self.rule_target),
         }
     }
 }

@@ -165,7 +165,8 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
 
     // Movement time: fixed, or eq. 3.3 blended in by the rule gate.
     let fixed = inp.half_cycle;
-    let distance = (inp.target - s.x).abs();
+    // d(t) of eq. 3.3, or of eq. 4.21 when the rule aims at another signal.
+    let distance = (inp.rule_target - s.x).abs();
     let g = inp.rule_gate.clamp(0.0, 1.0);
     // Time is up: the rule is in force and b_tim has run out while the oscillator
     // turns. Eq. 3.3's `T = 2|r| b_tim / d` has no value at b_tim = 0 (it tends to
@@ -291,7 +292,35 @@ mod tests {
             half_cycle: t_half,
             time_to_impact: t_half,
             rule_gate: 0.0,
+            rule_target: target,
         }
+    }
+
+    #[test]
+    fn eq_4_21_times_the_swing_to_pass_phi_des_at_the_hit() {
+        // The hand swings from 95° toward 85°; the rule measures d(t) to φ_des =
+        // 91° (eq. 4.21), so φ passes 91° as b_tim runs out, still moving.
+        let p = TimingParams {
+            length_scale: 0.05,
+            ..TimingParams::default()
+        };
+        let (init, target, des) = (95f64.to_radians(), 85f64.to_radians(), 91f64.to_radians());
+        let mut s = TimingState::at_rest(init);
+        let dt = 0.02;
+        let mut inp = TimingInputs {
+            rule_gate: 1.0,
+            rule_target: des,
+            ..moving(target, 1.0)
+        };
+        let mut last = s.x;
+        for k in 0..20 {
+            inp.time_to_impact = 0.4 - f64::from(k) * dt;
+            last = s.x;
+            step(&p, &mut s, &inp, dt, [0.0; 2]);
+        }
+        let err = (s.x - des).to_degrees();
+        assert!(err.abs() < 0.3, "φ at the hit: {:.2}°", s.x.to_degrees());
+        assert!(s.x < last, "the hand must still be swinging at the hit");
     }
 
     #[test]

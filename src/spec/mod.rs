@@ -162,7 +162,8 @@ pub struct DimensionSpec {
     pub doc: Option<String>,
 }
 
-/// An input to a node or field. Exactly one of `constant`, `gauss`, `boost`, `near`.
+/// An input to a node or field. Exactly one of `constant`, `gauss`, `boost`, `near`,
+/// `window`.
 #[derive(Debug, Clone, Default, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct InputSpec {
@@ -184,6 +185,16 @@ pub struct InputSpec {
     /// Distance under which `near` is on, in the signals' unit.
     #[schemars(with = "Option<Num>")]
     pub within: Option<Spanned<Num>>,
+    /// A boost of `weight` while this signal lies strictly between `above` and
+    /// `below` (sec. 4.2.3's `0 < b_tim < t_thr`), 0 otherwise and when NaN.
+    #[schemars(with = "Option<Sig>")]
+    pub window: Option<Spanned<Sig>>,
+    /// Lower bound of `window` (a signal or a number).
+    #[schemars(with = "Option<Sig>")]
+    pub above: Option<Spanned<Sig>>,
+    /// Upper bound of `window` (a signal or a number).
+    #[schemars(with = "Option<Sig>")]
+    pub below: Option<Spanned<Sig>>,
     /// Gaussian amplitude.
     #[schemars(with = "Option<Num>")]
     pub amplitude: Option<Spanned<Num>>,
@@ -471,6 +482,10 @@ pub struct TimingSpec {
     /// How much the rule is in force, in [0, 1] (default 1).
     #[schemars(with = "Option<Sig>")]
     pub rule_gate: Option<Spanned<Sig>>,
+    /// What the rule's distance d(t) is measured to (default: `target`; eq. 4.21:
+    /// the desired orientation φ_des the swing passes at the hit).
+    #[schemars(with = "Option<Sig>")]
+    pub rule_target: Option<Spanned<Sig>>,
     /// Initial x and x_init.
     #[schemars(with = "Option<Num>")]
     pub init: Option<Spanned<Num>>,

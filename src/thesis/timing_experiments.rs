@@ -349,6 +349,7 @@ pub fn simulate(spec: &RunSpec) -> Trace {
             half_cycle: MT,
             time_to_impact: MT - since,
             rule_gate: 1.0,
+            rule_target: target,
         };
         let r = s.radius(target);
         let xs = s.x - r - s.x_init;

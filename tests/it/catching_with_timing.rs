@@ -71,6 +71,7 @@ fn run_with(name: &str, len: f64) -> Outcome {
                 half_cycle: BACK,
                 time_to_impact: 0.0,
                 rule_gate: 0.0,
+                rule_target: base,
             },
             Mode::Catch => TimingInputs {
                 c_post: 0.0,
@@ -82,6 +83,7 @@ fn run_with(name: &str, len: f64) -> Outcome {
                 half_cycle: BACK,
                 time_to_impact: tim,
                 rule_gate: 1.0,
+                rule_target: catch_point,
             },
             Mode::Base => TimingInputs {
                 c_post: 0.0,
@@ -93,6 +95,7 @@ fn run_with(name: &str, len: f64) -> Outcome {
                 half_cycle: BACK,
                 time_to_impact: 0.0,
                 rule_gate: 0.0,
+                rule_target: base,
             },
         };
         step(&p, &mut s, &inp, DT, [0.0; 2]);

@@ -153,13 +153,10 @@ fn an_installed_binary_needs_no_source_tree() {
     let arch = dir.join("arch");
     std::fs::create_dir_all(arch.join("lib")).unwrap();
     let src = crate::common::repo("architectures");
-    for f in [
-        "catching.toml",
-        "lib/eb.toml",
-        "lib/higher_eb.toml",
-        "lib/movement_module.toml",
-    ] {
-        std::fs::copy(src.join(f), arch.join(f)).unwrap();
+    std::fs::copy(src.join("catching.toml"), arch.join("catching.toml")).unwrap();
+    for f in std::fs::read_dir(src.join("lib")).unwrap() {
+        let f = f.unwrap().path();
+        std::fs::copy(&f, arch.join("lib").join(f.file_name().unwrap())).unwrap();
     }
     let run = |args: &[&str]| {
         let out = Command::new(&bin)

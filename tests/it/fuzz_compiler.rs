@@ -102,6 +102,17 @@ fn plan_in_range(p: &Plan) -> Result<(), String> {
                 pos("near within", *within)?;
                 fin("near weight", *weight)?;
             }
+            InputPlan::Window {
+                signal,
+                above,
+                below,
+                weight,
+            } => {
+                sig("window", signal, false)?;
+                sig("window above", above, false)?;
+                sig("window below", below, false)?;
+                fin("window weight", *weight)?;
+            }
         }
     }
     let c = &p.couplings;

@@ -107,6 +107,7 @@ fn reads(c_hopf: Signal, target: Signal, half_cycle: f64, rule_gate: f64) -> Tim
         half_cycle: Signal::Const(half_cycle),
         time_to_impact: Signal::Const(half_cycle),
         rule_gate: Signal::Const(rule_gate),
+        rule_target: target,
     }
 }
 

@@ -35,7 +35,9 @@ impl Checker<'_> {
                     } => weight.max(0.0),
                     InputKind::Gauss { gain: Some(_), .. } => f64::INFINITY,
                     InputKind::Gauss { amplitude, .. } => amplitude.max(0.0),
-                    InputKind::Near { weight, .. } => weight.max(0.0),
+                    InputKind::Near { weight, .. } | InputKind::Window { weight, .. } => {
+                        weight.max(0.0)
+                    }
                 })
                 .sum()
         };

@@ -290,7 +290,9 @@ impl Checker<'_> {
     /// the field's dimension when it is usable.
     pub(super) fn input(&mut self, i: &InputIr, dim: Option<&DimIr>, ir: &Ir) {
         match &i.kind {
-            InputKind::Constant(_) => {}
+            // Its bounds are signals; a window whose bounds never open is legal
+            // (a perceptual condition that did not occur).
+            InputKind::Constant(_) | InputKind::Window { .. } => {}
             InputKind::Boost { sigmoid, .. } => {
                 if let Some((beta, _)) = sigmoid
                     && !(*beta > 0.0)

@@ -44,13 +44,14 @@ impl Expander {
                 i.gauss.is_some(),
                 i.boost.is_some(),
                 i.near.is_some(),
+                i.window.is_some(),
             ]
             .iter()
             .filter(|&&b| b)
             .count();
             if kinds != 1 {
                 self.diags.push(
-                    at.error(Code::BadInput, "an input needs exactly one of 'constant', 'gauss', 'boost' or 'near'", "this input")
+                    at.error(Code::BadInput, "an input needs exactly one of 'constant', 'gauss', 'boost', 'near' or 'window'", "this input")
                         .hint("e.g. { boost = \"ball.catchable\", weight = 3.0 } or { gauss = \"arm.x\", amplitude = 3.0, sigma = 5.0 }"),
                 );
                 continue;
@@ -126,6 +127,27 @@ impl Expander {
                     signal,
                     weight,
                     sigmoid,
+                }
+            } else if let Some(w) = &i.window {
+                let (Some(above), Some(below)) = (&i.above, &i.below) else {
+                    self.diags.push(
+                        at.error(Code::MissingKey, "a 'window' input needs 'above' and 'below' (its bounds)", "this input")
+                            .hint("e.g. { window = \"ball.b_tim\", above = 0.0, below = \"stroke.t_thr\", weight = -9.0 }"),
+                    );
+                    continue;
+                };
+                let signal = self.sig(cx, w);
+                let above = self.sig(cx, above);
+                let below = self.sig(cx, below);
+                let weight = self.opt_num(cx, i.weight.as_ref()).unwrap_or(1.0);
+                let (Some(signal), Some(above), Some(below)) = (signal, above, below) else {
+                    continue;
+                };
+                InputKind::Window {
+                    signal,
+                    above,
+                    below,
+                    weight,
                 }
             } else {
                 let Some(a) = i.near.as_ref().and_then(|n| self.sig(cx, n)) else {
@@ -382,6 +404,7 @@ impl Expander {
         let half_cycle = self.sig(cx, &s.half_cycle);
         let tti = self.opt_sig(cx, s.time_to_impact.as_ref());
         let rule_gate = self.opt_sig(cx, s.rule_gate.as_ref());
+        let rule_target = self.opt_sig(cx, s.rule_target.as_ref());
         let init = self.opt_num(cx, s.init.as_ref()).unwrap_or(0.0);
         let (
             Some(c_post),
@@ -393,8 +416,18 @@ impl Expander {
             Some(half_cycle),
             Some(tti),
             Some(rule_gate),
+            Some(rule_target),
         ) = (
-            c_post, c_hopf, c_up, target, current, post, half_cycle, tti, rule_gate,
+            c_post,
+            c_hopf,
+            c_up,
+            target,
+            current,
+            post,
+            half_cycle,
+            tti,
+            rule_gate,
+            rule_target,
         )
         else {
             return;
@@ -423,6 +456,7 @@ impl Expander {
             half_cycle,
             time_to_impact: tti.unwrap_or_else(|| self.lit(f64::NAN)),
             rule_gate: rule_gate.unwrap_or_else(|| self.lit(1.0)),
+            rule_target: rule_target.unwrap_or(target),
         };
         self.ir.timings.push(TimingIr {
             name: cx.qualify(&t.name),

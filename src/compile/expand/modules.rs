@@ -111,6 +111,9 @@ impl Expander {
             }
         }
         let mcx_scope = cx.qualify(&u.name);
+        // A default may name a parameter bound at the use site (`default =
+        // "$target"`): defaults see those bindings, not each other.
+        let (bound, bound_failed) = (env.clone(), failed.clone());
         for (key, decl) in &m.params {
             if env.contains_key(key) || u.spec.bind.contains_key(key) {
                 continue;
@@ -123,8 +126,8 @@ impl Expander {
                         file,
                         dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
                         scope: mcx_scope.clone(),
-                        env: &HashMap::new(),
-                        failed: &HashSet::new(),
+                        env: &bound,
+                        failed: &bound_failed,
                         trace: trace.clone(),
                         defaults: cx.defaults,
                         depth: cx.depth + 1,

@@ -171,7 +171,9 @@ impl Simulation {
                     InputPlan::Gauss { .. } => {
                         vec![0.0; plan.fields[ti.target.index()].dim.samples]
                     }
-                    InputPlan::Boost { .. } | InputPlan::Near { .. } => Vec::new(),
+                    InputPlan::Boost { .. } | InputPlan::Near { .. } | InputPlan::Window { .. } => {
+                        Vec::new()
+                    }
                 },
             })
             .collect();

@@ -77,6 +77,14 @@ impl Simulation {
                 within,
                 weight,
             } => InputPlan::near_value(self.sig(a), self.sig(b), within, weight),
+            InputPlan::Window {
+                signal,
+                above,
+                below,
+                weight,
+            } => {
+                InputPlan::window_value(self.sig(signal), self.sig(above), self.sig(below), weight)
+            }
             InputPlan::Gauss { .. } => 0.0,
         }
     }
@@ -132,7 +140,7 @@ impl Simulation {
         }
         for (j, &(target, inp)) in st.field_inputs.iter().enumerate() {
             match inp {
-                InputPlan::Boost { .. } | InputPlan::Near { .. } => {
+                InputPlan::Boost { .. } | InputPlan::Near { .. } | InputPlan::Window { .. } => {
                     self.field_h[target] += self.homogeneous(inp);
                 }
                 InputPlan::Gauss {
