@@ -88,6 +88,8 @@ codes! {
     WeakInhibition = "weak-inhibition", "An inhibitory coupling too weak to switch its target off (the inequality of sec. 2.2.2).";
     NeverActive = "never-active", "A node or field that no input can ever bring above threshold.";
     DimensionMismatch = "dimension-mismatch", "A field-to-field coupling between dimensions of different units, or that do not overlap.";
+    UnitMismatch = "unit-mismatch", "A signal read in a unit other than the one its reader needs: a sensor in cm as the centre of a Gaussian over a dimension in m, a motor in rad fed from m, select cases or timing inputs of different units.";
+    UnknownUnit = "unknown-unit", "A unit string dfc does not know (\"meters\" for \"m\").";
     AlgebraicLoop = "algebraic-loop", "Selects that read each other in a cycle.";
     MissingPort = "missing-port", "A sensor the chosen world does not provide.";
     ExtraPort = "extra-port", "A motor the chosen world does not accept.";
@@ -436,14 +438,24 @@ fn snippet(src: &Sources, l: &Label, mark: char, out: &mut String) {
     );
 }
 
-/// A number for a message: as written for ordinary magnitudes, in exponent form
-/// for huge or tiny ones (`1e-200`, not two hundred zeros).
+/// A number for a message, as a person writes it: rounded to 12 significant
+/// digits, so that the last-bit noise of a sum (`-1.7999999999999998` for
+/// `3 - 4.8`) is not shown while every digit anyone types survives; `-0` shown as
+/// `0`; exponent form for huge or tiny magnitudes (`1e-200`, not two hundred
+/// zeros).
 pub fn show(v: f64) -> String {
-    let a = v.abs();
-    if a != 0.0 && a.is_finite() && !(1e-6..1e15).contains(&a) {
-        format!("{v:e}")
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    // `{:.11e}` rounds to 12 significant digits; parsing it back gives the
+    // nearest f64, which `{}` prints in its shortest form.
+    let r: f64 = format!("{v:.11e}").parse().unwrap_or(v);
+    let r = if r == 0.0 { 0.0 } else { r };
+    let a = r.abs();
+    if a != 0.0 && !(1e-6..1e15).contains(&a) {
+        format!("{r:e}")
     } else {
-        format!("{v}")
+        format!("{r}")
     }
 }
 
@@ -547,6 +559,14 @@ mod tests {
         assert_eq!(show(-1e308), "-1e308");
         assert_eq!(show(f64::INFINITY), "inf");
         assert_eq!(show(0.0), "0");
+        assert_eq!(show(-0.0), "0");
+        assert_eq!(show(3.0 - 4.8), "-1.8");
+        assert_eq!(show(0.1 + 0.2), "0.3");
+        assert_eq!(show(-1.7999999999999998), "-1.8");
+        assert_eq!(show(1.0 / 3.0), "0.333333333333");
+        assert_eq!(show(123456.789), "123456.789");
+        assert_eq!(show(f64::NAN), "NaN");
+        assert_eq!(show(f64::MAX), "1.79769313486e308");
     }
 
     #[test]

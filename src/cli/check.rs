@@ -28,7 +28,9 @@ pub struct CheckArgs {
     /// Also print the lowered plan's element counts, state size and couplings.
     #[arg(long)]
     pub plan: bool,
-    /// Check the ports against this world's (e.g. `catching`, `plane`).
+    /// Check the ports against this world's: `catching`, `plane`, or `null`
+    /// (which offers exactly the architecture's ports: nothing more to check).
+    /// Units inside the architecture are checked without a world.
     #[arg(long, value_name = "NAME")]
     pub world: Option<String>,
 }
@@ -47,7 +49,18 @@ fn report(d: &Diagnostics, format: Format) {
 /// Run `dfc check`: exit 0 clean (warnings allowed), 1 problems found, 2 usage
 /// or I/O error.
 pub fn run(args: &CheckArgs) -> ExitCode {
-    let world_ports = match args.world.as_deref().map(crate::world::ports_of) {
+    // The null world provides whatever the architecture declares: accepted, and
+    // said in one line, so that a script checking "against the world it runs on"
+    // works for every world.
+    let world = args.world.as_deref().filter(|w| {
+        if *w == "null" {
+            eprintln!(
+                "note: the null world offers exactly the ports the architecture declares; nothing more to check"
+            );
+        }
+        *w != "null"
+    });
+    let world_ports = match world.map(crate::world::ports_of) {
         None => None,
         Some(Ok(p)) => Some(p),
         Some(Err(e)) => {

@@ -250,6 +250,9 @@ pub(crate) struct DimIr {
     pub samples_at: Origin,
     /// Unit.
     pub unit: String,
+    /// Where the unit was written; `None` when it was not (then it is `"1"` for
+    /// field→field couplings, and unchecked against signals).
+    pub unit_at: Option<Origin>,
 }
 
 /// Declared role of a coupling.
@@ -332,6 +335,8 @@ pub(crate) struct SensorIr {
     pub at: Origin,
     /// Unit.
     pub unit: String,
+    /// Where the unit was written (`None`: not written, not checked).
+    pub unit_at: Option<Origin>,
     /// Hold steps.
     pub hold: f64,
     /// Initial value.
@@ -349,6 +354,8 @@ pub(crate) struct MotorIr {
     pub from: SigId,
     /// Unit.
     pub unit: String,
+    /// Where the unit was written (`None`: not written, not checked).
+    pub unit_at: Option<Origin>,
 }
 
 /// The expanded architecture.

@@ -218,3 +218,14 @@ fn an_installed_binary_needs_no_source_tree() {
         "{err}"
     );
 }
+
+#[test]
+fn check_against_the_null_world_says_there_is_nothing_more_and_exits_0() {
+    let (code, out, err) = dfc(&["check", "--world", "null", "architectures/catching.toml"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.is_empty(), "{out}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("nothing more to check"), "{err}");
+    let (_, help, _) = dfc(&["check", "--help"]);
+    assert!(help.contains("`null`"), "{help}");
+}

@@ -3,7 +3,7 @@
 
 use super::{Checker, End, constant_input, describe};
 use crate::compile::ir::*;
-use crate::diag::Code;
+use crate::diag::{Code, show};
 use crate::plan::FieldId;
 
 impl Checker<'_> {
@@ -37,7 +37,12 @@ impl Checker<'_> {
                         Code::DimensionMismatch,
                         format!(
                             "'{}' and '{}' do not overlap: [{}, {}] vs [{}, {}]",
-                            x.name, y.name, x.min, x.max, y.min, y.max
+                            x.name,
+                            y.name,
+                            show(x.min),
+                            show(x.max),
+                            show(y.min),
+                            show(y.max)
                         ),
                         "no overlap",
                     )
@@ -62,7 +67,11 @@ impl Checker<'_> {
                 cp.weight_at
                     .error(
                         Code::SignMismatch,
-                        format!("{} is {role} but its weight is {}", describe(cp), cp.weight),
+                        format!(
+                            "{} is {role} but its weight is {}",
+                            describe(cp),
+                            show(cp.weight)
+                        ),
                         format!("needs {need}"),
                     )
                     .hint(format!(
@@ -122,7 +131,7 @@ impl Checker<'_> {
                         .error(Code::WeakInhibition, format!("{} cannot switch '{}' off", describe(cp), node.name), "too weak")
                         .hint(format!(
                             "sec. 2.2.2 needs |c| > c_exc + c_in + c_task + I − |h|: {} > {} + {} + {} + {} − {} = {} fails; make the weight below {}",
-                            cp.weight.abs(), node.self_exc, strongest, tonic, constant, node.dynp.h.abs(), bound, -bound
+                            show(cp.weight.abs()), show(node.self_exc), show(strongest), show(tonic), show(constant), show(node.dynp.h.abs()), show(bound), show(-bound)
                         )),
                 );
             }

@@ -11,6 +11,7 @@
 //! - [`couplings`]: field→field dimensions, declared signs, the sec. 2.2.2
 //!   inequality.
 //! - [`analyses`]: elements that can never reach threshold.
+//! - [`units`]: the units of signals against their readers'.
 //! - [`ports`]: the architecture's ports against a world's.
 
 // `!(x > 0.0)` is deliberate throughout: it also rejects NaN.
@@ -21,6 +22,7 @@ mod couplings;
 mod numeric;
 mod ports;
 mod resolve;
+mod units;
 
 use std::collections::HashMap;
 
@@ -184,7 +186,7 @@ pub(crate) fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, 
         // unit are not checked against it.
         let dim = dim.map(|d| &ir.dims[d.index()]).filter(|d| usable_dim(d));
         if let (Some(kernel), Some(dim)) = (&f.kernel, dim) {
-            c.kernel(kernel, dim);
+            c.kernel(kernel, dim, f.circular);
         }
         for i in &f.inputs {
             c.input(i, dim, &ir);
@@ -210,6 +212,14 @@ pub(crate) fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, 
     }
 
     let readout_fields: Vec<Option<FieldId>> = ir.readouts.iter().map(|r| c.readout(r)).collect();
+    c.units(
+        &ir,
+        &units::Resolved {
+            signals: &signals,
+            field_dims: &field_dims,
+            readout_fields: &readout_fields,
+        },
+    );
     for t in &ir.timings {
         c.timing(t, dt);
     }

@@ -16,6 +16,23 @@ fn usable_width(sigma: f64) -> bool {
     sigma > 0.0 && (sigma * sigma).is_normal()
 }
 
+/// A width as the file gave it: `sigma = 5` or `width = 0.05 m`.
+fn width_as_written(w: Width, unit: &str) -> String {
+    match w {
+        Width::Samples(s) => format!("sigma = {}", show(s)),
+        Width::Units(u) => format!("width = {} {unit}", show(u)),
+    }
+}
+
+/// A length of a dimension with its unit (none for `1`).
+fn show_span(v: f64, unit: &str) -> String {
+    if unit == "1" {
+        show(v)
+    } else {
+        format!("{} {unit}", show(v))
+    }
+}
+
 fn samples_of(d: &DimIr) -> usize {
     if d.samples.is_finite() && d.samples >= 2.0 && d.samples <= MAX_SAMPLES {
         d.samples as usize
@@ -181,7 +198,7 @@ impl Checker<'_> {
         if !(d.tau > 0.0) {
             self.diags.push(at.error(
                 Code::BadTau,
-                format!("tau of '{name}' must be positive, not {}", d.tau),
+                format!("tau of '{name}' must be positive, not {}", show(d.tau)),
                 "this element",
             ));
         } else if dt > 0.0 && dt / d.tau > 1.0 {
@@ -192,7 +209,7 @@ impl Checker<'_> {
                 Code::BadNoise,
                 format!(
                     "noise of '{name}' is a standard deviation and cannot be negative ({})",
-                    d.noise
+                    show(d.noise)
                 ),
                 "this element",
             ));
@@ -201,7 +218,10 @@ impl Checker<'_> {
             self.diags.push(
                 at.error(
                     Code::BadSigmoid,
-                    format!("sigmoid beta of '{name}' must be positive, not {}", d.beta),
+                    format!(
+                        "sigmoid beta of '{name}' must be positive, not {}",
+                        show(d.beta)
+                    ),
                     "this element",
                 )
                 .hint("Table A.3 uses beta = 5"),
@@ -235,7 +255,7 @@ impl Checker<'_> {
         }
     }
 
-    pub(super) fn kernel(&mut self, k: &KernelIr, dim: &DimIr) {
+    pub(super) fn kernel(&mut self, k: &KernelIr, dim: &DimIr, circular: bool) {
         if k.c_inh < 0.0 {
             self.diags.push(
                 k.at.warning(
@@ -283,6 +303,67 @@ impl Checker<'_> {
                 )
                 .hint("truncate must be positive and the kernel no wider than the field"),
             );
+            return;
+        }
+        let n = samples_of(dim);
+        let (sigma_units, span) = (sigma * step_of(dim), dim.max - dim.min);
+        // Wider than the field: the "local" excitation is flat over the whole
+        // field, a second global term — usually σ given in the unit where
+        // samples were meant, or the reverse.
+        if sigma > (n - 1) as f64 {
+            self.diags.push(
+                k.at.warning(
+                    Code::BadKernel,
+                    format!(
+                        "kernel width {} ({} samples) exceeds its field: '{}' spans {} in {} samples",
+                        width_as_written(k.width, &dim.unit),
+                        show(sigma),
+                        dim.name,
+                        show_span(span, &dim.unit),
+                        n
+                    ),
+                    "wider than the field",
+                )
+                .hint(format!(
+                    "'sigma' is in samples, 'width' in the dimension's unit; Table A.4 uses sigma = 5 (here {} {})",
+                    show(5.0 * step_of(dim)),
+                    dim.unit
+                )),
+            );
+            return;
+        }
+        // Fewer than three taps that matter: the neighbours get under 1 % of the
+        // centre (σ < 0.33 samples), or the truncation keeps only the centre.
+        let kept = match k.truncate {
+            Truncate::Widths(t) => (t * sigma).ceil(),
+            Truncate::Samples(h) => h.round(),
+        };
+        let limit = if circular { (n - 1) / 2 } else { n - 1 } as f64;
+        let kept = kept.min(limit);
+        let neighbour = (-1.0 / (2.0 * sigma * sigma)).exp();
+        if kept < 1.0 || neighbour < 0.01 {
+            let why = if kept < 1.0 {
+                format!(
+                    "it is truncated to {} samples each side",
+                    show(kept.max(0.0))
+                )
+            } else {
+                format!(
+                    "its width is {} samples (≈ {} {}), so each neighbour gets {} of the centre",
+                    show(sigma),
+                    show(sigma_units),
+                    dim.unit,
+                    show(neighbour)
+                )
+            };
+            self.diags.push(
+                k.at.warning(
+                    Code::BadKernel,
+                    format!("this kernel has fewer than 3 taps that matter: {why}"),
+                    "a one-tap kernel",
+                )
+                .hint("a kernel of one tap is self-excitation, not lateral interaction; give sigma ≥ 1 sample and truncate ≥ 1"),
+            );
         }
     }
 
@@ -297,7 +378,7 @@ impl Checker<'_> {
                 {
                     self.diags.push(i.at.error(
                         Code::BadSigmoid,
-                        format!("sigmoid beta must be positive, not {beta}"),
+                        format!("sigmoid beta must be positive, not {}", show(*beta)),
                         "this input",
                     ));
                 }
@@ -323,14 +404,35 @@ impl Checker<'_> {
                         ),
                     );
                 }
+                if let (Some(d), true) = (dim, usable_width(w))
+                    && w > (samples_of(d) - 1) as f64
+                {
+                    self.diags.push(
+                        i.at.warning(
+                            Code::BadInput,
+                            format!(
+                                "a Gaussian of width {} ({} samples) is wider than its field: '{}' spans {} in {} samples",
+                                width_as_written(*width, &d.unit),
+                                show(w),
+                                d.name,
+                                show_span(d.max - d.min, &d.unit),
+                                samples_of(d)
+                            ),
+                            "wider than the field",
+                        )
+                        .hint("'sigma' is in samples, 'width' in the dimension's unit; a Gaussian that wide is a homogeneous boost: write { boost = ... } if that is meant"),
+                    );
+                }
                 if let (Some(d), SigIr::Lit(c)) = (dim, &ir.signals[center.index()])
                     && (*c < d.min || *c > d.max)
                 {
                     self.diags.push(i.at.warning(
                         Code::OutOfRange,
                         format!(
-                            "Gaussian centre {c} lies outside the dimension [{}, {}]",
-                            d.min, d.max
+                            "Gaussian centre {} lies outside the dimension [{}, {}]",
+                            show(*c),
+                            show(d.min),
+                            show(d.max)
                         ),
                         "this input",
                     ));
@@ -340,7 +442,7 @@ impl Checker<'_> {
                 if !(*within > 0.0) {
                     self.diags.push(i.at.error(
                         Code::BadInput,
-                        format!("'within' must be positive, not {within}"),
+                        format!("'within' must be positive, not {}", show(*within)),
                         "this input",
                     ));
                 }
@@ -376,7 +478,7 @@ impl Checker<'_> {
         if !(p.tau > 0.0) {
             self.diags.push(t.at.error(
                 Code::BadTau,
-                format!("timing tau must be positive, not {}", p.tau),
+                format!("timing tau must be positive, not {}", show(p.tau)),
                 "this timing system",
             ));
         } else {
@@ -401,7 +503,7 @@ impl Checker<'_> {
             if v < 0.0 || ((what == "arrive" || what == "min_half_cycle") && v <= 0.0) {
                 self.diags.push(t.at.error(
                     Code::BadTiming,
-                    format!("timing '{what}' must be positive, not {v}"),
+                    format!("timing '{what}' must be positive, not {}", show(v)),
                     "this timing system",
                 ));
             }
@@ -415,7 +517,7 @@ impl Checker<'_> {
                 Code::BadPort,
                 format!(
                     "hold must be a whole number of steps from 0 to 1000000, not {}",
-                    s.hold
+                    show(s.hold)
                 ),
                 "this sensor",
             ));

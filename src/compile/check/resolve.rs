@@ -6,7 +6,7 @@ use petgraph::graph::{DiGraph, NodeIndex};
 
 use super::{Checker, End, Sym};
 use crate::compile::ir::*;
-use crate::diag::{Code, did_you_mean};
+use crate::diag::{Code, did_you_mean, show};
 use crate::plan::{
     FieldId, MotorId, NodeId, ReadoutId, SelectId, SensorId, Signal, TimingId, TimingVar,
 };
@@ -209,7 +209,7 @@ impl Checker<'_> {
         if !(r.tau.is_finite() && r.tau > 0.0) {
             self.diags.push(r.at.error(
                 Code::BadTau,
-                format!("readout tau must be positive, not {}", r.tau),
+                format!("readout tau must be positive, not {}", show(r.tau)),
                 "this readout",
             ));
         }

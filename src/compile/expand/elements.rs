@@ -190,6 +190,7 @@ impl Expander {
                 .unit
                 .as_ref()
                 .map_or_else(|| "1".to_string(), |u| u.get_ref().clone()),
+            unit_at: s.unit.as_ref().map(|u| cx.origin(u.span())),
         });
     }
 
@@ -469,6 +470,7 @@ impl Expander {
                 .unit
                 .as_ref()
                 .map_or_else(|| "1".into(), |u| u.get_ref().clone()),
+            unit_at: s.spec.unit.as_ref().map(|u| cx.origin(u.span())),
             hold,
             init,
         });
@@ -499,6 +501,7 @@ impl Expander {
                 .unit
                 .as_ref()
                 .map_or_else(|| "1".into(), |u| u.get_ref().clone()),
+            unit_at: m.spec.unit.as_ref().map(|u| cx.origin(u.span())),
         });
     }
 }

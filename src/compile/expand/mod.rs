@@ -166,7 +166,10 @@ impl Expander {
                     ex.diags.push(
                         at.error(
                             Code::BadDt,
-                            format!("dt must be a positive number of seconds, not {dt}"),
+                            format!(
+                                "dt must be a positive number of seconds, not {}",
+                                crate::diag::show(dt)
+                            ),
                             "here",
                         )
                         .hint("Tables A.2/A.3 use dt = 0.02"),

@@ -210,7 +210,7 @@ impl Expander {
         );
         if !ok {
             let found = match &b {
-                Bound::Num(v) => format!("the number {v}"),
+                Bound::Num(v) => format!("the number {}", crate::diag::show(*v)),
                 Bound::Name(n) => format!("the name '{n}'"),
             };
             self.diags.push(

@@ -90,7 +90,8 @@ impl Expander {
                         at.error(
                             Code::ParamKind,
                             format!(
-                                "'{written}' is bound to the number {v}, but a name is needed here"
+                                "'{written}' is bound to the number {}, but a name is needed here",
+                                crate::diag::show(v)
                             ),
                             "needs a name",
                         )

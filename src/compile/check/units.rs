@@ -1,0 +1,332 @@
+//! Units inside an architecture, checked without a world.
+//!
+//! Every signal has a unit: a sensor's `unit`; a readout the unit of its field's
+//! dimension; a timing system's `x`, `y`, `x_init`, `x_target` and `x_post` the
+//! unit of its target (or of `current` or `post`, whichever is known), its
+//! `half_cycle` seconds; a select the unit of its values; a node's output `1`;
+//! a number any unit. A unit that was not written (a sensor, motor or dimension
+//! without `unit`) is unknown and matches anything, so files written before units
+//! were checked keep checking; a written unit must be one of [`KNOWN`]. There is
+//! no conversion: `cm` against `m` is a mismatch to fix in the file, not a factor
+//! to apply silently.
+//!
+//! Checked: a Gaussian's centre against its field's dimension, a motor against
+//! the signal it sends, the values of a select against each other, a timing
+//! system's target, current state and posture against each other and its
+//! half-cycle and time-to-impact against seconds, and the two signals of `near`.
+
+use super::Checker;
+use crate::compile::ir::*;
+use crate::diag::{Code, did_you_mean};
+use crate::plan::{Signal, TimingVar};
+
+/// The units dfc knows. Unit strings are compared as written, so each quantity
+/// has one spelling.
+pub(crate) const KNOWN: &[&str] = &[
+    "1", "m", "cm", "mm", "km", "s", "ms", "min", "h", "Hz", "rad", "deg", "m/s", "cm/s", "mm/s",
+    "rad/s", "deg/s", "m/s^2", "rad/s^2", "N", "Nm", "kg", "V", "A", "K", "px", "%",
+];
+
+/// Seconds, the unit of half-cycle times and times-to-impact.
+const SECONDS: &str = "s";
+
+/// What [`Checker::units`] needs of the resolution.
+pub(super) struct Resolved<'a> {
+    /// Each signal of the arena, resolved where it could be.
+    pub(super) signals: &'a [Option<Signal>],
+    /// The dimension of each field.
+    pub(super) field_dims: &'a [Option<DimId>],
+    /// The field of each readout.
+    pub(super) readout_fields: &'a [Option<crate::plan::FieldId>],
+}
+
+/// Units of the elements whose unit follows from what they read.
+struct Inferred {
+    timing: Vec<Option<String>>,
+    select: Vec<Option<String>>,
+}
+
+impl Checker<'_> {
+    /// Unknown unit strings, then every unit comparison of the module doc.
+    pub(super) fn units(&mut self, ir: &Ir, r: &Resolved<'_>) {
+        let written = ir
+            .sensors
+            .iter()
+            .map(|s| (&s.unit, &s.unit_at))
+            .chain(ir.motors.iter().map(|m| (&m.unit, &m.unit_at)))
+            .chain(ir.dims.iter().map(|d| (&d.unit, &d.unit_at)));
+        for (unit, at) in written {
+            let Some(at) = at else { continue };
+            if KNOWN.contains(&unit.as_str()) {
+                continue;
+            }
+            let mut d = at.error(
+                Code::UnknownUnit,
+                format!("unknown unit '{unit}'"),
+                "not a unit dfc knows",
+            );
+            d = match did_you_mean(unit, KNOWN.iter().copied()).or_else(|| spelled_out(unit)) {
+                Some(s) => d.hint(format!(
+                    "did you mean '{s}'? Known units: {}",
+                    KNOWN.join(", ")
+                )),
+                None => d.hint(format!("known units: {}", KNOWN.join(", "))),
+            };
+            self.diags.push(d);
+        }
+        let inf = infer(ir, r);
+        let unit = |s: SigId| unit_of(ir, r, &inf, s);
+        let place = |s: SigId, fallback: &Origin| match &ir.signals[s.index()] {
+            SigIr::Ref(rf) => rf.at.clone(),
+            SigIr::Lit(_) => fallback.clone(),
+        };
+        let mut found = Vec::new();
+        // Gaussian centres and `near` pairs.
+        for (f, dim) in ir.fields.iter().zip(r.field_dims) {
+            let dim = dim.map(|d| &ir.dims[d.index()]);
+            for i in &f.inputs {
+                match &i.kind {
+                    InputKind::Gauss { center, .. } => {
+                        let (Some(d), Some(u)) =
+                            (dim.filter(|d| d.unit_at.is_some()), unit(*center))
+                        else {
+                            continue;
+                        };
+                        if u != d.unit {
+                            found.push(
+                                place(*center, &i.at)
+                                    .error(
+                                        Code::UnitMismatch,
+                                        format!(
+                                            "the centre of this Gaussian is in '{u}', but field '{}' spans '{}' in '{}'",
+                                            f.name, d.name, d.unit
+                                        ),
+                                        format!("in '{u}'"),
+                                    )
+                                    .related(d.at.file, d.unit_at.as_ref().map_or(d.at.span.clone(), |a| a.span.clone()), format!("'{}' is in '{}'", d.name, d.unit))
+                                    .hint(format!("centre it on a signal in '{}' (dfc does not convert units), or change the unit of one of them", d.unit)),
+                            );
+                        }
+                    }
+                    InputKind::Near { a, b, .. } => {
+                        found.extend(pair(&unit, &place, *a, *b, &i.at))
+                    }
+                    _ => {}
+                }
+            }
+        }
+        for n in &ir.nodes {
+            for i in &n.inputs {
+                if let InputKind::Near { a, b, .. } = &i.kind {
+                    found.extend(pair(&unit, &place, *a, *b, &i.at));
+                }
+            }
+        }
+        // Motors.
+        for m in &ir.motors {
+            let (Some(m_at), Some(u)) = (&m.unit_at, unit(m.from)) else {
+                continue;
+            };
+            if u != m.unit {
+                found.push(
+                    place(m.from, &m.at)
+                        .error(
+                            Code::UnitMismatch,
+                            format!(
+                                "motor '{}' takes '{}' but is sent a signal in '{u}'",
+                                m.name, m.unit
+                            ),
+                            format!("in '{u}'"),
+                        )
+                        .related(
+                            m_at.file,
+                            m_at.span.clone(),
+                            format!("the motor is in '{}'", m.unit),
+                        )
+                        .hint(format!(
+                            "send it a signal in '{}' (dfc does not convert units)",
+                            m.unit
+                        )),
+                );
+            }
+        }
+        // Selects: every value in one unit.
+        for s in &ir.selects {
+            let values: Vec<SigId> = s.cases.iter().map(|c| c.1).chain([s.default]).collect();
+            let mut first: Option<(SigId, String)> = None;
+            for v in values {
+                let Some(u) = unit(v) else { continue };
+                match &first {
+                    None => first = Some((v, u)),
+                    Some((v0, u0)) if *u0 != u => {
+                        let at0 = place(*v0, &s.at);
+                        found.push(
+                            place(v, &s.at)
+                                .error(
+                                    Code::UnitMismatch,
+                                    format!("select '{}' chooses between values in '{u0}' and in '{u}'", s.name),
+                                    format!("in '{u}'"),
+                                )
+                                .related(at0.file, at0.span, format!("in '{u0}'"))
+                                .hint("the values of a select replace one another, so they need one unit"),
+                        );
+                        break;
+                    }
+                    Some(_) => {}
+                }
+            }
+        }
+        // Timing systems.
+        for t in &ir.timings {
+            let rd = &t.reads;
+            let mut first: Option<(SigId, String, &str)> = None;
+            for (v, what) in [
+                (rd.target, "target"),
+                (rd.current, "current"),
+                (rd.post, "post"),
+            ] {
+                let Some(u) = unit(v) else { continue };
+                match &first {
+                    None => first = Some((v, u, what)),
+                    Some((v0, u0, w0)) if *u0 != u => {
+                        let at0 = place(*v0, &t.at);
+                        found.push(
+                            place(v, &t.at)
+                                .error(
+                                    Code::UnitMismatch,
+                                    format!("timing '{}' reads its {w0} in '{u0}' but its {what} in '{u}'", t.name),
+                                    format!("in '{u}'"),
+                                )
+                                .related(at0.file, at0.span, format!("{w0} in '{u0}'"))
+                                .hint("target, current state and posture of one movement share its unit"),
+                        );
+                        break;
+                    }
+                    Some(_) => {}
+                }
+            }
+            for (v, what) in [
+                (rd.half_cycle, "half_cycle"),
+                (rd.time_to_impact, "time_to_impact"),
+            ] {
+                let Some(u) = unit(v) else { continue };
+                if u != SECONDS {
+                    found.push(
+                        place(v, &t.at)
+                            .error(
+                                Code::UnitMismatch,
+                                format!("timing '{}' reads its {what} in '{u}', but it is a time in 's'", t.name),
+                                format!("in '{u}'"),
+                            )
+                            .hint(format!("give {what} a signal in seconds")),
+                    );
+                }
+            }
+        }
+        self.diags.append(&mut found);
+    }
+}
+
+/// A long-hand spelling of a known unit ("meters" → "m"), for the hint.
+fn spelled_out(unit: &str) -> Option<&'static str> {
+    let u = unit.to_ascii_lowercase();
+    let u = u.trim_end_matches('s');
+    Some(match u {
+        "meter" | "metre" => "m",
+        "centimeter" | "centimetre" => "cm",
+        "millimeter" | "millimetre" => "mm",
+        "second" | "sec" => "s",
+        "millisecond" => "ms",
+        "radian" => "rad",
+        "degree" => "deg",
+        "" | "none" | "dimensionles" | "unitles" => "1",
+        _ => return None,
+    })
+}
+
+/// The two signals of a `near` input compared.
+fn pair(
+    unit: &impl Fn(SigId) -> Option<String>,
+    place: &impl Fn(SigId, &Origin) -> Origin,
+    a: SigId,
+    b: SigId,
+    at: &Origin,
+) -> Option<crate::diag::Diagnostic> {
+    let (ua, ub) = (unit(a)?, unit(b)?);
+    (ua != ub).then(|| {
+        let pa = place(a, at);
+        place(b, at)
+            .error(
+                Code::UnitMismatch,
+                format!("'near' compares a signal in '{ua}' with one in '{ub}'"),
+                format!("in '{ub}'"),
+            )
+            .related(pa.file, pa.span, format!("in '{ua}'"))
+            .hint("the distance of two signals needs one unit; 'within' is in it too")
+    })
+}
+
+/// The unit of signal `s`, `None` when unknown (a number, an unwritten unit, an
+/// unresolved name).
+fn unit_of(ir: &Ir, r: &Resolved<'_>, inf: &Inferred, s: SigId) -> Option<String> {
+    match r.signals[s.index()]? {
+        Signal::Const(_) => None,
+        Signal::Sensor(i) => {
+            let s = &ir.sensors[i.index()];
+            s.unit_at.as_ref().map(|_| s.unit.clone())
+        }
+        Signal::NodeOutput(_) | Signal::NodeActivation(_) => Some("1".into()),
+        Signal::Readout(i) => {
+            let f = r.readout_fields[i.index()]?;
+            let d = &ir.dims[r.field_dims[f.index()]?.index()];
+            d.unit_at.as_ref().map(|_| d.unit.clone())
+        }
+        Signal::Timing(_, TimingVar::HalfCycle) => Some(SECONDS.into()),
+        Signal::Timing(t, _) => inf.timing[t.index()].clone(),
+        Signal::Select(i) => inf.select[i.index()].clone(),
+    }
+}
+
+/// The units of timing systems and selects, which read each other: propagated
+/// until nothing changes (each pass fixes at least one more, or none).
+fn infer(ir: &Ir, r: &Resolved<'_>) -> Inferred {
+    let mut inf = Inferred {
+        timing: vec![None; ir.timings.len()],
+        select: vec![None; ir.selects.len()],
+    };
+    for _ in 0..=ir.timings.len() + ir.selects.len() {
+        let mut changed = false;
+        for (k, t) in ir.timings.iter().enumerate() {
+            if inf.timing[k].is_some() {
+                continue;
+            }
+            let rd = &t.reads;
+            let u = [rd.target, rd.current, rd.post]
+                .into_iter()
+                .find_map(|s| unit_of(ir, r, &inf, s));
+            if u.is_some() {
+                inf.timing[k] = u;
+                changed = true;
+            }
+        }
+        for (k, s) in ir.selects.iter().enumerate() {
+            if inf.select[k].is_some() {
+                continue;
+            }
+            let u = s
+                .cases
+                .iter()
+                .map(|c| c.1)
+                .chain([s.default])
+                .find_map(|v| unit_of(ir, r, &inf, v));
+            if u.is_some() {
+                inf.select[k] = u;
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    inf
+}

@@ -1,0 +1,109 @@
+//! What a new user meets first (issue 13): the checks that need more than one
+//! diagnostic or none to show, beside the one-diagnostic cases of the bad corpus.
+
+use std::path::Path;
+
+use dfc::compile::{Diagnostics, check_source};
+use dfc::diag::Code;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+/// Check `text` as if it were `tests/bad/NAME`.
+fn check(name: &str, text: &str) -> Diagnostics {
+    let path = Path::new(ROOT).join("tests/bad").join(name);
+    check_source(&path, text.to_string(), None).1
+}
+
+fn codes(d: &Diagnostics) -> Vec<Code> {
+    d.items.iter().map(|d| d.code).collect()
+}
+
+const HEAD: &str = "[architecture]\nname = \"u\"\ndt = 0.02\n";
+
+#[test]
+fn a_self_sustained_node_started_above_threshold_is_not_never_active() {
+    // The issue's case: input 3 + h −5 = −2, self 4, init 1: −u − 2 + 4 f(u) > 0
+    // at u = 1, so the node holds itself near 2.
+    let d = check(
+        "inline.toml",
+        &format!("{HEAD}[node.task]\ninput = 3.0\nself = 4.0\ninit = 1.0\n"),
+    );
+    assert!(d.items.is_empty(), "{}", d.render());
+    // Started at rest it cannot ignite (f(0) = 1/2: 4 · 1/2 − 2 = 0), and the
+    // message says why with numbers a person writes.
+    let d = check(
+        "inline.toml",
+        &format!(
+            "{HEAD}[node.task]\ninput = 3.2\nself = 3.0\nh = -5.0\n[node.other]\ninput = 3.0\nh = -4.8\n"
+        ),
+    );
+    let r = d.render();
+    assert_eq!(codes(&d), [Code::NeverActive, Code::NeverActive], "{r}");
+    assert!(r.contains("its largest possible input is -1.8"), "{r}");
+    assert!(!r.contains("99999"), "{r}");
+    assert!(
+        r.contains("started above threshold (init > 0) it would sustain itself"),
+        "{r}"
+    );
+    // A field's lateral excitation counts too: h −5 + 4.5 = −0.5 with c_exc 5
+    // ignites (−u − 0.5 + 5 f(u) > 0 all the way up); without it, it would not.
+    let d = check(
+        "inline.toml",
+        &format!(
+            "{HEAD}[dimension.x]\nrange = [0.0, 1.0]\nsamples = 21\n[field.f]\nover = \"x\"\nkernel = {{ c_exc = 5.0, sigma = 2.0 }}\ninputs = [{{ constant = 4.5 }}]\n"
+        ),
+    );
+    assert!(d.items.is_empty(), "{}", d.render());
+}
+
+#[test]
+fn units_follow_selects_readouts_and_timing_systems() {
+    // The select's unit comes from its readout (over a dimension in m); the
+    // timing system's from its target (the select); its x then feeds a motor in rad.
+    let text = format!(
+        "{HEAD}[sensor.\"arm.x\"]\nunit = \"m\"\n[dimension.x]\nrange = [0.0, 1.0]\nsamples = 11\nunit = \"m\"\n\
+         [field.f]\nover = \"x\"\ninputs = [{{ constant = 6.0 }}]\n[readout.at]\nfield = \"f\"\n\
+         [node.go]\ninput = 6.0\n[select.target]\ncases = [{{ when = \"go\", value = \"at\" }}]\ndefault = \"t.x\"\n\
+         [timing.t]\nrule = \"fixed\"\nc_post = 0.0\nc_hopf = \"go\"\ntarget = \"target\"\ncurrent = \"arm.x\"\npost = 0.25\nhalf_cycle = 1.0\n\
+         [motor.\"arm.phi\"]\nunit = \"rad\"\nfrom = \"t.x\"\n"
+    );
+    let d = check("inline.toml", &text);
+    let r = d.render();
+    assert_eq!(codes(&d), [Code::UnitMismatch], "{r}");
+    assert!(
+        r.contains("motor 'arm.phi' takes 'rad' but is sent a signal in 'm'"),
+        "{r}"
+    );
+    // In m, it checks clean; without units nothing is checked.
+    let d = check("inline.toml", &text.replace("\"rad\"", "\"m\""));
+    assert!(d.items.is_empty(), "{}", d.render());
+    let d = check("inline.toml", &text.replace("unit = \"rad\"\n", ""));
+    assert!(d.items.is_empty(), "{}", d.render());
+}
+
+#[test]
+fn near_compares_one_unit() {
+    let d = check(
+        "inline.toml",
+        &format!(
+            "{HEAD}[sensor.a]\nunit = \"m\"\n[sensor.b]\nunit = \"s\"\n[node.n]\ninput = 6.0\ninputs = [{{ near = \"a\", to = \"b\", within = 0.1, weight = 1.0 }}]\n"
+        ),
+    );
+    let r = d.render();
+    assert_eq!(codes(&d), [Code::UnitMismatch], "{r}");
+    assert!(
+        r.contains("'near' compares a signal in 'm' with one in 's'"),
+        "{r}"
+    );
+}
+
+#[test]
+fn unknown_units_list_the_known_ones() {
+    let d = check(
+        "inline.toml",
+        &format!("{HEAD}[dimension.x]\nrange = [0.0, 1.0]\nsamples = 11\nunit = \"furlong\"\n"),
+    );
+    let r = d.render();
+    assert_eq!(codes(&d), [Code::UnknownUnit], "{r}");
+    assert!(r.contains("known units: 1, m, cm"), "{r}");
+}
