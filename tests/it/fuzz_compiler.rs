@@ -368,7 +368,7 @@ fn toml_line() -> impl Strategy<Value = String> {
 
 /// A structured edit of a file; the numbers pick where, modulo what is there.
 #[derive(Debug, Clone)]
-enum Mutation {
+pub enum Mutation {
     DeleteLine(usize),
     DuplicateLine(usize),
     ReplaceNumber(usize, &'static str),
@@ -376,7 +376,7 @@ enum Mutation {
     Truncate(usize),
 }
 
-fn mutation() -> impl Strategy<Value = Mutation> {
+pub fn mutation() -> impl Strategy<Value = Mutation> {
     let replacement = prop::sample::select(vec![
         "nan",
         "inf",
@@ -408,7 +408,7 @@ fn mutation() -> impl Strategy<Value = Mutation> {
 }
 
 impl Mutation {
-    fn apply(&self, bytes: &[u8]) -> Vec<u8> {
+    pub fn apply(&self, bytes: &[u8]) -> Vec<u8> {
         match *self {
             Mutation::DeleteLine(i) | Mutation::DuplicateLine(i) => {
                 let lines: Vec<&[u8]> = bytes.split(|&b| b == b'\n').collect();
