@@ -387,6 +387,21 @@ pub(crate) struct Ir {
     pub motors: Vec<MotorIr>,
     /// Every signal read by the elements above.
     pub signals: Vec<SigIr>,
+    /// Full names of elements (and instances) that could not be read or
+    /// expanded, already reported: a reference to one of them, or to a name
+    /// under one (`inst.x` when `inst` failed), is not reported again.
+    pub dropped: std::collections::HashSet<String>,
+}
+
+impl Ir {
+    /// Whether `name` is, or lies under, an element that already failed.
+    pub(crate) fn is_dropped(&self, name: &str) -> bool {
+        !self.dropped.is_empty()
+            && (self.dropped.contains(name)
+                || name
+                    .match_indices('.')
+                    .any(|(i, _)| self.dropped.contains(&name[..i])))
+    }
 }
 
 impl Ir {

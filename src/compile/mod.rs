@@ -34,8 +34,26 @@ pub struct Compiled {
 /// Compile an architecture file into a [`Plan`]. Warnings are dropped; use
 /// [`check_file`] to see them.
 pub fn compile(path: impl AsRef<Path>) -> Result<Plan, Diagnostics> {
-    let (compiled, diags) = check_file(path.as_ref(), None);
-    compiled.map(|c| c.plan).ok_or(diags)
+    let (compiled, mut diags) = check_file(path.as_ref(), None);
+    match compiled {
+        Some(c) => Ok(c.plan),
+        None => {
+            if !diags.has_errors() {
+                // A module file checks clean on its own but has nothing to run.
+                diags.items.push(
+                    Diagnostic::error(
+                        Code::MissingHeader,
+                        format!(
+                            "{} is a module file: it has no [architecture] to run",
+                            path.as_ref().display()
+                        ),
+                    )
+                    .hint("run an architecture that uses it with [use.NAME] module = \"...\""),
+                );
+            }
+            Err(diags)
+        }
+    }
 }
 
 /// Compile and report everything: the result when there is no error, and all
@@ -68,14 +86,18 @@ pub fn check_source(
         sources: ex.sources,
         items: ex.diags,
     };
-    if diags.has_errors() {
+    // After syntax errors (or an unreadable header) only the tables that could be
+    // read were reported; anything further would guess at the rest.
+    if ex.unreadable {
         diags.sort();
         return (None, diags);
     }
-    let (checked, mut more) = check::check(ex.ir, world);
+    // Expansion errors do not stop the checks of everything that expanded.
+    let expanded = !diags.has_errors();
+    let (checked, mut more) = check::check(ex.ir, world, expanded && !ex.module_entry);
     diags.items.append(&mut more);
     diags.sort();
-    let Some(checked) = checked else {
+    let Some(checked) = checked.filter(|_| expanded && !ex.module_entry) else {
         return (None, diags);
     };
     let sources = diags

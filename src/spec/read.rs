@@ -59,6 +59,15 @@ pub struct ParsedFile {
     pub suppressions: Vec<Item<SuppressionSpec>>,
     /// `[competition.*]`.
     pub competitions: Vec<Item<CompetitionSpec>>,
+    /// The file has TOML syntax errors: the tables read are those the errors did
+    /// not touch (their own problems are reported), and the file is not expanded.
+    pub damaged: bool,
+    /// A section whose table could not be read (`[architecture]`, `[module]`,
+    /// `[defaults]`): what depends on it cannot be checked.
+    pub header_failed: bool,
+    /// Elements that could not be read, as `(section, name)`: references to them
+    /// are not reported again as unknown.
+    pub unreadable: Vec<(&'static str, String)>,
 }
 
 /// The section names a file may contain.
@@ -111,26 +120,118 @@ pub fn parse_file(file: FileId, text: &str) -> (ParsedFile, Vec<Diagnostic>) {
         return (out, diags);
     }
     let (root, errors) = DeTable::parse_recoverable(text);
-    if !errors.is_empty() {
-        for e in errors {
-            let span = e.span().unwrap_or(0..0);
-            diags.push(
-                Diagnostic::error(
-                    Code::TomlSyntax,
-                    format!("TOML syntax: {}", first_line(e.message())),
-                )
-                .at(file, span, "here")
-                .hint("see https://toml.io for the syntax"),
-            );
-        }
-        return (out, diags);
+    // A syntax error damages the table it is in (from its header to the next
+    // one); every other table is still read, so its own problems are reported in
+    // the same run.
+    let mut damaged = Vec::new();
+    for e in &errors {
+        let span = e.span().unwrap_or(0..0);
+        damaged.push(table_region(text, span.start));
+        diags.push(syntax_diag(file, text, span, e.message()));
     }
+    out.damaged = !errors.is_empty();
     let r = Reader {
         file,
         diags: &mut diags,
+        damaged: &damaged,
+        unreadable: Vec::new(),
+        header_failed: false,
     };
     r.read_root(root.into_inner(), &mut out);
     (out, diags)
+}
+
+/// Whether a line opens a table (`[name]`, `[[name]]`, `["quoted"]`), as opposed
+/// to continuing a multi-line array (indented, or starting with a number).
+fn is_header(line: &str) -> bool {
+    let rest = line.trim_end();
+    let rest = rest.strip_prefix("[[").or_else(|| rest.strip_prefix('['));
+    rest.and_then(|r| r.trim_start().chars().next())
+        .is_some_and(|c| c.is_ascii_alphabetic() || c == '_' || c == '"' || c == '\'')
+}
+
+/// Byte offsets of the start of every line.
+fn line_starts(text: &str) -> impl Iterator<Item = usize> + '_ {
+    std::iter::once(0).chain(text.match_indices('\n').map(|(i, _)| i + 1))
+}
+
+/// The table around byte `at`: from the last header at or before it to the next.
+fn table_region(text: &str, at: usize) -> Range<usize> {
+    let mut start = 0;
+    let mut end = text.len();
+    for ls in line_starts(text) {
+        let line = text[ls..].lines().next().unwrap_or("");
+        if !is_header(line) {
+            continue;
+        }
+        if ls <= at {
+            start = ls;
+        } else {
+            end = ls;
+            break;
+        }
+    }
+    start..end
+}
+
+/// A syntax error; a table or key defined twice names both places.
+fn syntax_diag(file: FileId, text: &str, span: Range<usize>, message: &str) -> Diagnostic {
+    let msg = first_line(message);
+    let s = span.start.min(text.len());
+    let e = span.end.clamp(s, text.len());
+    let line_at = |at: usize| {
+        let ls = text[..at].rfind('\n').map_or(0, |i| i + 1);
+        (ls, text[ls..].lines().next().unwrap_or(""))
+    };
+    if msg.starts_with("duplicate key") && text.is_char_boundary(s) && text.is_char_boundary(e) {
+        let (ls, line) = line_at(s);
+        let norm = |l: &str| -> String {
+            let l = l.split('#').next().unwrap_or("");
+            l.chars().filter(|c| !c.is_whitespace()).collect()
+        };
+        let here = norm(line);
+        if is_header(line) {
+            // The first header of the same table.
+            if let Some(first) = line_starts(text)
+                .take_while(|&o| o < ls)
+                .find(|&o| norm(text[o..].lines().next().unwrap_or("")) == here)
+            {
+                let first_len = text[first..].lines().next().unwrap_or("").trim_end().len();
+                return Diagnostic::error(
+                    Code::DuplicateName,
+                    format!("the table {} is defined twice", line.split('#').next().unwrap_or(line).trim()),
+                    )
+                    .at(file, s..e, "defined again here")
+                    .related(file, first..first + first_len, "first defined here")
+                    .hint("TOML allows each table once: move these keys into the first one, or give one of them another name");
+            }
+        } else {
+            // The same key earlier in the same table.
+            let key = &text[s..e];
+            let region = table_region(text, s);
+            let first = line_starts(text)
+                .filter(|&o| o >= region.start && o < ls)
+                .find(|&o| {
+                    let l = text[o..].lines().next().unwrap_or("").trim_start();
+                    l.strip_prefix(key)
+                        .is_some_and(|r| r.trim_start().starts_with('='))
+                });
+            let mut d = Diagnostic::error(
+                Code::TomlSyntax,
+                format!("TOML syntax: the key '{key}' is written twice in this table"),
+            )
+            .at(file, s..e, "written again here")
+            .hint("keep one of them");
+            if let Some(o) = first {
+                let col = text[o..].len() - text[o..].trim_start().len();
+                d = d.related(file, o + col..o + col + key.len(), "first written here");
+            }
+            return d;
+        }
+    }
+    Diagnostic::error(Code::TomlSyntax, format!("TOML syntax: {msg}"))
+        .at(file, span, "here")
+        .hint("see https://toml.io for the syntax")
 }
 
 fn first_line(s: &str) -> &str {
@@ -140,38 +241,54 @@ fn first_line(s: &str) -> &str {
 struct Reader<'d> {
     file: FileId,
     diags: &'d mut Vec<Diagnostic>,
+    /// Byte ranges of the tables that syntax errors damaged.
+    damaged: &'d [Range<usize>],
+    unreadable: Vec<(&'static str, String)>,
+    header_failed: bool,
 }
+
+/// Re-reads of one table after dropping its unknown keys (each pass removes at
+/// least one key of one nested table).
+const MAX_REREADS: usize = 32;
 
 impl Reader<'_> {
     fn read_root(mut self, root: DeTable<'_>, out: &mut ParsedFile) {
         for (key, value) in root {
             let key_span = key.span();
             let name = key.into_inner();
+            let header = matches!(name.as_ref(), "architecture" | "module" | "defaults");
+            if header && (self.hit(&key_span) || self.hit(&value.span())) {
+                self.header_failed = true;
+                continue;
+            }
             match name.as_ref() {
-                "architecture" => {
-                    if let Some(s) = self.de(value) {
-                        out.architecture = Some((s, key_span));
-                    }
+                "architecture" => match self.de(value) {
+                    Some(s) => out.architecture = Some((s, key_span)),
+                    None => self.header_failed = true,
+                },
+                "module" => match self.de(value) {
+                    Some(s) => out.module = Some((s, key_span)),
+                    None => self.header_failed = true,
+                },
+                "defaults" => {
+                    out.defaults = self.de(value);
+                    self.header_failed |= out.defaults.is_none();
                 }
-                "module" => {
-                    if let Some(s) = self.de(value) {
-                        out.module = Some((s, key_span));
-                    }
-                }
-                "defaults" => out.defaults = self.de(value),
-                "dimension" => out.dimensions = self.map(value, &name),
-                "node" => out.nodes = self.map(value, &name),
-                "field" => out.fields = self.map(value, &name),
-                "readout" => out.readouts = self.map(value, &name),
-                "timing" => out.timings = self.map(value, &name),
-                "select" => out.selects = self.map(value, &name),
-                "sensor" => out.sensors = self.map(value, &name),
-                "motor" => out.motors = self.map(value, &name),
-                "use" => out.uses = self.map(value, &name),
-                "precondition" => out.preconditions = self.map(value, &name),
-                "suppression" => out.suppressions = self.map(value, &name),
-                "competition" => out.competitions = self.map(value, &name),
+                "dimension" => out.dimensions = self.map(value, "dimension"),
+                "node" => out.nodes = self.map(value, "node"),
+                "field" => out.fields = self.map(value, "field"),
+                "readout" => out.readouts = self.map(value, "readout"),
+                "timing" => out.timings = self.map(value, "timing"),
+                "select" => out.selects = self.map(value, "select"),
+                "sensor" => out.sensors = self.map(value, "sensor"),
+                "motor" => out.motors = self.map(value, "motor"),
+                "use" => out.uses = self.map(value, "use"),
+                "precondition" => out.preconditions = self.map(value, "precondition"),
+                "suppression" => out.suppressions = self.map(value, "suppression"),
+                "competition" => out.competitions = self.map(value, "competition"),
                 "couple" => out.couples = self.array(value),
+                // A key a syntax error left at the top level.
+                _ if self.hit(&key_span) => {}
                 other => {
                     let mut d = Diagnostic::error(
                         Code::UnknownSection,
@@ -186,15 +303,27 @@ impl Reader<'_> {
                 }
             }
         }
+        out.header_failed = self.header_failed;
+        out.unreadable = self.unreadable;
+    }
+
+    /// Whether `span` lies in a table a syntax error damaged.
+    fn hit(&self, span: &Range<usize>) -> bool {
+        self.damaged
+            .iter()
+            .any(|r| r.contains(&span.start) || (span.start < r.end && r.start < span.end))
     }
 
     fn map<T: DeserializeOwned>(
         &mut self,
         value: Spanned<DeValue<'_>>,
-        section: &str,
+        section: &'static str,
     ) -> Vec<Item<T>> {
         let span = value.span();
         let DeValue::Table(table) = value.into_inner() else {
+            if self.hit(&span) {
+                return Vec::new();
+            }
             self.diags.push(
                 Diagnostic::error(
                     Code::TypeMismatch,
@@ -223,13 +352,18 @@ impl Reader<'_> {
                 );
                 continue;
             }
-            if let Some(spec) = self.de(v) {
-                items.push(Item {
+            if self.hit(&name_span) || self.hit(&span) {
+                self.unreadable.push((section, name));
+                continue;
+            }
+            match self.de(v) {
+                Some(spec) => items.push(Item {
                     name,
                     name_span,
                     span,
                     spec,
-                });
+                }),
+                None => self.unreadable.push((section, name)),
             }
         }
         items
@@ -248,6 +382,9 @@ impl Reader<'_> {
         let mut items = Vec::new();
         for v in arr {
             let span = v.span();
+            if self.hit(&span) {
+                continue;
+            }
             if let Some(spec) = self.de(v) {
                 items.push(Item {
                     name: String::new(),
@@ -260,16 +397,98 @@ impl Reader<'_> {
         items
     }
 
+    /// Deserialise one element. Every unknown key of a table is reported (serde
+    /// stops at the first): the table's keys are compared with the list serde
+    /// gives, the unknown ones dropped, and the table read again, so its other
+    /// problems show too and the element, minus those keys, is kept.
     fn de<T: DeserializeOwned>(&mut self, value: Spanned<DeValue<'_>>) -> Option<T> {
         let span = value.span();
-        match T::deserialize(ValueDeserializer::from(value)) {
-            Ok(v) => Some(v),
-            Err(e) => {
-                let at = e.span().unwrap_or(span);
+        let mut value = value;
+        for _ in 0..MAX_REREADS {
+            let e = match T::deserialize(ValueDeserializer::from(value.clone())) {
+                Ok(v) => return Some(v),
+                Err(e) => e,
+            };
+            let at = e.span().unwrap_or(span.clone());
+            let msg = first_line(e.message()).to_string();
+            let Some(expected) = unknown_field_expected(&msg) else {
                 self.diags.push(serde_diag(self.file, at, e.message()));
-                None
+                return None;
+            };
+            let file = self.file;
+            let Some(table) = table_with_key(&mut value, &at) else {
+                self.diags.push(serde_diag(file, at, e.message()));
+                return None;
+            };
+            let unknown: Vec<(String, Range<usize>)> = table
+                .keys()
+                .filter(|k| !expected.iter().any(|x| x == k.get_ref().as_ref()))
+                .map(|k| (k.get_ref().to_string(), k.span()))
+                .collect();
+            if unknown.is_empty() {
+                self.diags.push(serde_diag(file, at, e.message()));
+                return None;
+            }
+            for (k, v) in std::mem::take(table) {
+                if expected.iter().any(|x| x == k.get_ref().as_ref()) {
+                    table.insert(k, v);
+                }
+            }
+            for (k, at) in unknown {
+                let d = Diagnostic::error(Code::UnknownKey, format!("unknown key '{k}'")).at(
+                    file,
+                    at,
+                    "not a key of this element",
+                );
+                self.diags.push(
+                    match did_you_mean(&k, expected.iter().map(String::as_str)) {
+                        Some(s) => d.hint(format!("did you mean '{s}'?")),
+                        None if !expected.is_empty() => {
+                            d.hint(format!("keys here are: {}", expected.join(", ")))
+                        }
+                        None => d,
+                    },
+                );
             }
         }
+        None
+    }
+}
+
+/// The keys serde lists after "unknown field `x`, expected ...", or `None` when
+/// the message is about something else.
+fn unknown_field_expected(msg: &str) -> Option<Vec<String>> {
+    let rest = msg.strip_prefix("unknown field `")?;
+    let (_, tail) = rest.split_once('`')?;
+    Some(
+        tail.split('`')
+            .skip(1)
+            .step_by(2)
+            .map(str::to_string)
+            .collect(),
+    )
+}
+
+/// The table (in `v` or nested in it) that holds a key written at `span`.
+fn table_with_key<'a, 'i>(
+    v: &'a mut Spanned<DeValue<'i>>,
+    span: &Range<usize>,
+) -> Option<&'a mut DeTable<'i>> {
+    match v.get_mut() {
+        DeValue::Table(t) => {
+            if t.keys().any(|k| k.span() == *span) {
+                return Some(t);
+            }
+            t.iter_mut()
+                .map(|(_, x)| x)
+                .find(|x| x.span().start <= span.start && span.end <= x.span().end)
+                .and_then(|x| table_with_key(x, span))
+        }
+        DeValue::Array(a) => a
+            .iter_mut()
+            .find(|x| x.span().start <= span.start && span.end <= x.span().end)
+            .and_then(|x| table_with_key(x, span)),
+        _ => None,
     }
 }
 
@@ -362,8 +581,14 @@ tau = 0.1
         let (p, mut d) = parse_file(FileId(0), text);
         // Sections come out in the spanned tree's key order, not the file's.
         d.sort_by_key(|d| d.primary.as_ref().map(|l| l.span.start));
-        assert_eq!(p.nodes.len(), 1);
-        assert_eq!(p.nodes[0].name, "b");
+        // 'a' is kept without its unknown key (so references to it resolve); the
+        // field, which lacks 'over', is not.
+        assert_eq!(p.nodes.len(), 2);
+        assert_eq!(p.nodes[0].name, "a");
+        assert!(p.nodes[0].spec.tau.is_none());
+        assert_eq!(p.nodes[1].name, "b");
+        assert!(p.fields.is_empty());
+        assert_eq!(p.unreadable, [("field", "f".to_string())]);
         assert_eq!(d.len(), 2, "{d:#?}");
         assert_eq!(d[0].code, Code::UnknownKey);
         assert_eq!(d[0].hint.as_deref(), Some("did you mean 'tau'?"));

@@ -107,3 +107,98 @@ fn unknown_units_list_the_known_ones() {
     assert_eq!(codes(&d), [Code::UnknownUnit], "{r}");
     assert!(r.contains("known units: 1, m, cm"), "{r}");
 }
+
+#[test]
+fn a_syntax_error_does_not_hide_the_other_tables() {
+    let d = check(
+        "inline.toml",
+        &format!("{HEAD}[node.a]\ntau = = 1\n[node.b]\ntua = 1.0\nhh = 2\n[node.c]\nbeta = true\n"),
+    );
+    let r = d.render();
+    let c = codes(&d);
+    assert!(c.contains(&Code::TomlSyntax), "{r}");
+    assert_eq!(
+        c.iter().filter(|&&c| c == Code::UnknownKey).count(),
+        2,
+        "{r}"
+    );
+    assert!(c.contains(&Code::TypeMismatch), "{r}");
+    assert!(
+        r.contains("did you mean 'tau'?") && r.contains("did you mean 'h'?"),
+        "{r}"
+    );
+}
+
+#[test]
+fn every_unknown_key_is_reported_and_the_rest_still_checked() {
+    let d = check(
+        "inline.toml",
+        &format!("{HEAD}[node.a]\ntua = 1.0\nhh = 2\nslef = 4.0\ntau = -1.0\n"),
+    );
+    let r = d.render();
+    assert_eq!(
+        codes(&d),
+        [
+            Code::BadTau,
+            Code::UnknownKey,
+            Code::UnknownKey,
+            Code::UnknownKey
+        ],
+        "{r}"
+    );
+}
+
+#[test]
+fn a_table_written_twice_names_both_places() {
+    let d = check(
+        "inline.toml",
+        &format!("{HEAD}[node.task]\ninput = 6.0\n[node.task]\nself = 4.0\n"),
+    );
+    let r = d.render();
+    assert_eq!(codes(&d), [Code::DuplicateName], "{r}");
+    assert!(
+        r.contains("inline.toml:6:7") && r.contains("inline.toml:4:1"),
+        "{r}"
+    );
+    assert!(r.contains("first defined here"), "{r}");
+}
+
+#[test]
+fn an_unbound_parameter_does_not_mask_the_rest() {
+    // The unbound parameter, and a mistake elsewhere in the entry file that only
+    // the checker sees: both, and nothing about the elements that used it.
+    let text = format!(
+        "{HEAD}[use.m]\nmodule = \"modules/good.toml\"\nbind = {{ src = \"c\" }}\n[node.b]\ntau = -1.0\ninput = 6.0\n[node.c]\ninput = 6.0\n[[couple]]\nfrom = \"c\"\nto = \"bb\"\nweight = 1.0\n"
+    );
+    let d = check("inline.toml", &text);
+    let r = d.render();
+    assert_eq!(
+        codes(&d),
+        [Code::UnboundParam, Code::BadTau, Code::UnknownElement],
+        "{r}"
+    );
+    assert!(r.contains("did you mean 'b'?"), "{r}");
+}
+
+#[test]
+fn warnings_are_shown_beside_errors() {
+    let d = check(
+        "inline.toml",
+        &format!("{HEAD}[node.a]\nself = 4.0\n[node.b]\ntau = -1.0\ninput = 6.0\n"),
+    );
+    let r = d.render();
+    assert_eq!(codes(&d), [Code::NeverActive, Code::BadTau], "{r}");
+    assert!(r.contains("1 error, 1 warning"), "{r}");
+}
+
+#[test]
+fn module_files_check_as_modules() {
+    for m in ["eb.toml", "higher_eb.toml", "movement_module.toml"] {
+        let path = Path::new(ROOT).join("architectures/lib").join(m);
+        let (compiled, d) = dfc::compile::check_file(&path, None);
+        assert!(d.items.is_empty(), "{m}:\n{}", d.render());
+        assert!(compiled.is_none(), "a module has no plan");
+        let e = dfc::compile::compile(&path).expect_err("nothing to run");
+        assert_eq!(codes(&e), [Code::MissingHeader], "{}", e.render());
+    }
+}

@@ -117,12 +117,12 @@ impl Checker<'_> {
                 };
                 (
                     format!(
-                        "node '{}' can never reach threshold: its largest possible input is {} and its self-excitation {} cannot carry it from {} past {}",
+                        "node '{}' can never reach threshold: its largest possible input is {}, and with its self-excitation of {} it stalls near {} (starting from {})",
                         n.name,
                         show(m),
                         show(c),
-                        show(init),
-                        show_near(stall)
+                        show_near(stall),
+                        show(init)
                     ),
                     hint,
                 )
@@ -155,12 +155,12 @@ impl Checker<'_> {
             };
             let message = if c > 0.0 {
                 format!(
-                    "field '{}' can never reach threshold: its largest possible input is {} and its lateral excitation {} cannot carry it from {} past {}",
+                    "field '{}' can never reach threshold: its largest possible input is {}, and with its lateral excitation of {} it stalls near {} (starting from {})",
                     f.name,
                     show(m),
                     show(c),
-                    show(init),
-                    show_near(stall)
+                    show_near(stall),
+                    show(init)
                 )
             } else {
                 format!(

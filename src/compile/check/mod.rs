@@ -140,6 +140,8 @@ struct Checker<'w> {
     /// Nodes and fields with dt/tau > 1: (dt/tau, where, name), reported
     /// together by [`Checker::euler_elements`].
     euler: Vec<(f64, Origin, String)>,
+    /// Elements expansion already reported (see [`Ir::dropped`]).
+    dropped: Ir,
 }
 
 impl Checker<'_> {
@@ -150,7 +152,18 @@ impl Checker<'_> {
 
 /// Resolve and validate `ir`. Returns the proof for lowering when there is no error;
 /// diagnostics (warnings included) either way.
-pub(crate) fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, Vec<Diagnostic>) {
+///
+/// `complete` is false when expansion already found errors (or a module is
+/// checked on its own): every element that was expanded is still checked, so
+/// one mistake does not hide the others, but references to what failed are not
+/// reported again and the analyses that need every input of an element
+/// (never-active, a CoS that can fire without its intention) are skipped — a
+/// dropped input would make them wrong.
+pub(crate) fn check(
+    ir: Ir,
+    world: Option<WorldPorts<'_>>,
+    complete: bool,
+) -> (Option<Checked>, Vec<Diagnostic>) {
     let mut c = Checker {
         diags: Vec::new(),
         syms: HashMap::new(),
@@ -158,6 +171,10 @@ pub(crate) fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, 
         world,
         suggested: 0,
         euler: Vec::new(),
+        dropped: Ir {
+            dropped: ir.dropped.clone(),
+            ..Ir::default()
+        },
     };
     c.declare_all(&ir);
     // Every signal, once.
@@ -207,7 +224,13 @@ pub(crate) fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, 
     c.silencing(&ir, &couple_ends);
     // The bound on each element's input is only meaningful once every coupling
     // and dimension resolved: an unresolved one would make its target look dead.
-    if !c.failed() {
+    // Numeric errors elsewhere do not make the bound wrong, so its warnings are
+    // shown beside them.
+    let resolved = couple_ends.iter().all(Option::is_some)
+        && field_dims
+            .iter()
+            .all(|d| d.is_some_and(|d| usable_dim(&ir.dims[d.index()])));
+    if complete && resolved {
         c.never_active(&ir, &couple_ends, &field_dims);
     }
 
@@ -249,7 +272,11 @@ pub(crate) fn check(ir: Ir, world: Option<WorldPorts<'_>>) -> (Option<Checked>, 
     );
     let (Some(signals), Some(field_dims), Some(couple_ends), Some(readout_fields)) = resolved
     else {
-        c.diags.push(all("reference"));
+        // After expansion errors a reference to what failed is left unresolved
+        // on purpose (it was reported there).
+        if complete {
+            c.diags.push(all("reference"));
+        }
         return (None, c.diags);
     };
     (

@@ -78,6 +78,9 @@ impl Checker<'_> {
         if let Some(&s) = self.syms.get(&r.name) {
             return Some(s);
         }
+        if self.dropped.is_dropped(&r.name) {
+            return None;
+        }
         let prefix = if r.scope.is_empty() {
             String::new()
         } else {

@@ -451,7 +451,7 @@ impl Expander {
 
     pub(super) fn sensor(&mut self, cx: &Ctx<'_>, s: &Item<spec::SensorSpec>) {
         let at = cx.origin(s.name_span.clone());
-        if !cx.scope.is_empty() {
+        if !cx.scope.is_empty() || self.module_entry {
             self.diags.push(
                 at.error(Code::PortInModule, "ports are declared in the architecture file, not in a module", "sensor in a module")
                     .hint("declare the sensor in the architecture and pass it to the module as a signal parameter"),
@@ -478,7 +478,7 @@ impl Expander {
 
     pub(super) fn motor(&mut self, cx: &Ctx<'_>, m: &Item<spec::MotorSpec>) {
         let at = cx.origin(m.name_span.clone());
-        if !cx.scope.is_empty() {
+        if !cx.scope.is_empty() || self.module_entry {
             self.diags.push(
                 at.error(
                     Code::PortInModule,

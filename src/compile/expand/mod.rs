@@ -110,6 +110,12 @@ pub(super) struct Expander {
     pub ir: Ir,
     cache: HashMap<PathBuf, Loaded>,
     stack: Vec<PathBuf>,
+    /// A file had syntax errors, or a header section could not be read: only
+    /// what was read is reported, nothing is checked further.
+    pub unreadable: bool,
+    /// The entry file is a module checked on its own: its open parameters are
+    /// unknown, so the checks that need the whole architecture are skipped.
+    pub module_entry: bool,
 }
 
 /// Read a file as text, with a diagnostic when it cannot be.
@@ -143,11 +149,17 @@ impl Expander {
             ir: Ir::default(),
             cache: HashMap::new(),
             stack: Vec::new(),
+            unreadable: false,
+            module_entry: false,
         };
         let display = path.display().to_string();
         let file = ex.sources.add(display, text);
         let (parsed, mut diags) = spec::parse_file(file, ex.sources.text(file));
         ex.diags.append(&mut diags);
+        ex.unreadable |= parsed.damaged || parsed.header_failed;
+        if parsed.damaged {
+            return ex;
+        }
         let canon = std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf());
         ex.stack.push(canon);
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
@@ -176,6 +188,9 @@ impl Expander {
                     );
                 }
             }
+            // A module file given on its own is checked as a module: its declared
+            // parameters are open (their uses are silent), the rest is checked.
+            None if parsed.module.is_some() => ex.module_entry = true,
             None if ex.diags.is_empty() => {
                 let mut d = Diagnostic::error(
                     Code::MissingHeader,
@@ -202,8 +217,35 @@ impl Expander {
                 .at(file, span.clone(), "remove this [module] section"),
             );
         }
-        let env = HashMap::new();
-        let failed = HashSet::new();
+        let mut env = HashMap::new();
+        let mut failed = HashSet::new();
+        if let (true, Some((m, _))) = (ex.module_entry, &parsed.module) {
+            for (key, decl) in &m.params {
+                let d = decl.get_ref();
+                let cx = Ctx {
+                    file,
+                    dir: dir.clone(),
+                    scope: String::new(),
+                    env: &HashMap::new(),
+                    failed: &HashSet::new(),
+                    trace: Rc::from(Vec::new()),
+                    defaults: Defaults::default(),
+                    depth: 0,
+                };
+                let bound = d.default.as_ref().and_then(|def| {
+                    let at = cx.origin(def.span());
+                    ex.bind_value(&cx, key, *d.kind.get_ref(), def, &at)
+                });
+                match bound {
+                    Some(b) => {
+                        env.insert(key.clone(), b);
+                    }
+                    None => {
+                        failed.insert(key.clone());
+                    }
+                }
+            }
+        }
         let ctx = Ctx {
             file,
             dir,
@@ -219,6 +261,9 @@ impl Expander {
     }
 
     fn expand(&mut self, p: &ParsedFile, mut cx: Ctx<'_>) {
+        for (_, name) in &p.unreadable {
+            self.ir.dropped.insert(cx.qualify(name));
+        }
         if let Some(d) = &p.defaults {
             let base = cx.defaults;
             let mut nd = base;
@@ -235,44 +280,37 @@ impl Expander {
                 .unwrap_or(base.sensor_hold);
             cx.defaults = nd;
         }
-        for d in &p.dimensions {
-            self.dimension(&cx, d);
+        // Each element, noting the ones that did not make it into the IR (their
+        // problem is reported; references to them are not, again).
+        macro_rules! each {
+            ($list:expr, $f:ident, $table:ident) => {
+                for item in &$list {
+                    let before = self.ir.$table.len();
+                    self.$f(&cx, item);
+                    if self.ir.$table.len() == before {
+                        self.ir.dropped.insert(cx.qualify(&item.name));
+                    }
+                }
+            };
         }
-        for n in &p.nodes {
-            self.node(&cx, n);
-        }
-        for f in &p.fields {
-            self.field(&cx, f);
-        }
+        each!(p.dimensions, dimension, dims);
+        each!(p.nodes, node, nodes);
+        each!(p.fields, field, fields);
         for c in &p.couples {
             self.couple(&cx, c);
         }
-        for r in &p.readouts {
-            self.readout(&cx, r);
-        }
-        for t in &p.timings {
-            self.timing(&cx, t);
-        }
-        for s in &p.selects {
-            self.select(&cx, s);
-        }
-        for s in &p.sensors {
-            self.sensor(&cx, s);
-        }
-        for m in &p.motors {
-            self.motor(&cx, m);
-        }
-        for c in &p.preconditions {
-            self.precondition(&cx, c);
-        }
-        for c in &p.suppressions {
-            self.suppression(&cx, c);
-        }
-        for c in &p.competitions {
-            self.competition(&cx, c);
-        }
+        each!(p.readouts, readout, readouts);
+        each!(p.timings, timing, timings);
+        each!(p.selects, select, selects);
+        each!(p.sensors, sensor, sensors);
+        each!(p.motors, motor, motors);
+        each!(p.preconditions, precondition, nodes);
+        each!(p.suppressions, suppression, nodes);
+        each!(p.competitions, competition, nodes);
         for u in &p.uses {
-            self.use_module(&cx, u);
+            if !self.use_module(&cx, u) {
+                self.ir.dropped.insert(cx.qualify(&u.name));
+            }
         }
     }
 }

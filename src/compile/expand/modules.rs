@@ -15,7 +15,9 @@ use toml::Spanned;
 impl Expander {
     // ---- modules ------------------------------------------------------------
 
-    pub(super) fn use_module(&mut self, cx: &Ctx<'_>, u: &Item<spec::UseSpec>) {
+    /// Expand one `[use.NAME]`; `false` when the instance could not be expanded at
+    /// all (its problem is reported).
+    pub(super) fn use_module(&mut self, cx: &Ctx<'_>, u: &Item<spec::UseSpec>) -> bool {
         let use_at = cx.origin(u.name_span.clone());
         let mod_at = cx.origin(u.spec.module.span());
         let rel = u.spec.module.get_ref();
@@ -30,7 +32,7 @@ impl Expander {
                     )
                     .hint("a module probably uses itself through another module"),
             );
-            return;
+            return false;
         }
         let canon = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
         if self.stack.contains(&canon) {
@@ -38,7 +40,7 @@ impl Expander {
                 mod_at.error(Code::ModuleCycle, format!("module '{rel}' uses itself"), "this use closes a cycle")
                     .hint("a module cannot contain an instance of itself, directly or through other modules"),
             );
-            return;
+            return false;
         }
         let loaded =
             match self.load(&path, &canon) {
@@ -51,7 +53,7 @@ impl Expander {
                                 cx.dir.display()
                             ),
                         ));
-                    return;
+                    return false;
                 }
             };
         let (file, parsed, parse_diags) = loaded;
@@ -67,6 +69,10 @@ impl Expander {
             d.trace = trace.to_vec();
             self.diags.push(d);
         }
+        if parsed.damaged || parsed.header_failed {
+            self.unreadable = true;
+            return false;
+        }
         let Some((m, _)) = &parsed.module else {
             if parsed.architecture.is_some() {
                 self.diags.push(
@@ -79,7 +85,7 @@ impl Expander {
                         .hint("a module file has a [module] section instead of [architecture]"),
                 );
             }
-            return;
+            return false;
         };
         // Bind parameters at the use site.
         let mut env: HashMap<String, Bound> = HashMap::new();
@@ -167,9 +173,10 @@ impl Expander {
         };
         self.expand(&parsed, inner);
         self.stack.pop();
+        true
     }
 
-    fn bind_value(
+    pub(super) fn bind_value(
         &mut self,
         cx: &Ctx<'_>,
         key: &str,

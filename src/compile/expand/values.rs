@@ -68,9 +68,10 @@ impl Expander {
             format!("unknown parameter '${name}'"),
             "not declared",
         );
-        d = match did_you_mean(name, cx.env.keys().map(String::as_str)) {
+        let declared = cx.env.keys().chain(cx.failed.iter()).map(String::as_str);
+        d = match did_you_mean(name, declared) {
             Some(s) => d.hint(format!("did you mean '${s}'?")),
-            None if cx.scope.is_empty() => {
+            None if cx.scope.is_empty() && !self.module_entry => {
                 d.hint("parameters exist only in module files, under [module.params]")
             }
             None => d.hint("declare it under [module.params] of this module file"),
