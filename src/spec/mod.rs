@@ -546,6 +546,12 @@ pub struct UseSpec {
     #[serde(default)]
     #[schemars(with = "BTreeMap<String, Sig>")]
     pub bind: BTreeMap<String, Spanned<Sig>>,
+    /// Inputs added from outside to the instance's nodes and fields, by their
+    /// name inside the module (`inputs = { cos = [{ boost = "hand.touch",
+    /// weight = 3.0 }] }`); the signals are named as in this file.
+    #[serde(default)]
+    #[schemars(with = "BTreeMap<String, Vec<InputSpec>>")]
+    pub inputs: BTreeMap<String, Spanned<Vec<Spanned<InputSpec>>>>,
     /// Why it is used.
     #[serde(default)]
     pub doc: Option<String>,

@@ -202,3 +202,53 @@ fn module_files_check_as_modules() {
         assert_eq!(codes(&e), [Code::MissingHeader], "{}", e.render());
     }
 }
+
+#[test]
+fn a_sensor_drives_a_cos_through_the_use_site_inputs() {
+    // tests/arch/reach_grasp.toml: the touch sensor enters grasp's CoS field from
+    // the use site, sub-threshold alone; the scenario's duration ends the run.
+    let (code, _, err) = crate::common::dfc(&["check", "tests/arch/reach_grasp.toml"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.is_empty(), "{err}");
+    let out = crate::common::scratch_path("usability", "reach_grasp.mcap");
+    let (code, stdout, err) = crate::common::dfc(&[
+        "run",
+        "tests/arch/reach_grasp.toml",
+        "--world",
+        "null",
+        "--scenario",
+        "tests/arch/reach_grasp/touch.toml",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{stdout}{err}");
+    assert!(
+        format!("{stdout}{err}").contains("125 steps"),
+        "{stdout}{err}"
+    );
+    let (code, events, err) = crate::common::dfc(&["events", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let on = |what: &str| -> f64 {
+        let line = events
+            .lines()
+            .find(|l| l.ends_with(&format!("  {what}  on")))
+            .unwrap_or_else(|| panic!("{what} never on:\n{events}"));
+        line.trim_start_matches("t = ")
+            .split(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let (reach, grasp_int, grasp) = (on("reach.cos"), on("grasp.int"), on("grasp.cos"));
+    assert!(
+        reach > 0.5 && reach < 1.2,
+        "reach done at {reach}\n{events}"
+    );
+    assert!(grasp_int > reach, "grasp starts after the reach\n{events}");
+    // The touch arrives at 1.5 s: the CoS waits for it, then fires within 0.1 s.
+    assert!(
+        grasp > 1.5 && grasp < 1.6,
+        "grasp done at {grasp}\n{events}"
+    );
+}

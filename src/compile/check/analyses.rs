@@ -16,6 +16,7 @@
 use super::{Checker, End};
 use crate::compile::ir::*;
 use crate::diag::{Code, show};
+use crate::plan::{FieldId, NodeId, Signal};
 
 /// Points sampled on the way from the initial value to the threshold.
 const SAMPLES: usize = 256;
@@ -242,4 +243,320 @@ pub(super) fn input_bounds(
         }
     }
     (node_max, field_max)
+}
+
+/// Pairs (CoS, intention) analysed at most; past this, and past
+/// [`MAX_COS_WORK`], the analysis is skipped (it is a warning, and a generated
+/// file this large is not hand-wired EBs).
+const MAX_COS_PAIRS: usize = 256;
+/// Bound on pairs × (nodes + fields + couplings).
+const MAX_COS_WORK: usize = 4_000_000;
+/// Passes of the propagation (each only lowers bounds; every pass is sound).
+const COS_PASSES: usize = 24;
+
+impl Checker<'_> {
+    /// Warn about condition-of-satisfaction nodes and fields that can reach
+    /// threshold while their own intention node is off.
+    ///
+    /// A CoS node is a node that silences (`silences = true`, inhibitory) a node
+    /// that excites it back — the intention of its elementary behaviour (Fig. 2.6;
+    /// a precondition or an offset node, which the intention does not excite, is
+    /// not one). Its CoS fields are the fields that excite it. With the intention's
+    /// output held at 0, the bound of [`Checker::never_active`] is propagated: each
+    /// element whose bound stalls below threshold outputs at most f(stall), and the
+    /// elements it drives are bounded again with that, until nothing changes. As in
+    /// the sec. 2.2.2 check, the excitatory couplings into an element count at
+    /// their strongest, not summed (they need not be on together: two target
+    /// fields of competing behaviours), except those from task nodes (constant
+    /// input above |h|), which are always on and add; inputs add.
+    /// Boosts from sensors are unbounded (a sensor can read anything): give one a
+    /// sigmoid to bound it by its weight.
+    pub(super) fn cos_without_intention(
+        &mut self,
+        ir: &Ir,
+        ends: &[Option<(End, End)>],
+        dims: &[Option<DimId>],
+        signals: &[Option<Signal>],
+    ) {
+        let mut pairs: Vec<(NodeId, NodeId)> = Vec::new();
+        for (cp, e) in ir.couples.iter().zip(ends) {
+            let Some((End::Node(c), End::Node(i))) = *e else {
+                continue;
+            };
+            if !cp.silences || cp.weight >= 0.0 || c == i || pairs.contains(&(c, i)) {
+                continue;
+            }
+            let excited_back = ir
+                .couples
+                .iter()
+                .zip(ends)
+                .any(|(b, e)| b.weight > 0.0 && *e == Some((End::Node(i), End::Node(c))));
+            if excited_back {
+                pairs.push((c, i));
+            }
+        }
+        let size = ir.nodes.len() + ir.fields.len() + ir.couples.len();
+        if pairs.is_empty()
+            || pairs.len() > MAX_COS_PAIRS
+            || pairs.len().saturating_mul(size) > MAX_COS_WORK
+        {
+            return;
+        }
+        let tonic: Vec<bool> = ir
+            .nodes
+            .iter()
+            .map(|n| super::constant_input(n) > n.dynp.h.abs())
+            .collect();
+        for (c, i) in pairs {
+            let b = Bounds::without(ir, ends, dims, signals, &tonic, i);
+            let cos = &ir.nodes[c.index()];
+            let int = &ir.nodes[i.index()];
+            if b.node_on[c.index()] {
+                self.diags.push(
+                    cos.at
+                        .warning(
+                            Code::CosWithoutIntention,
+                            format!(
+                                "CoS node '{}' can reach threshold while its intention '{}' is off: its input without the intention {}",
+                                cos.name,
+                                int.name,
+                                reach(b.node_m[c.index()])
+                            ),
+                            "can fire on its own",
+                        )
+                        .hint("a CoS should need its intention's support: bring outside signals in sub-threshold (a boost with a sigmoid and a weight below |h|, or into the CoS field), so they count only together with the intention"),
+                );
+            }
+            for (k, (cp, e)) in ir.couples.iter().zip(ends).enumerate() {
+                let Some((End::Field(f), End::Node(t))) = *e else {
+                    continue;
+                };
+                if t != c || cp.weight <= 0.0 || !b.field_on[f.index()] {
+                    continue;
+                }
+                // One warning per field, at its first coupling into the CoS.
+                let first = ir
+                    .couples
+                    .iter()
+                    .zip(ends)
+                    .position(|(_, e2)| *e2 == Some((End::Field(f), End::Node(c))));
+                if first != Some(k) {
+                    continue;
+                }
+                let field = &ir.fields[f.index()];
+                self.diags.push(
+                    field
+                        .at
+                        .warning(
+                            Code::CosWithoutIntention,
+                            format!(
+                                "CoS field '{}' of '{}' can form a peak while the intention '{}' is off: its input without the intention {}",
+                                field.name,
+                                cos.name,
+                                int.name,
+                                reach(b.field_m[f.index()])
+                            ),
+                            "can peak on its own",
+                        )
+                        .hint("a CoS field should peak only where the intention field's preshape meets the perception: keep each outside input below |h| on its own (a sigmoid bounds a boost by its weight)"),
+                );
+            }
+        }
+    }
+}
+
+/// "can reach 2.4", or why it is unbounded.
+fn reach(m: f64) -> String {
+    if m.is_finite() {
+        format!("can reach {}", show(m))
+    } else {
+        "is unbounded (a boost from a signal without bounds, such as a sensor)".to_string()
+    }
+}
+
+/// Upper bounds on every element with one node held silent.
+struct Bounds {
+    /// Whether each node's bound reaches threshold.
+    node_on: Vec<bool>,
+    /// Whether each field's bound reaches threshold.
+    field_on: Vec<bool>,
+    /// Each node's largest input from outside (last pass).
+    node_m: Vec<f64>,
+    /// Each field's largest input from outside (last pass).
+    field_m: Vec<f64>,
+}
+
+impl Bounds {
+    fn without(
+        ir: &Ir,
+        ends: &[Option<(End, End)>],
+        dims: &[Option<DimId>],
+        signals: &[Option<Signal>],
+        tonic: &[bool],
+        silent: NodeId,
+    ) -> Bounds {
+        let mut node_out = vec![1.0f64; ir.nodes.len()];
+        let mut field_out = vec![1.0f64; ir.fields.len()];
+        node_out[silent.index()] = 0.0;
+        let mut node_m = vec![0.0; ir.nodes.len()];
+        let mut field_m = vec![0.0; ir.fields.len()];
+        let samples = |f: FieldId| dims[f.index()].map_or(1.0, |d| ir.dims[d.index()].samples);
+        let node_self: Vec<f64> = ir
+            .nodes
+            .iter()
+            .enumerate()
+            .map(|(k, n)| {
+                n.self_exc.max(0.0)
+                    + ir.couples
+                        .iter()
+                        .zip(ends)
+                        .filter(|(cp, e)| {
+                            cp.weight > 0.0
+                                && **e
+                                    == Some((End::Node(NodeId::new(k)), End::Node(NodeId::new(k))))
+                        })
+                        .map(|(cp, _)| cp.weight)
+                        .sum::<f64>()
+            })
+            .collect();
+        let field_self: Vec<f64> = ir
+            .fields
+            .iter()
+            .zip(dims)
+            .map(|(f, d)| match (&f.kernel, d) {
+                (Some(k), Some(d)) => kernel_excitation(k, &ir.dims[d.index()], f.circular),
+                _ => 0.0,
+            })
+            .collect();
+        for _ in 0..COS_PASSES {
+            let inputs = |list: &[InputIr], node_out: &[f64]| -> f64 {
+                list.iter()
+                    .map(|i| match &i.kind {
+                        InputKind::Constant(c) => *c,
+                        InputKind::Boost {
+                            signal,
+                            weight,
+                            sigmoid: None,
+                        } => match (signals[signal.index()], &ir.signals[signal.index()]) {
+                            (_, SigIr::Lit(v)) => v * weight,
+                            (Some(Signal::NodeOutput(n)), _) => {
+                                weight.max(0.0) * node_out[n.index()]
+                            }
+                            _ => f64::INFINITY,
+                        },
+                        InputKind::Boost {
+                            weight,
+                            sigmoid: Some(_),
+                            ..
+                        } => weight.max(0.0),
+                        InputKind::Gauss { gain: Some(_), .. } => f64::INFINITY,
+                        InputKind::Gauss { amplitude, .. } => amplitude.max(0.0),
+                        InputKind::Near { weight, .. } => weight.max(0.0),
+                    })
+                    .fold(0.0, |a, b| a + b)
+            };
+            let mut nm: Vec<f64> = ir
+                .nodes
+                .iter()
+                .map(|n| n.dynp.h + inputs(&n.inputs, &node_out))
+                .collect();
+            let mut fm: Vec<f64> = ir
+                .fields
+                .iter()
+                .map(|f| f.dynp.h + inputs(&f.inputs, &node_out))
+                .collect();
+            // Per target: couplings from task nodes add, the others count at
+            // their strongest.
+            let mut node_in = vec![(0.0f64, 0.0f64); ir.nodes.len()];
+            let mut field_in = vec![(0.0f64, 0.0f64); ir.fields.len()];
+            for (cp, e) in ir.couples.iter().zip(ends) {
+                let Some((a, b)) = *e else { continue };
+                if cp.weight <= 0.0 || a == b {
+                    continue;
+                }
+                let (v, always) = match a {
+                    End::Node(s) => (cp.weight * node_out[s.index()], tonic[s.index()]),
+                    End::Field(s) => {
+                        let mass = if matches!(b, End::Node(_)) {
+                            samples(s)
+                        } else {
+                            1.0
+                        };
+                        (cp.weight * mass * field_out[s.index()], false)
+                    }
+                };
+                let slot = match b {
+                    End::Node(t) => &mut node_in[t.index()],
+                    End::Field(t) => &mut field_in[t.index()],
+                };
+                if always {
+                    slot.0 += v;
+                } else {
+                    slot.1 = slot.1.max(v);
+                }
+            }
+            for (m, (t, p)) in nm.iter_mut().zip(&node_in) {
+                *m += t + p;
+            }
+            for (m, (t, p)) in fm.iter_mut().zip(&field_in) {
+                *m += t + p;
+            }
+            let mut changed = false;
+            for (k, n) in ir.nodes.iter().enumerate() {
+                if k == silent.index() {
+                    continue;
+                }
+                let init = n.init.unwrap_or(n.dynp.h);
+                let out = match stall_point(&n.dynp, nm[k], node_self[k], init) {
+                    Some(s) => sigmoid(&n.dynp, s),
+                    None => 1.0,
+                };
+                if out < node_out[k] {
+                    node_out[k] = out;
+                    changed = true;
+                }
+            }
+            for (k, f) in ir.fields.iter().enumerate() {
+                let init = f.init.unwrap_or(f.dynp.h);
+                let out = match stall_point(&f.dynp, fm[k], field_self[k], init) {
+                    Some(s) => sigmoid(&f.dynp, s),
+                    None => 1.0,
+                };
+                if out < field_out[k] {
+                    field_out[k] = out;
+                    changed = true;
+                }
+            }
+            node_m = nm;
+            field_m = fm;
+            if !changed {
+                break;
+            }
+        }
+        let on = |m: &[f64], s: &[f64], d: &[&DynIr], init: &[f64]| -> Vec<bool> {
+            (0..m.len())
+                .map(|k| stall_point(d[k], m[k], s[k], init[k]).is_none())
+                .collect()
+        };
+        let nd: Vec<&DynIr> = ir.nodes.iter().map(|n| &n.dynp).collect();
+        let ni: Vec<f64> = ir
+            .nodes
+            .iter()
+            .map(|n| n.init.unwrap_or(n.dynp.h))
+            .collect();
+        let fd: Vec<&DynIr> = ir.fields.iter().map(|f| &f.dynp).collect();
+        let fi: Vec<f64> = ir
+            .fields
+            .iter()
+            .map(|f| f.init.unwrap_or(f.dynp.h))
+            .collect();
+        let mut node_on = on(&node_m, &node_self, &nd, &ni);
+        node_on[silent.index()] = false;
+        Bounds {
+            field_on: on(&field_m, &field_self, &fd, &fi),
+            node_on,
+            node_m,
+            field_m,
+        }
+    }
 }

@@ -232,6 +232,7 @@ pub(crate) fn check(
             .all(|d| d.is_some_and(|d| usable_dim(&ir.dims[d.index()])));
     if complete && resolved {
         c.never_active(&ir, &couple_ends, &field_dims);
+        c.cos_without_intention(&ir, &couple_ends, &field_dims, &signals);
     }
 
     let readout_fields: Vec<Option<FieldId>> = ir.readouts.iter().map(|r| c.readout(r)).collect();

@@ -29,7 +29,7 @@ impl Expander {
         }
     }
 
-    fn inputs(
+    pub(super) fn inputs(
         &mut self,
         cx: &Ctx<'_>,
         list: &[Spanned<spec::InputSpec>],

@@ -173,7 +173,56 @@ impl Expander {
         };
         self.expand(&parsed, inner);
         self.stack.pop();
+        self.use_site_inputs(cx, u);
         true
+    }
+
+    /// `inputs` of a `[use.NAME]`: appended to the instance's elements (their
+    /// names are the module's, their signals the using file's).
+    fn use_site_inputs(&mut self, cx: &Ctx<'_>, u: &Item<spec::UseSpec>) {
+        let inst = cx.qualify(&u.name);
+        for (local, list) in &u.spec.inputs {
+            let full = format!("{inst}.{local}");
+            let node = self.ir.nodes.iter().position(|n| n.name == full);
+            let field = self.ir.fields.iter().position(|f| f.name == full);
+            let (node, field) = match (node, field) {
+                (Some(n), _) => (Some(n), None),
+                (None, Some(f)) => (None, Some(f)),
+                (None, None) => {
+                    if self.ir.is_dropped(&full) {
+                        continue;
+                    }
+                    let prefix = format!("{inst}.");
+                    let names: Vec<&str> = self
+                        .ir
+                        .nodes
+                        .iter()
+                        .map(|n| n.name.as_str())
+                        .chain(self.ir.fields.iter().map(|f| f.name.as_str()))
+                        .filter_map(|n| n.strip_prefix(prefix.as_str()))
+                        .collect();
+                    let mut d = cx.origin(list.span()).error(
+                        Code::UnknownElement,
+                        format!(
+                            "instance '{inst}' has no node or field '{local}' to give inputs to"
+                        ),
+                        "not an element of the instance",
+                    );
+                    d = match did_you_mean(local, names.iter().copied()) {
+                        Some(s) => d.hint(format!("did you mean '{s}'?")),
+                        None => d.hint(format!("its nodes and fields: {}", names.join(", "))),
+                    };
+                    self.diags.push(d);
+                    continue;
+                }
+            };
+            let added = self.inputs(cx, list.get_ref(), field.is_some());
+            match (node, field) {
+                (Some(n), _) => self.ir.nodes[n].inputs.extend(added),
+                (_, Some(f)) => self.ir.fields[f].inputs.extend(added),
+                _ => {}
+            }
+        }
     }
 
     pub(super) fn bind_value(
