@@ -80,6 +80,33 @@ pub const PLANE: Shipped = Shipped {
     ],
 };
 
+/// A TOML error of a world or scenario file in the file's terms: serde names the
+/// Rust types it was reading into (`expected struct Reflect`, `expected f64`);
+/// say what to write instead.
+pub fn toml_message(e: &toml::de::Error) -> String {
+    let mut m = e.to_string();
+    for (rust, written) in [
+        ("f64", "a number"),
+        ("f32", "a number"),
+        ("u64", "a whole number"),
+        ("u32", "a whole number"),
+        ("usize", "a whole number"),
+        ("i64", "a whole number"),
+        ("bool", "true or false"),
+    ] {
+        m = m.replace(&format!("expected {rust}"), &format!("expected {written}"));
+    }
+    // "expected struct Name" → "expected a table"
+    while let Some(i) = m.find("expected struct ") {
+        let rest = &m[i + "expected struct ".len()..];
+        let end = rest
+            .find(|c: char| !c.is_alphanumeric() && c != '_')
+            .unwrap_or(rest.len());
+        m = format!("{}expected a table{}", &m[..i], &rest[end..]);
+    }
+    m.trim_end().to_string()
+}
+
 fn read(path: &Path) -> Result<String, WorldError> {
     std::fs::read_to_string(path)
         .map_err(|e| WorldError::new(format!("cannot read {}: {e}", path.display())))
@@ -174,6 +201,29 @@ mod tests {
             sorted.sort();
             assert_eq!(sorted, w.scenario_names());
         }
+    }
+
+    #[test]
+    fn toml_errors_name_no_rust_types() {
+        #[derive(Debug, serde::Deserialize)]
+        #[allow(dead_code)]
+        struct Inner {
+            at: f64,
+        }
+        #[derive(Debug, serde::Deserialize)]
+        #[allow(dead_code)]
+        struct Outer {
+            reflect: Inner,
+        }
+        let e = toml::from_str::<Outer>("reflect = 3").unwrap_err();
+        let m = toml_message(&e);
+        assert!(
+            m.contains("expected a table") && !m.contains("struct"),
+            "{m}"
+        );
+        let e = toml::from_str::<Outer>("[reflect]\nat = \"x\"").unwrap_err();
+        let m = toml_message(&e);
+        assert!(m.contains("expected a number") && !m.contains("f64"), "{m}");
     }
 
     #[test]

@@ -4,7 +4,7 @@
 use serde::Deserialize;
 
 use super::CatchingWorld;
-use crate::world::WorldError;
+use crate::world::{WorldError, files};
 
 /// World parameters (`worlds/catching.toml`).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -118,10 +118,14 @@ pub fn from_toml(
     scenario_name: &str,
     seed: u64,
 ) -> Result<CatchingWorld, WorldError> {
-    let params: WorldParams =
-        toml::from_str(world_src).map_err(|e| WorldError::new(format!("world parameters: {e}")))?;
-    let mut scenario: Scenario = toml::from_str(scenario_src)
-        .map_err(|e| WorldError::new(format!("scenario '{scenario_name}': {e}")))?;
+    let params: WorldParams = toml::from_str(world_src)
+        .map_err(|e| WorldError::new(format!("world parameters: {}", files::toml_message(&e))))?;
+    let mut scenario: Scenario = toml::from_str(scenario_src).map_err(|e| {
+        WorldError::new(format!(
+            "scenario '{scenario_name}': {}",
+            files::toml_message(&e)
+        ))
+    })?;
     scenario.name = scenario_name.to_owned();
     CatchingWorld::new(params, scenario, seed)
 }
