@@ -142,9 +142,23 @@ fn assert_sound(c: &Option<Compiled>, d: &Diagnostics) -> Result<(), TestCaseErr
                 return Err(TestCaseError::fail(format!("plan out of range: {e}")));
             }
         }
-        None => prop_assert!(d.has_errors(), "no plan and no error:\n{}", d.render()),
+        // A module file given as the entry is checked on its own: clean, and
+        // still no plan (`compile` says it has nothing to run).
+        None => prop_assert!(
+            d.has_errors() || entry_is_module(d),
+            "no plan and no error:\n{}",
+            d.render()
+        ),
     }
     Ok(())
+}
+
+/// Whether the entry file (the first read) is a module file, not an architecture.
+fn entry_is_module(d: &Diagnostics) -> bool {
+    d.sources.iter().next().is_some_and(|(_, _, text)| {
+        let (p, _) = dfc::spec::parse_file(dfc::diag::FileId(0), text);
+        p.module.is_some() && p.architecture.is_none()
+    })
 }
 
 /// Every span of every diagnostic lies within its file, and rendering works.
