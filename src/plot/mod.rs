@@ -84,6 +84,9 @@ pub struct Panel {
     pub vlines: Vec<f64>,
     /// Fixed y range (automatic when `None`).
     pub y_range: Option<(f64, f64)>,
+    /// Horizontal reference lines `(y, label)`, always inside the y range: a
+    /// node panel's threshold u = 0, so "on" is read at a glance.
+    pub hlines: Vec<(f64, String)>,
 }
 
 /// A kymograph: a field's activation over time (x) and its metric dimension (y)
@@ -109,6 +112,10 @@ pub struct Heatmap {
     pub z_range: Option<(f64, f64)>,
     /// Vertical dotted lines (events) at these x values.
     pub vlines: Vec<f64>,
+    /// Make the automatic colour range symmetric about 0 and mark 0 on the colour
+    /// bar (activations: a sub-threshold preshape at −1.8 is then drawn on the
+    /// cold side, never in the colour of a peak).
+    pub symmetric: bool,
 }
 
 /// One panel of a figure.
@@ -212,6 +219,10 @@ fn z_bounds(h: &Heatmap) -> (f64, f64) {
             lo = lo.min(*v);
             hi = hi.max(*v);
         }
+    }
+    if h.symmetric && h.z_range.is_none() && lo.is_finite() && hi.is_finite() {
+        let a = lo.abs().max(hi.abs());
+        (lo, hi) = if a > 0.0 { (-a, a) } else { (-1.0, 1.0) };
     }
     if !lo.is_finite() || !hi.is_finite() {
         (0.0, 1.0)
@@ -331,6 +342,14 @@ fn draw_heatmap<DB: DrawingBackend>(
         )
     }))
     .map_err(e)?;
+    if h.symmetric && zlo < 0.0 && zhi > 0.0 {
+        // The threshold, across the bar.
+        cb.draw_series(std::iter::once(PathElement::new(
+            vec![(0.0, 0.0), (1.0, 0.0)],
+            BLACK.stroke_width(2),
+        )))
+        .map_err(e)?;
+    }
     Ok(())
 }
 
@@ -347,6 +366,11 @@ fn bounds(panel: &Panel) -> ((f64, f64), (f64, f64)) {
     }
     if !xr.0.is_finite() {
         xr = (0.0, 1.0);
+    }
+    for &(y, _) in &panel.hlines {
+        if y.is_finite() {
+            yr = (yr.0.min(y), yr.1.max(y));
+        }
     }
     if let Some(r) = panel.y_range {
         yr = r;
@@ -398,6 +422,25 @@ fn draw_panel<DB: DrawingBackend>(
             .map_err(e)?;
     }
     let mut any_label = false;
+    for (y, label) in &panel.hlines {
+        if !(yr.0..=yr.1).contains(y) {
+            continue;
+        }
+        let anno = chart
+            .draw_series(DashedLineSeries::new(
+                [(xr.0, *y), (xr.1, *y)],
+                8,
+                4,
+                BLACK.mix(0.7).stroke_width(1),
+            ))
+            .map_err(e)?;
+        if !label.is_empty() {
+            any_label = true;
+            anno.label(label.clone()).legend(|(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], BLACK.mix(0.7).stroke_width(1))
+            });
+        }
+    }
     for (i, s) in panel.series.iter().enumerate() {
         let color = PALETTE[i % PALETTE.len()];
         let pts: Vec<(f64, f64)> = s
@@ -456,12 +499,41 @@ mod tests {
             ],
             vlines: vec![3.0],
             y_range: None,
+            hlines: vec![(0.5, "threshold".into())],
         };
         for name in ["a.png", "a.svg"] {
             let p = dir.join(name);
             save_panels(&p, &[panel.clone(), panel.clone()], 640, 240).unwrap();
             assert!(std::fs::metadata(&p).unwrap().len() > 1000);
         }
+    }
+
+    #[test]
+    fn thresholds_are_in_view_and_activations_centred_on_zero() {
+        // A node that stays at rest still shows its threshold.
+        let panel = Panel {
+            series: vec![Series::new("a", vec![(0.0, -5.0), (1.0, -4.0)])],
+            hlines: vec![(0.0, "threshold u = 0".into())],
+            ..Panel::default()
+        };
+        let (_, (lo, hi)) = bounds(&panel);
+        assert!(lo < -5.0 && hi > 0.0, "{lo} {hi}");
+        // A field between -5 and 2: the colour range is [-5, 5], so a preshape at
+        // -1.8 maps below the middle of the map (cold), a peak above it.
+        let heat = Heatmap {
+            columns: vec![vec![-5.0, -1.8, 2.0]],
+            times: vec![0.0],
+            symmetric: true,
+            ..Heatmap::default()
+        };
+        let (zlo, zhi) = z_bounds(&heat);
+        assert_eq!((zlo, zhi), (-5.0, 5.0));
+        assert!((-1.8 - zlo) / (zhi - zlo) < 0.5);
+        let plain = Heatmap {
+            symmetric: false,
+            ..heat
+        };
+        assert_eq!(z_bounds(&plain), (-5.0, 2.0));
     }
 
     #[test]
@@ -495,6 +567,7 @@ mod tests {
             columns,
             z_range: None,
             vlines: vec![2.0],
+            symmetric: true,
         };
         let line = Panel {
             title: "node".into(),

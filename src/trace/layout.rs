@@ -85,6 +85,8 @@ pub fn figure(trace: &Trace, o: &LayoutOptions) -> Vec<Plot> {
                     columns: idx.iter().map(|&i| ch.sample(i).to_vec()).collect(),
                     z_range: None,
                     vlines: vlines.clone(),
+                    // Activations: 0 is the threshold.
+                    symmetric: true,
                 }),
             ));
             continue;
@@ -148,6 +150,11 @@ pub fn figure(trace: &Trace, o: &LayoutOptions) -> Vec<Plot> {
                 series: vec![series],
                 vlines: vlines.clone(),
                 y_range: None,
+                hlines: if ch.spec.group == Group::NODE {
+                    vec![(0.0, "threshold u = 0".to_string())]
+                } else {
+                    Vec::new()
+                },
             }),
         ));
     }
