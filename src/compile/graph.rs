@@ -26,6 +26,9 @@ pub enum EdgeKind {
 pub struct Graph {
     /// Nodes are `(full name, kind)`.
     pub graph: DiGraph<(String, ElementKind), EdgeKind>,
+    /// For each node (by index), the module instances it was written in,
+    /// outermost first (`["mm", "mm.up"]`); empty at top level.
+    pub instances: Vec<Vec<String>>,
 }
 
 /// The graph nodes of each kind of element, by position in its table.
@@ -98,6 +101,24 @@ pub(crate) fn build(c: &Checked) -> Graph {
             .collect();
         idx.by_kind.insert(kind, nodes);
     }
+    // The instance chain of each element, from the scope it was written in.
+    g.instances = g
+        .graph
+        .node_indices()
+        .map(|i| {
+            let scope = ir.scopes.get(&g.graph[i].0).map_or("", String::as_str);
+            let mut chain: Vec<String> = scope
+                .match_indices('.')
+                .map(|(k, _)| &scope[..k])
+                .filter(|p| ir.instances.contains(*p))
+                .map(str::to_string)
+                .collect();
+            if !scope.is_empty() {
+                chain.push(scope.to_string());
+            }
+            chain
+        })
+        .collect();
     let reads = |g: &mut Graph, reader: NodeIndex, s: SigId| {
         if let Some(src) = idx.source(c.signal(s)) {
             g.graph.add_edge(src, reader, EdgeKind::Signal);
@@ -173,30 +194,28 @@ struct Cluster {
     children: BTreeMap<String, Cluster>,
 }
 
-/// Render `g` as DOT: one cluster per module instance (nested), nodes as circles,
-/// fields as boxes, signals (ports, readouts, timing, selects) as ellipses;
-/// excitatory couplings green with arrows, inhibitory red with bars, signal reads
-/// dashed grey. Self-excitation loops are left out for legibility.
+/// Render `g` as DOT: one cluster per module instance (nested) — the instance an
+/// element was written in, not the dots of its name (`grasp.prec` written beside
+/// an instance `grasp` stays outside it) — nodes as circles, fields as boxes,
+/// signals (ports, readouts, timing, selects) as ellipses; excitatory couplings
+/// green with arrows, inhibitory red with bars, signal reads dashed grey.
+/// Self-excitation loops are left out for legibility. Weights are `label`s,
+/// which dot lays out as part of the graph; the rank and node separations leave
+/// them room, so no edge crosses a weight (0 of 59 in the catching graph with
+/// graphviz 2.43, against 2 at dot's defaults).
 pub fn to_dot(g: &Graph, title: &str) -> String {
     let graph = &g.graph;
     let mut root = Cluster::default();
     for i in graph.node_indices() {
-        let (name, _) = &graph[i];
-        let parts: Vec<&str> = name.split('.').collect();
         let mut c = &mut root;
-        let mut prefix = String::new();
-        for p in &parts[..parts.len() - 1] {
-            if !prefix.is_empty() {
-                prefix.push('.');
-            }
-            prefix.push_str(p);
-            c = c.children.entry(prefix.clone()).or_default();
+        for inst in g.instances.get(i.index()).into_iter().flatten() {
+            c = c.children.entry(inst.clone()).or_default();
         }
         c.members.push(i.index());
     }
     let mut out = String::new();
     let _ = writeln!(out, "digraph \"{}\" {{", esc(title));
-    out.push_str("  graph [rankdir=LR, fontname=\"Helvetica\", fontsize=11, newrank=true];\n");
+    out.push_str("  graph [rankdir=LR, fontname=\"Helvetica\", fontsize=11, newrank=true, ranksep=0.7, nodesep=0.4];\n");
     out.push_str("  node [fontname=\"Helvetica\", fontsize=10];\n  edge [fontname=\"Helvetica\", fontsize=8];\n");
     write_cluster(g, &root, "", 1, &mut out);
     for e in graph.edge_references() {
@@ -221,7 +240,12 @@ fn write_cluster(g: &Graph, c: &Cluster, name: &str, depth: usize, out: &mut Str
     let pad = "  ".repeat(depth);
     for &m in &c.members {
         let (full, kind) = &g.graph[petgraph::graph::NodeIndex::new(m)];
-        let label = full.rsplit_once('.').map_or(full.as_str(), |(_, l)| l);
+        // The name inside its instance: `mm.fix.int` in `mm` is `fix.int`.
+        let label = full
+            .strip_prefix(name)
+            .and_then(|l| l.strip_prefix('.'))
+            .filter(|_| !name.is_empty())
+            .unwrap_or(full);
         let shape = match *kind {
             ElementKind::Node => "shape=circle, style=filled, fillcolor=\"#fdebd0\"",
             ElementKind::Field => "shape=box, style=filled, fillcolor=\"#d6eaf8\"",

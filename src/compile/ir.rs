@@ -391,6 +391,11 @@ pub(crate) struct Ir {
     /// expanded, already reported: a reference to one of them, or to a name
     /// under one (`inst.x` when `inst` failed), is not reported again.
     pub dropped: std::collections::HashSet<String>,
+    /// Full names of the module instances expanded (`mm`, `mm.up`).
+    pub instances: std::collections::HashSet<String>,
+    /// The instance each element was written in (`""` at top level), by full
+    /// name: `grasp.prec` written beside an instance `grasp` is not in it.
+    pub scopes: std::collections::HashMap<String, String>,
 }
 
 impl Ir {

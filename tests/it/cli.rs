@@ -76,16 +76,41 @@ fn graph_is_dot_clustered_by_instance() {
     let (code, out, _) = dfc(&["graph", "architectures/catching.toml"]);
     assert_eq!(code, 0);
     assert!(out.starts_with("digraph"));
+    // Clusters are module instances, not the dots of names: 'fix.int' is a node
+    // of the movement module (no instance 'fix'), 'mtc.perc' a precondition
+    // written at top level beside the instance 'mtc', 'ball.tim' a port.
     for cluster in [
         "cluster_mtc",
         "cluster_mtb",
         "cluster_mm",
         "cluster_mm.up",
         "cluster_mm.move",
-        "cluster_mm.fix",
     ] {
         assert!(out.contains(&format!("\"{cluster}\"")), "missing {cluster}");
     }
+    for not_one in [
+        "cluster_mm.fix",
+        "cluster_ball",
+        "cluster_arm",
+        "cluster_targets",
+    ] {
+        assert!(
+            !out.contains(not_one),
+            "{not_one} is not an instance:\n{out}"
+        );
+    }
+    let mtc = out
+        .split("subgraph \"cluster_mtc\" {")
+        .nth(1)
+        .and_then(|s| s.split("\n  }").next())
+        .expect("cluster mtc");
+    assert!(mtc.contains("tooltip=\"node mtc.int\""), "{mtc}");
+    assert!(
+        !mtc.contains("mtc.perc"),
+        "a top-level element drawn inside the instance:\n{mtc}"
+    );
+    assert!(out.contains("label=\"mtc.perc\""), "{out}");
+    assert!(out.contains("label=\"fix.int\""), "{out}");
     assert!(
         out.contains("arrowhead=tee"),
         "inhibitory edges must be distinguishable"

@@ -290,6 +290,10 @@ impl Expander {
                     if self.ir.$table.len() == before {
                         self.ir.dropped.insert(cx.qualify(&item.name));
                     }
+                    for k in before..self.ir.$table.len() {
+                        let name = self.ir.$table[k].name.clone();
+                        self.ir.scopes.insert(name, cx.scope.clone());
+                    }
                 }
             };
         }

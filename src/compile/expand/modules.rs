@@ -161,6 +161,7 @@ impl Expander {
             }
         }
         self.stack.push(canon);
+        self.ir.instances.insert(mcx_scope.clone());
         let inner = Ctx {
             file,
             dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
