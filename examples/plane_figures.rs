@@ -227,6 +227,7 @@ fn run(args: &Args) -> Result<(), String> {
                 )],
                 vlines: vlines.clone(),
                 y_range: Some((-1.2, 1.2)),
+                hlines: Vec::new(),
             },
             Panel {
                 title: "(d) time-to-impact b_tim".into(),

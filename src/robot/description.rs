@@ -19,7 +19,7 @@ use serde::de::DeserializeOwned;
 use toml::Spanned;
 use toml::de::{DeTable, DeValue, ValueDeserializer};
 
-use super::diag::{Code, Diagnostic, Diagnostics, FileId, did_you_mean, serde_diag};
+use super::diag::{Code, Diagnostic, Diagnostics, FileId, did_you_mean, serde_diag, show};
 use super::kinematics::{
     JOINTS, JointGeom, JointRange, Kinematics, PlanePose, RacketMount, TaskPose,
 };
@@ -629,7 +629,10 @@ impl Checker<'_> {
         self.err(
             Code::RobotValue,
             v.span(),
-            format!("{what} must be a positive number of {unit}, got {x}"),
+            format!(
+                "{what} must be a positive number of {unit}, got {}",
+                show(x)
+            ),
             "here",
             &format!("write {what} in {unit} (SI units)"),
         );
@@ -776,7 +779,10 @@ impl Checker<'_> {
                 self.err(
                     Code::RobotValue,
                     r.height.span(),
-                    format!("the racket height above the plane must be ≥ 0 m, got {h}"),
+                    format!(
+                        "the racket height above the plane must be ≥ 0 m, got {}",
+                        show(h)
+                    ),
                     "here",
                     "the racket centre sits this far above the surface (the ball radius, 0.03 m)",
                 );
@@ -799,7 +805,7 @@ impl Checker<'_> {
                     self.err(
                         Code::RobotValue,
                         a.span(),
-                        format!("inclination {v}° is outside [0°, 60°)"),
+                        format!("inclination {}° is outside [0°, 60°)", show(v)),
                         "here",
                         "the thesis's planes are inclined 2–10°",
                     );
@@ -821,7 +827,7 @@ impl Checker<'_> {
                 self.err(
                     Code::RobotValue,
                     ik.elevation_deg.span(),
-                    format!("elevation {e}° must lie within ±89°"),
+                    format!("elevation {}° must lie within ±89°", show(e)),
                     "here",
                     "0 in the task (sec. 4.1.3): the hand parallel to the plane",
                 );
@@ -864,7 +870,7 @@ impl Checker<'_> {
                 self.err(
                     Code::RobotValue,
                     h.span(),
-                    format!("step_horizon {v} s is outside [0, 1] s"),
+                    format!("step_horizon {} s is outside [0, 1] s", show(v)),
                     "here",
                     "a few milliseconds beyond the control period (PowerCubeCtrl)",
                 );
@@ -894,7 +900,7 @@ impl Checker<'_> {
                     self.err(
                         Code::RobotValue,
                         v.span(),
-                        format!("{what} must lie in (0, 1], got {x}"),
+                        format!("{what} must lie in (0, 1], got {}", show(x)),
                         "here",
                         "a fraction",
                     );

@@ -1,7 +1,7 @@
 //! The project's diagnostics, for robot files: the one place `src/robot/` imports
 //! them.
 
-pub(crate) use crate::diag::{Code, Diagnostic, Diagnostics, FileId, did_you_mean};
+pub(crate) use crate::diag::{Code, Diagnostic, Diagnostics, FileId, did_you_mean, show};
 
 use std::ops::Range;
 
