@@ -6,7 +6,7 @@ use petgraph::graph::{DiGraph, NodeIndex};
 
 use super::{Checker, End, Sym};
 use crate::compile::ir::*;
-use crate::diag::{Code, did_you_mean};
+use crate::diag::{Code, did_you_mean, show};
 use crate::plan::{
     FieldId, MotorId, NodeId, ReadoutId, SelectId, SensorId, Signal, TimingId, TimingVar,
 };
@@ -77,6 +77,9 @@ impl Checker<'_> {
     pub(super) fn lookup(&mut self, r: &Ref) -> Option<Sym> {
         if let Some(&s) = self.syms.get(&r.name) {
             return Some(s);
+        }
+        if self.dropped.is_dropped(&r.name) {
+            return None;
         }
         let prefix = if r.scope.is_empty() {
             String::new()
@@ -209,7 +212,7 @@ impl Checker<'_> {
         if !(r.tau.is_finite() && r.tau > 0.0) {
             self.diags.push(r.at.error(
                 Code::BadTau,
-                format!("readout tau must be positive, not {}", r.tau),
+                format!("readout tau must be positive, not {}", show(r.tau)),
                 "this readout",
             ));
         }

@@ -29,7 +29,7 @@ impl Expander {
         }
     }
 
-    fn inputs(
+    pub(super) fn inputs(
         &mut self,
         cx: &Ctx<'_>,
         list: &[Spanned<spec::InputSpec>],
@@ -212,6 +212,7 @@ impl Expander {
                 .unit
                 .as_ref()
                 .map_or_else(|| "1".to_string(), |u| u.get_ref().clone()),
+            unit_at: s.unit.as_ref().map(|u| cx.origin(u.span())),
         });
     }
 
@@ -488,7 +489,7 @@ impl Expander {
 
     pub(super) fn sensor(&mut self, cx: &Ctx<'_>, s: &Item<spec::SensorSpec>) {
         let at = cx.origin(s.name_span.clone());
-        if !cx.scope.is_empty() {
+        if !cx.scope.is_empty() || self.module_entry {
             self.diags.push(
                 at.error(Code::PortInModule, "ports are declared in the architecture file, not in a module", "sensor in a module")
                     .hint("declare the sensor in the architecture and pass it to the module as a signal parameter"),
@@ -507,6 +508,7 @@ impl Expander {
                 .unit
                 .as_ref()
                 .map_or_else(|| "1".into(), |u| u.get_ref().clone()),
+            unit_at: s.spec.unit.as_ref().map(|u| cx.origin(u.span())),
             hold,
             init,
         });
@@ -514,7 +516,7 @@ impl Expander {
 
     pub(super) fn motor(&mut self, cx: &Ctx<'_>, m: &Item<spec::MotorSpec>) {
         let at = cx.origin(m.name_span.clone());
-        if !cx.scope.is_empty() {
+        if !cx.scope.is_empty() || self.module_entry {
             self.diags.push(
                 at.error(
                     Code::PortInModule,
@@ -537,6 +539,7 @@ impl Expander {
                 .unit
                 .as_ref()
                 .map_or_else(|| "1".into(), |u| u.get_ref().clone()),
+            unit_at: m.spec.unit.as_ref().map(|u| cx.origin(u.span())),
         });
     }
 }

@@ -15,7 +15,9 @@ use toml::Spanned;
 impl Expander {
     // ---- modules ------------------------------------------------------------
 
-    pub(super) fn use_module(&mut self, cx: &Ctx<'_>, u: &Item<spec::UseSpec>) {
+    /// Expand one `[use.NAME]`; `false` when the instance could not be expanded at
+    /// all (its problem is reported).
+    pub(super) fn use_module(&mut self, cx: &Ctx<'_>, u: &Item<spec::UseSpec>) -> bool {
         let use_at = cx.origin(u.name_span.clone());
         let mod_at = cx.origin(u.spec.module.span());
         let rel = u.spec.module.get_ref();
@@ -30,7 +32,7 @@ impl Expander {
                     )
                     .hint("a module probably uses itself through another module"),
             );
-            return;
+            return false;
         }
         let canon = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
         if self.stack.contains(&canon) {
@@ -38,7 +40,7 @@ impl Expander {
                 mod_at.error(Code::ModuleCycle, format!("module '{rel}' uses itself"), "this use closes a cycle")
                     .hint("a module cannot contain an instance of itself, directly or through other modules"),
             );
-            return;
+            return false;
         }
         let loaded =
             match self.load(&path, &canon) {
@@ -51,7 +53,7 @@ impl Expander {
                                 cx.dir.display()
                             ),
                         ));
-                    return;
+                    return false;
                 }
             };
         let (file, parsed, parse_diags) = loaded;
@@ -67,6 +69,10 @@ impl Expander {
             d.trace = trace.to_vec();
             self.diags.push(d);
         }
+        if parsed.damaged || parsed.header_failed {
+            self.unreadable = true;
+            return false;
+        }
         let Some((m, _)) = &parsed.module else {
             if parsed.architecture.is_some() {
                 self.diags.push(
@@ -79,7 +85,7 @@ impl Expander {
                         .hint("a module file has a [module] section instead of [architecture]"),
                 );
             }
-            return;
+            return false;
         };
         // Bind parameters at the use site.
         let mut env: HashMap<String, Bound> = HashMap::new();
@@ -158,6 +164,7 @@ impl Expander {
             }
         }
         self.stack.push(canon);
+        self.ir.instances.insert(mcx_scope.clone());
         let inner = Ctx {
             file,
             dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
@@ -170,9 +177,59 @@ impl Expander {
         };
         self.expand(&parsed, inner);
         self.stack.pop();
+        self.use_site_inputs(cx, u);
+        true
     }
 
-    fn bind_value(
+    /// `inputs` of a `[use.NAME]`: appended to the instance's elements (their
+    /// names are the module's, their signals the using file's).
+    fn use_site_inputs(&mut self, cx: &Ctx<'_>, u: &Item<spec::UseSpec>) {
+        let inst = cx.qualify(&u.name);
+        for (local, list) in &u.spec.inputs {
+            let full = format!("{inst}.{local}");
+            let node = self.ir.nodes.iter().position(|n| n.name == full);
+            let field = self.ir.fields.iter().position(|f| f.name == full);
+            let (node, field) = match (node, field) {
+                (Some(n), _) => (Some(n), None),
+                (None, Some(f)) => (None, Some(f)),
+                (None, None) => {
+                    if self.ir.is_dropped(&full) {
+                        continue;
+                    }
+                    let prefix = format!("{inst}.");
+                    let names: Vec<&str> = self
+                        .ir
+                        .nodes
+                        .iter()
+                        .map(|n| n.name.as_str())
+                        .chain(self.ir.fields.iter().map(|f| f.name.as_str()))
+                        .filter_map(|n| n.strip_prefix(prefix.as_str()))
+                        .collect();
+                    let mut d = cx.origin(list.span()).error(
+                        Code::UnknownElement,
+                        format!(
+                            "instance '{inst}' has no node or field '{local}' to give inputs to"
+                        ),
+                        "not an element of the instance",
+                    );
+                    d = match did_you_mean(local, names.iter().copied()) {
+                        Some(s) => d.hint(format!("did you mean '{s}'?")),
+                        None => d.hint(format!("its nodes and fields: {}", names.join(", "))),
+                    };
+                    self.diags.push(d);
+                    continue;
+                }
+            };
+            let added = self.inputs(cx, list.get_ref(), field.is_some());
+            match (node, field) {
+                (Some(n), _) => self.ir.nodes[n].inputs.extend(added),
+                (_, Some(f)) => self.ir.fields[f].inputs.extend(added),
+                _ => {}
+            }
+        }
+    }
+
+    pub(super) fn bind_value(
         &mut self,
         cx: &Ctx<'_>,
         key: &str,
@@ -213,7 +270,7 @@ impl Expander {
         );
         if !ok {
             let found = match &b {
-                Bound::Num(v) => format!("the number {v}"),
+                Bound::Num(v) => format!("the number {}", crate::diag::show(*v)),
                 Bound::Name(n) => format!("the name '{n}'"),
             };
             self.diags.push(
