@@ -6,9 +6,9 @@
 //! node is "on" above +0.5 and "off" below −0.5; world events come from the world.
 
 use dfc::plan::Plan;
-use dfc::trace::events::{EventOptions, extract};
 use dfc::trace::{Encoding, Options};
 
+use crate::common::events::EventLog;
 use crate::common::{catching_run, compile, scratch_file};
 
 const SEEDS: std::ops::RangeInclusive<u64> = 1..=20;
@@ -19,8 +19,8 @@ const BACK_AT_BASE: f64 = 0.02;
 
 /// What one run did.
 struct Log {
-    /// (time, "mtc.int on" | "world caught" | ...), in time order.
-    events: Vec<(f64, String)>,
+    /// The run's events ([`EventLog`]: order, counts, first times).
+    ev: EventLog,
     arm_x: f64,
     arm_max: f64,
     /// Times at which the oscillation starts: 'move' intention output above ½
@@ -30,60 +30,10 @@ struct Log {
     targets: Vec<(f64, f64, f64)>,
 }
 
-impl Log {
-    fn count(&self, what: &str) -> usize {
-        self.events.iter().filter(|(_, e)| e == what).count()
-    }
-
-    /// `what` happened exactly `n` times.
-    fn assert_count(&self, what: &str, n: usize, run: &str) {
-        assert_eq!(self.count(what), n, "{run}: '{what}':\n{}", self.render());
-    }
-
-    fn first(&self, what: &str) -> Option<f64> {
-        self.events.iter().find(|(_, e)| e == what).map(|(t, _)| *t)
-    }
-
-    /// Whether `node` is on at the end of the run.
-    fn is_on(&self, node: &str) -> bool {
-        let (on, off) = (format!("{node} on"), format!("{node} off"));
-        self.events
-            .iter()
-            .rev()
-            .find(|(_, e)| *e == on || *e == off)
-            .is_some_and(|(_, e)| *e == on)
-    }
-
-    fn render(&self) -> String {
-        self.events
-            .iter()
-            .map(|(t, e)| format!("  {t:.3} {e}"))
-            .collect::<Vec<_>>()
-            .join("\n")
-    }
-
-    /// Each of `seq` occurs, in this order (other events may come between;
-    /// events of the same step count as simultaneous, in any order).
-    fn assert_in_order(&self, seq: &[&str], run: &str) {
-        let mut used = vec![false; self.events.len()];
-        let mut since = f64::NEG_INFINITY;
-        for want in seq {
-            let hit = self
-                .events
-                .iter()
-                .enumerate()
-                .position(|(i, (t, e))| !used[i] && *t >= since - 1e-9 && e == want);
-            match hit {
-                Some(i) => {
-                    used[i] = true;
-                    since = self.events[i].0;
-                }
-                None => panic!(
-                    "{run}: expected '{want}' at or after {since:.3} s in the sequence {seq:?}; the run:\n{}",
-                    self.render()
-                ),
-            }
-        }
+impl std::ops::Deref for Log {
+    type Target = EventLog;
+    fn deref(&self) -> &EventLog {
+        &self.ev
     }
 }
 
@@ -99,10 +49,7 @@ fn run(plan: &Plan, scenario: &str, seed: u64) -> Log {
         ..Options::default()
     };
     let trace = catching_run(plan, scenario, seed, options, "scenario");
-    let events = extract(&trace, &EventOptions::default())
-        .into_iter()
-        .map(|e| (e.t, format!("{} {}", e.source, e.name)))
-        .collect();
+    let ev = EventLog::of(&trace);
     let arm = trace
         .channels
         .iter()
@@ -136,7 +83,7 @@ fn run(plan: &Plan, scenario: &str, seed: u64) -> Log {
         })
         .collect();
     Log {
-        events,
+        ev,
         arm_x: *xs.last().unwrap(),
         arm_max: xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         move_starts,

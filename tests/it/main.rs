@@ -17,6 +17,7 @@ mod diagnostics_doc;
 mod fuzz_compiler;
 mod fuzz_worlds;
 mod golden;
+mod hitting;
 mod layering;
 mod plane;
 mod repo;

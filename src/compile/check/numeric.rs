@@ -385,7 +385,12 @@ impl Checker<'_> {
                     ));
                 }
             }
-            InputKind::Gauss { center, width, .. } => {
+            InputKind::Gauss {
+                center,
+                width,
+                amplitude,
+                ..
+            } => {
                 // In samples where the dimension is known (as lowering will use it).
                 let w = match (width, dim) {
                     (Width::Units(u), Some(d)) => *u / step_of(d),
@@ -425,7 +430,10 @@ impl Checker<'_> {
                         .hint("'sigma' is in samples, 'width' in the dimension's unit; a Gaussian that wide is a homogeneous boost: write { boost = ... } if that is meant"),
                     );
                 }
+                // A Gaussian of amplitude 0 (a module's unused target input) adds
+                // nothing wherever it is centred.
                 if let (Some(d), SigIr::Lit(c)) = (dim, &ir.signals[center.index()])
+                    && *amplitude != 0.0
                     && (*c < d.min || *c > d.max)
                 {
                     self.diags.push(i.at.warning(

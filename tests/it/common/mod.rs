@@ -3,6 +3,7 @@
 
 #![allow(dead_code)]
 
+pub mod events;
 pub mod golden;
 
 use std::path::{Path, PathBuf};
@@ -79,7 +80,20 @@ pub fn compile(rel_or_abs: impl AsRef<Path>) -> Plan {
 /// encoding), and read the trace back.
 pub fn recorded_run(
     plan: &Plan,
+    world: Box<dyn World>,
+    scenario: &str,
+    seed: u64,
+    options: Options,
+    tag: &str,
+) -> Trace {
+    recorded_run_for(plan, world, None, scenario, seed, options, tag)
+}
+
+/// [`recorded_run`] for `duration` s (`None`: the world's own duration).
+pub fn recorded_run_for(
+    plan: &Plan,
     mut world: Box<dyn World>,
+    duration: Option<f64>,
     scenario: &str,
     seed: u64,
     options: Options,
@@ -87,7 +101,8 @@ pub fn recorded_run(
 ) -> Trace {
     let binding = bind(plan, world.as_ref()).expect("binding");
     let mut sim = Simulation::new(plan, seed).expect("plan");
-    let steps = (world.duration().expect("a scenario duration") / plan.dt).round() as u64;
+    let duration = duration.or(world.duration()).expect("a duration");
+    let steps = (duration / plan.dt).round() as u64;
     // A scenario may be a path: only its stem names the trace file.
     let stem = std::path::Path::new(scenario)
         .file_stem()

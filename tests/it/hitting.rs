@@ -1,0 +1,224 @@
+//! The hitting architecture (thesis Fig. 4.14, `architectures/hitting.toml`)
+//! against the plane world: the five experiments of sec. 4.3.1 for 10 seeds with
+//! the architecture's noise on, their golden traces, and the consecutive hits of
+//! the default world (random launches, relaunch after each loss).
+
+use dfc::plan::Plan;
+use dfc::trace::{Encoding, Options, Trace};
+
+use crate::common::events::EventLog;
+use crate::common::golden::{GoldenOptions, assert_golden};
+use crate::common::{compile, recorded_run_for};
+
+const SEEDS: std::ops::RangeInclusive<u64> = 1..=10;
+
+fn plan() -> Plan {
+    compile("architectures/hitting.toml")
+}
+
+/// Run `scenario` (None: the default world, which has no duration of its own,
+/// for 100 s) with seed `seed`.
+fn run(plan: &Plan, scenario: Option<&str>, seed: u64, options: Options) -> Trace {
+    let world = dfc::world::plane::open(scenario, seed).expect("plane world");
+    recorded_run_for(
+        plan,
+        Box::new(world),
+        scenario.is_none().then_some(100.0),
+        scenario.unwrap_or("default"),
+        seed,
+        options,
+        "hitting",
+    )
+}
+
+fn events(plan: &Plan, scenario: &str, seed: u64) -> EventLog {
+    let options = Options {
+        encoding: Encoding::Binary,
+        ..Options::default()
+    };
+    EventLog::of(&run(plan, Some(scenario), seed, options))
+}
+
+#[test]
+fn success_hits_once_and_returns_for_10_seeds() {
+    let plan = plan();
+    for seed in SEEDS {
+        let log = events(&plan, "success", seed);
+        let r = format!("success, seed {seed}");
+        // Fig. 4.21: 'move to ball' and the swing, the hit, then both back.
+        log.assert_in_order(
+            &["world launched", "mtb.int on", "mhf.int on", "world hit"],
+            &r,
+        );
+        log.assert_in_order(
+            &[
+                "world hit",
+                "mtb.perc on",
+                "mtb.int off",
+                "mtbl.int on",
+                "mtbl.cos on",
+            ],
+            &r,
+        );
+        // The swing ends by its CoS (the hand at its target) or by the second
+        // precondition, whichever comes first.
+        log.assert_in_order(
+            &["world hit", "mhf.int off", "mhb.int on", "mhb.cos on"],
+            &r,
+        );
+        log.assert_in_order(&["world hit", "mhf.perc on"], &r);
+        log.assert_count("world hit", 1, &r);
+        log.assert_count("world lost", 0, &r);
+        log.assert_count("mtb.int on", 2, &r); // the second for the returning ball
+    }
+}
+
+#[test]
+fn reflect_aborts_returns_and_hits_the_ball_that_comes_back_for_10_seeds() {
+    let plan = plan();
+    for seed in SEEDS {
+        let log = events(&plan, "reflect", seed);
+        let r = format!("reflect, seed {seed}");
+        // Figs. 4.22-4.23: the ball is sent back up while the racket moves to x_hp;
+        // 'move to ball' is aborted, the racket returns, and a new sequence hits.
+        log.assert_in_order(
+            &[
+                "mtb.int on",
+                "world reflected",
+                "mtb.perc on",
+                "mtb.int off",
+                "mtbl.int on",
+                "mtb.int on",
+                "mhf.int on",
+                "world hit",
+            ],
+            &r,
+        );
+        let reflected = log.first("world reflected").unwrap();
+        assert!(
+            log.first("world hit").is_some_and(|t| t > reflected),
+            "{r}: hit before the reflection:\n{}",
+            log.render()
+        );
+        log.assert_count("world lost", 0, &r);
+    }
+}
+
+#[test]
+fn reactivate_starts_a_new_sequence_during_the_return_for_10_seeds() {
+    let plan = plan();
+    for seed in SEEDS {
+        let log = events(&plan, "reactivate", seed);
+        let r = format!("reactivate, seed {seed}");
+        // Figs. 4.24-4.25: a weak hit; the ball is back while the racket returns,
+        // and 'move to ball' starts from where the racket is.
+        log.assert_in_order(&["world hit", "mtbl.int on", "mtb.int on", "world hit"], &r);
+        let hit = log.first("world hit").unwrap();
+        let back_on = log
+            .times("mtbl.int on")
+            .into_iter()
+            .find(|&t| t > hit)
+            .unwrap();
+        let back_off = log
+            .times("mtbl.int off")
+            .into_iter()
+            .find(|&t| t > back_on)
+            .unwrap_or(f64::INFINITY);
+        assert!(
+            log.times("mtb.int on")
+                .iter()
+                .any(|&t| t > back_on && t <= back_off + 1e-9),
+            "{r}: 'move to ball' must start while 'move to base line' runs:\n{}",
+            log.render()
+        );
+        log.assert_count("world lost", 0, &r);
+    }
+}
+
+#[test]
+fn deviate_follows_the_deflected_ball_and_hits_for_10_seeds() {
+    let plan = plan();
+    for seed in SEEDS {
+        let log = events(&plan, "deviate", seed);
+        let r = format!("deviate, seed {seed}");
+        // Figs. 4.26-4.28: deflected right after 'move to ball' starts; still a hit.
+        log.assert_in_order(&["mtb.int on", "world deviated", "world hit"], &r);
+        log.assert_count("world lost", 0, &r);
+    }
+}
+
+#[test]
+fn multi_survives_several_obstacles_for_10_seeds() {
+    let plan = plan();
+    for seed in SEEDS {
+        let log = events(&plan, "multi", seed);
+        let r = format!("multi, seed {seed}");
+        // Figs. 4.29-4.30: a post deflects the ball out of reach ('move to ball'
+        // aborted), it comes back, and a new sequence hits it.
+        log.assert_in_order(
+            &[
+                "mtb.int on",
+                "world deviated",
+                "mtb.int off",
+                "mtb.int on",
+                "world hit",
+            ],
+            &r,
+        );
+        log.assert_count("world lost", 0, &r);
+    }
+}
+
+#[test]
+fn hitting_scenarios_match_their_golden_references() {
+    let plan = plan();
+    let options = || Options {
+        select: vec![
+            "task".into(),
+            "mtb.*".into(),
+            "mtbl.*".into(),
+            "mhf.*".into(),
+            "mhb.*".into(),
+            "ball.*".into(),
+            "stroke.*".into(),
+            "racket.*".into(),
+        ],
+        ..Options::default()
+    };
+    let opts = GoldenOptions {
+        every: 5,
+        atol: 1e-6,
+        rtol: 1e-6,
+        ..GoldenOptions::default()
+    };
+    for scenario in ["success", "reflect", "reactivate", "deviate", "multi"] {
+        let trace = run(&plan, Some(scenario), 1, options());
+        assert_golden(&format!("hitting-{scenario}"), &trace, &opts);
+    }
+}
+
+/// Sec. 4.3.1: the thesis keeps the ball in play for 20.9 hits per sequence at 5°.
+/// The figure, at least 10 per sequence over seeds 1-5 in 300 s, is
+/// `scripts/hitting_rally.sh`; this is the same count over 100 s, seeds 1-3.
+#[test]
+fn the_default_world_is_kept_in_play() {
+    let plan = plan();
+    let mut per_sequence = Vec::new();
+    for seed in 1..=3 {
+        let options = Options {
+            encoding: Encoding::Binary,
+            select: vec!["racket.*".into()],
+            ..Options::default()
+        };
+        let log = EventLog::of(&run(&plan, None, seed, options));
+        let hits = log.count("world hit");
+        let sequences = log.count("world launched");
+        assert!(sequences >= 1);
+        per_sequence.push(hits as f64 / sequences as f64);
+    }
+    let mean = per_sequence.iter().sum::<f64>() / per_sequence.len() as f64;
+    assert!(
+        mean >= 10.0,
+        "hits per sequence {per_sequence:?}, mean {mean:.1} < 10"
+    );
+}
