@@ -22,17 +22,9 @@ use dfc::robot::world::{Bus, RobotWorld, THETA0};
 use dfc::world::World;
 use dfc::world::plane::port;
 
+use crate::common::wall_clock_turn;
+
 const DT: f64 = 0.02;
-
-/// Tests on the wall clock take turns: on a loaded two-core machine, several at
-/// once starve each other's serving threads past the acknowledge timeouts.
-static WALL_CLOCK: Mutex<()> = Mutex::new(());
-
-fn wall_clock_turn() -> std::sync::MutexGuard<'static, ()> {
-    WALL_CLOCK
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner)
-}
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

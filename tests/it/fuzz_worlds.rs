@@ -142,6 +142,7 @@ proptest! {
         raw in any::<String>(),
         use_raw in prop::bool::weighted(0.1),
     ) {
+        let _turn = crate::common::wall_clock_turn();
         let plan = null_plan();
         let text = if use_raw { raw } else { lines.join("\n") };
         match NullWorld::with_scenario(&plan, &text, "fuzz.toml") {
@@ -157,6 +158,7 @@ proptest! {
         mutations in prop::collection::vec(mutation(), 1..4),
         seed in 0u64..4,
     ) {
+        let _turn = crate::common::wall_clock_turn();
         let (wp, sp) = mutated_files(&CATCHING, pick, mutate_world, &mutations);
         let sp = sp.display().to_string();
         if let Ok(mut w) = dfc::world::catching::open_with(Some(&wp), Some(&sp), seed) {
@@ -178,6 +180,7 @@ proptest! {
         mutations in prop::collection::vec(mutation(), 1..4),
         seed in 0u64..4,
     ) {
+        let _turn = crate::common::wall_clock_turn();
         let (wp, sp) = mutated_files(&PLANE, pick, mutate_world, &mutations);
         let sp = sp.display().to_string();
         if let Ok(mut w) = dfc::world::plane::open_with(Some(&wp), Some(&sp), seed) {

@@ -207,6 +207,7 @@ fn module_files_check_as_modules() {
 fn a_sensor_drives_a_cos_through_the_use_site_inputs() {
     // tests/arch/reach_grasp.toml: the touch sensor enters grasp's CoS field from
     // the use site, sub-threshold alone; the scenario's duration ends the run.
+    let _turn = crate::common::wall_clock_turn();
     let (code, _, err) = crate::common::dfc(&["check", "tests/arch/reach_grasp.toml"]);
     assert_eq!(code, 0, "{err}");
     assert!(err.is_empty(), "{err}");

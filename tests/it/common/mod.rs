@@ -48,6 +48,19 @@ pub fn scratch_file(tag: &str, name: &str, text: &str) -> PathBuf {
     p
 }
 
+/// Tests on the wall clock take turns: on a loaded two-core machine, several at
+/// once starve each other's serving threads past the acknowledge timeouts. Tests
+/// that keep a core busy for a while (the world fuzzers) take the same turns, so
+/// a real-time run does not miss its deadlines because of them.
+static WALL_CLOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Wait for the wall clock (see [`WALL_CLOCK`]).
+pub fn wall_clock_turn() -> std::sync::MutexGuard<'static, ()> {
+    WALL_CLOCK
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 /// Run the `dfc` binary in the repository root: (exit code, stdout, stderr).
 pub fn dfc(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_dfc"))
