@@ -166,14 +166,11 @@ proptest! {
         }
     }
 
-    // Finding of the issue-13 campaign, not yet fixed: a plane world file with
-    // `frame_rate_hz = 1e308` opens, and the first step overflows computing the
-    // next camera frame (src/world/plane/mod.rs: `(t / period).floor() as u64 + 1`).
-    // The plane world is being changed elsewhere; run this with `--ignored` once
-    // its config bounds the frame rate (tests/proptest-regressions/fuzz_worlds.txt
-    // replays the case).
+    // Finding of the issue-13 campaign, fixed: a plane world file with
+    // `frame_rate_hz = 1e308` opened, and the first step overflowed computing the
+    // next camera frame; the frame rate is now bounded by the physics rate
+    // (tests/proptest-regressions/fuzz_worlds.txt replays the case).
     #[test]
-    #[ignore = "the plane world overflows on frame_rate_hz = 1e308 (issue 13 campaign finding)"]
     fn mutated_plane_files_never_panic(
         pick in 0usize..16,
         mutate_world in any::<bool>(),

@@ -452,6 +452,13 @@ impl PlaneConfig {
         }
         pos("camera.focal_px", c.focal_px)?;
         pos("camera.frame_rate_hz", c.frame_rate_hz)?;
+        // A frame is taken on a physics sub-step: a faster camera takes no more.
+        if c.frame_rate_hz > self.physics.rate_hz {
+            return bad(
+                "camera.frame_rate_hz",
+                "must not exceed physics.rate_hz (a frame is taken on a physics sub-step)",
+            );
+        }
         nonneg("camera.pixel_noise_px", c.pixel_noise_px)?;
         for (key, v) in [
             ("camera.principal_px", c.principal_px.as_slice()),
