@@ -1,5 +1,5 @@
 //! `dfc run FILE --world NAME [--scenario S] [--duration T] [--seed N] [--out PATH]
-//! [--realtime]`.
+//! [--realtime] [--live [ADDR]] [--live-rate X] [--watch]`.
 //!
 //! Compiles the architecture, opens the world, checks the binding, and steps the
 //! plan in lock-step (default) or paced on the wall clock (`--realtime`). Runs longer
@@ -11,6 +11,9 @@
 //! signal while finishing exits at once (status 1). Exit codes: 0 finished, 1 the
 //! run stopped with an error (non-finite value, stale sensor, world failure), 2
 //! usage, I/O or compile error, 130/143 interrupted.
+//!
+//! `--live` serves the run to Foxglove, `--watch` follows edits of the
+//! architecture's files, `--live-rate` paces the run (see `crate::live`).
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -19,10 +22,13 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
+use crate::live::{EVENT_SOURCE, LiveOptions, Session};
 use crate::plan::Plan;
 use crate::runtime::Simulation;
 use crate::runtime::bind::bind;
-use crate::runtime::driver::{Observer, RunError, RunSummary, run_lockstep, run_realtime};
+use crate::runtime::driver::{
+    Observer, Replacement, RunError, RunSummary, run_lockstep, run_realtime,
+};
 use crate::trace::{Encoding, Options, RunRecorder};
 use crate::world::World;
 use crate::world::registry;
@@ -69,6 +75,18 @@ pub struct RunArgs {
     /// Pace steps on the wall clock at the plan's dt and count missed deadlines.
     #[arg(long)]
     pub realtime: bool,
+    /// Serve the run live over the Foxglove WebSocket protocol on HOST:PORT
+    /// (parameters settable from Foxglove's Parameters panel).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8765")]
+    pub live: Option<String>,
+    /// Pace a live or watched run at X simulated seconds per wall-clock second
+    /// (without --realtime's deadline accounting).
+    #[arg(long, value_name = "X")]
+    pub live_rate: Option<f64>,
+    /// Watch the architecture and its modules; on save, continue on the new plan
+    /// with the state of every unchanged element carried over.
+    #[arg(long)]
+    pub watch: bool,
     /// Drive the world's racket through a robot arm (`--robot cora --can sim`).
     #[command(flatten)]
     pub robot: crate::robot::world::RobotArgs,
@@ -207,6 +225,16 @@ fn run_plan(plan: &Plan, args: &RunArgs, interrupt: &Interrupt) -> Result<RunSum
     if args.plot.is_some() && args.out.is_none() {
         return Err(Fail::Setup("--plot draws the trace: give --out too".into()));
     }
+    if args.live_rate.is_some() && args.live.is_none() && !args.watch {
+        return Err(Fail::Setup(
+            "--live-rate paces a live run: give --live or --watch too".into(),
+        ));
+    }
+    if args.live_rate.is_some() && args.realtime {
+        return Err(Fail::Setup(
+            "--live-rate and --realtime both pace the run: choose one".into(),
+        ));
+    }
     let world_args = registry::WorldArgs {
         scenario: args.scenario.as_deref(),
         file: args.world_file.as_deref(),
@@ -244,8 +272,31 @@ fn run_plan(plan: &Plan, args: &RunArgs, interrupt: &Interrupt) -> Result<RunSum
         }
         None => None,
     };
+    let mut live = if args.live.is_some() || args.watch {
+        let options = LiveOptions {
+            addr: args.live.clone(),
+            rate: args.live_rate,
+            watch: args.watch,
+            seed: args.seed,
+        };
+        let s = Session::start(&args.file, plan, world.as_ref(), &options).map_err(Fail::Setup)?;
+        if let Some(url) = s.url() {
+            eprintln!("live: serving on {url} (Foxglove: Open connection → Foxglove WebSocket)");
+        }
+        if args.watch {
+            eprintln!("watch: following {} and its modules", args.file.display());
+        }
+        Some(s)
+    } else {
+        None
+    };
     let r = {
-        let mut obs = Tee(&mut progress, recorder.as_mut(), interrupt);
+        let mut obs = Tee {
+            progress: &mut progress,
+            recorder: recorder.as_mut(),
+            live: live.as_mut(),
+            interrupt,
+        };
         if args.realtime {
             run_realtime(&mut sim, world.as_mut(), &binding, steps, &mut obs)
         } else {
@@ -253,6 +304,7 @@ fn run_plan(plan: &Plan, args: &RunArgs, interrupt: &Interrupt) -> Result<RunSum
         }
     };
     progress.finish();
+    drop(live);
     progress.print_events();
     // The trace is finished whether the run completed or stopped with an error.
     if let (Some(rec), Some(out)) = (recorder, &args.out) {
@@ -292,24 +344,46 @@ fn draw(out: &Path, plot: &Path) {
     }
 }
 
-/// Two observers as one, stopping when a signal came.
-struct Tee<'a>(&'a mut Progress, Option<&'a mut RunRecorder>, &'a Interrupt);
+/// The run's observers as one, stopping when a signal came; a live session's
+/// swaps go to the driver, and to the recorder so that the trace follows them.
+struct Tee<'a> {
+    progress: &'a mut Progress,
+    recorder: Option<&'a mut RunRecorder>,
+    live: Option<&'a mut Session>,
+    interrupt: &'a Interrupt,
+}
 
 impl Observer for Tee<'_> {
     fn on_step(&mut self, sim: &Simulation, world: &dyn World) {
-        self.0.on_step(sim, world);
-        if let Some(r) = self.1.as_mut() {
+        self.progress.on_step(sim, world);
+        if let Some(r) = self.recorder.as_mut() {
             r.on_step(sim, world);
+        }
+        if let Some(l) = self.live.as_mut() {
+            l.on_step(sim, world);
         }
     }
     fn on_events(&mut self, events: &[crate::world::WorldEvent]) {
-        self.0.on_events(events);
-        if let Some(r) = self.1.as_mut() {
+        self.progress.on_events(events);
+        if let Some(r) = self.recorder.as_mut() {
             r.on_events(events);
+        }
+        if let Some(l) = self.live.as_mut() {
+            l.on_events(events);
         }
     }
     fn should_stop(&self) -> bool {
-        self.2.signal() != 0
+        self.interrupt.signal() != 0
+    }
+    fn replace(&mut self, sim: &Simulation) -> Option<Replacement> {
+        let swap = self.live.as_mut()?.replace(sim)?;
+        if let Some(r) = self.recorder.as_mut() {
+            r.swap(&swap.plan);
+            for e in &swap.events {
+                r.event(e.t, EVENT_SOURCE, &e.name, &e.detail);
+            }
+        }
+        Some(swap.replacement)
     }
 }
 
@@ -457,6 +531,9 @@ mod tests {
             every: 1,
             plot: None,
             realtime: false,
+            live: None,
+            live_rate: None,
+            watch: false,
             robot: Default::default(),
         }
     }

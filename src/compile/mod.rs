@@ -13,6 +13,7 @@ mod expand;
 pub mod graph;
 mod ir;
 mod lower;
+pub mod tune;
 
 use std::path::Path;
 
@@ -20,7 +21,7 @@ use crate::diag::Code;
 pub use crate::diag::{Diagnostic, Diagnostics, Severity};
 pub use check::WorldPorts;
 
-use crate::plan::{Plan, SourceFile};
+use crate::plan::Plan;
 
 /// A successful compilation: the plan, its graph, and any warnings.
 #[derive(Debug)]
@@ -63,32 +64,13 @@ pub fn check_source(
     text: String,
     world: Option<WorldPorts<'_>>,
 ) -> (Option<Compiled>, Diagnostics) {
-    let ex = expand::Expander::run(path, text);
-    let mut diags = Diagnostics {
-        sources: ex.sources,
-        items: ex.diags,
-    };
-    if diags.has_errors() {
-        diags.sort();
-        return (None, diags);
+    match tune::Expanded::from_source(path, text) {
+        Ok(ex) => {
+            let (tuned, diags) = ex.check(world, &Default::default());
+            (tuned.map(|t| t.compiled), diags)
+        }
+        Err(diags) => (None, diags),
     }
-    let (checked, mut more) = check::check(ex.ir, world);
-    diags.items.append(&mut more);
-    diags.sort();
-    let Some(checked) = checked else {
-        return (None, diags);
-    };
-    let sources = diags
-        .sources
-        .iter()
-        .map(|(_, p, t)| SourceFile {
-            path: p.to_string(),
-            text: t.to_string(),
-        })
-        .collect();
-    let plan = lower::lower(&checked, sources);
-    let graph = graph::build(&checked);
-    (Some(Compiled { plan, graph }), diags)
 }
 
 /// Whether `path`'s diagnostics are an I/O failure rather than problems in the file

@@ -9,7 +9,7 @@
 
 use std::fmt;
 
-use crate::plan::{Plan, PortMatch, match_port};
+use crate::plan::{Plan, PortDecl, PortMatch, match_port};
 use crate::world::World;
 
 /// Which end of a port a binding problem concerns.
@@ -139,9 +139,18 @@ impl Binding {
 
 /// Check `plan`'s ports against `world`'s and map them by name.
 pub fn bind(plan: &Plan, world: &dyn World) -> Result<Binding, BindError> {
+    bind_ports(plan, world.name(), world.sensors(), world.motors())
+}
+
+/// [`bind`] against a world's port lists (`ws` sensors, `wm` motors) held apart
+/// from the world, e.g. on another thread while the world runs.
+pub fn bind_ports(
+    plan: &Plan,
+    world: &str,
+    ws: &[PortDecl],
+    wm: &[PortDecl],
+) -> Result<Binding, BindError> {
     let mut issues = Vec::new();
-    let ws = world.sensors();
-    let wm = world.motors();
     let mut sensors = Vec::with_capacity(plan.sensors.len());
     let mut motors = vec![None; wm.len()];
     let declared = plan
@@ -181,7 +190,7 @@ pub fn bind(plan: &Plan, world: &dyn World) -> Result<Binding, BindError> {
     }
     if !issues.is_empty() {
         return Err(BindError {
-            world: world.name().to_owned(),
+            world: world.to_owned(),
             issues,
         });
     }

@@ -7,6 +7,11 @@
 //! Between steps both drivers ask [`Observer::should_stop`]; when it says yes the run
 //! ends with [`RunError::Interrupted`] (how `dfc run` finishes its trace on Ctrl-C).
 //!
+//! Also between steps they ask [`Observer::replace`] for a new simulation (a
+//! re-lowered plan whose state was carried over, `dfc run --watch` and `--live`)
+//! and its binding; the run continues on it from the next step. The observer
+//! builds the replacement, so the driver knows nothing of compiling.
+//!
 //! [`run_lockstep`] runs as fast as it can (simulated worlds). [`run_realtime`] paces
 //! step `k` to end at `start + k·dt` on the wall clock; a step that ends after its
 //! deadline counts as missed, and the schedule is re-anchored at that moment (no
@@ -33,6 +38,23 @@ pub trait Observer {
     fn should_stop(&self) -> bool {
         false
     }
+    /// Asked before every step (after [`should_stop`](Observer::should_stop)): a
+    /// simulation to continue with instead of `sim`, built from `sim`'s state
+    /// ([`Simulation::carry_over`]). Must not block: the default is one branch.
+    fn replace(&mut self, sim: &Simulation) -> Option<Replacement> {
+        let _ = sim;
+        None
+    }
+}
+
+/// A simulation of another plan (with the state carried over) and its binding to
+/// the same world, taken by the driver between two steps.
+#[derive(Debug)]
+pub struct Replacement {
+    /// The new simulation.
+    pub sim: Simulation,
+    /// The new plan's ports bound to the world.
+    pub binding: Binding,
 }
 
 /// An observer that does nothing.
@@ -116,6 +138,21 @@ impl Io {
         }
     }
 
+    /// Take a replacement the observer offers: the simulation, its binding, and
+    /// sensor buffers of its size.
+    fn replace(
+        &mut self,
+        sim: &mut Simulation,
+        binding: &mut Option<Binding>,
+        obs: &mut dyn Observer,
+    ) {
+        if let Some(r) = obs.replace(sim) {
+            *sim = r.sim;
+            self.plan_sensors = vec![f64::NAN; sim.sensors().len()];
+            *binding = Some(r.binding);
+        }
+    }
+
     fn one(
         &mut self,
         sim: &mut Simulation,
@@ -163,6 +200,7 @@ pub fn run_lockstep(
     obs: &mut dyn Observer,
 ) -> Result<RunSummary, RunFailure> {
     let mut io = Io::new(sim, world);
+    let mut swapped: Option<Binding> = None;
     let start = Instant::now();
     for k in 0..steps {
         if obs.should_stop() {
@@ -172,6 +210,8 @@ pub fn run_lockstep(
                 stopped: world.stop().map(String::into_boxed_str),
             });
         }
+        io.replace(sim, &mut swapped, obs);
+        let binding = swapped.as_ref().unwrap_or(binding);
         if let Err(error) = io.one(sim, world, binding, obs) {
             return Err(RunFailure {
                 error,
@@ -192,6 +232,7 @@ pub fn run_realtime(
     obs: &mut dyn Observer,
 ) -> Result<RunSummary, RunFailure> {
     let mut io = Io::new(sim, world);
+    let mut swapped: Option<Binding> = None;
     let period = Duration::from_secs_f64(sim.dt());
     let start = Instant::now();
     let mut deadline = start + period;
@@ -204,6 +245,8 @@ pub fn run_realtime(
                 stopped: world.stop().map(String::into_boxed_str),
             });
         }
+        io.replace(sim, &mut swapped, obs);
+        let binding = swapped.as_ref().unwrap_or(binding);
         if let Err(error) = io.one(sim, world, binding, obs) {
             return Err(RunFailure {
                 error,

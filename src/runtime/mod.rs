@@ -18,4 +18,4 @@ mod sim;
 pub mod timing;
 
 pub use crate::plan::PlanError;
-pub use sim::{Isa, Simulation, StepError};
+pub use sim::{Carried, Isa, Simulation, StepError};

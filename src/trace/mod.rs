@@ -35,7 +35,7 @@ pub mod diff;
 pub mod events;
 mod glob;
 pub mod layout;
-mod proto;
+pub(crate) mod proto;
 mod read;
 mod record;
 mod run;

@@ -13,7 +13,13 @@ use crate::world::{World, WorldEvent};
 /// by [`finish`](RunRecorder::finish); the run itself goes on.
 pub struct RunRecorder {
     rec: Option<Recorder>,
-    sources: Vec<ChannelSource>,
+    /// The recorded channels, in the recorder's order (followed across swaps).
+    specs: Vec<ChannelSpec>,
+    /// Where each channel's value lives in the running plan (`None`: gone since
+    /// a swap; recorded as NaN).
+    sources: Vec<Option<ChannelSource>>,
+    /// NaNs for channels that are gone.
+    nan: Vec<f64>,
     /// Values computed for the step (timing variables), one slot per channel.
     scratch: Vec<f64>,
     /// The world's truth values of the step.
@@ -47,14 +53,43 @@ impl RunRecorder {
         meta.world = world.name().to_string();
         meta.scenario = scenario.to_string();
         meta.seed = Some(seed);
-        let rec = Recorder::create(path, &meta, specs, options)?;
+        let rec = Recorder::create(path, &meta, specs.clone(), options)?;
+        let nan = vec![f64::NAN; specs.iter().map(|s| s.kind.len()).max().unwrap_or(1)];
         Ok(Self {
             rec: Some(rec),
             scratch: vec![0.0; sources.len()],
             truth: vec![f64::NAN; world.truth_names().len()],
-            sources,
+            specs,
+            sources: sources.into_iter().map(Some).collect(),
+            nan,
             error: None,
         })
+    }
+
+    /// The run continues on `plan` (`dfc run --watch`, `--live`): each recorded
+    /// channel follows the element of the same name and shape; channels of
+    /// elements that are gone record NaN, and elements the trace did not have
+    /// are not recorded (a trace's channels are fixed when it is created).
+    pub fn swap(&mut self, plan: &Plan) {
+        let next = ChannelSpec::for_plan(plan);
+        for (spec, src) in self.specs.iter().zip(&mut self.sources) {
+            if matches!(src, Some(ChannelSource::Truth(_))) {
+                continue;
+            }
+            *src = next
+                .iter()
+                .find(|(s, _)| s.name == spec.name && s.kind == spec.kind)
+                .map(|(_, c)| *c);
+        }
+    }
+
+    /// Record an event that is not the world's (`source`: who made it).
+    pub fn event(&mut self, t: f64, source: &str, name: &str, detail: &str) {
+        let Some(rec) = self.rec.as_mut() else { return };
+        if let Err(e) = rec.event(t, source, name, detail) {
+            self.error = Some(e);
+            self.rec = None;
+        }
     }
 
     /// Finish the file; the first recording error, if any, comes back here.
@@ -74,22 +109,24 @@ impl Observer for RunRecorder {
         if rec.due() {
             world.truth(&mut self.truth);
             for (slot, src) in self.scratch.iter_mut().zip(&self.sources) {
-                if let ChannelSource::Timing(i, v) = *src {
+                if let Some(ChannelSource::Timing(i, v)) = *src {
                     *slot = sim.timing_var(i, v);
                 }
             }
         }
         let (sources, scratch, truth) = (&self.sources, &self.scratch, &self.truth);
+        let (specs, nan) = (&self.specs, &self.nan);
         let r = rec.record(sim.time(), |i| match sources[i] {
-            ChannelSource::Node(j) => &sim.node_activations()[j.index()..j.index() + 1],
-            ChannelSource::Field { offset, len, .. } => {
+            None => &nan[..specs[i].kind.len()],
+            Some(ChannelSource::Node(j)) => &sim.node_activations()[j.index()..j.index() + 1],
+            Some(ChannelSource::Field { offset, len, .. }) => {
                 &sim.field_activations()[offset..offset + len]
             }
-            ChannelSource::Readout(j) => &sim.readouts()[j.index()..j.index() + 1],
-            ChannelSource::Sensor(j) => &sim.sensors()[j.index()..j.index() + 1],
-            ChannelSource::Motor(j) => &sim.motors()[j.index()..j.index() + 1],
-            ChannelSource::Timing(..) => &scratch[i..i + 1],
-            ChannelSource::Truth(j) => &truth[j..j + 1],
+            Some(ChannelSource::Readout(j)) => &sim.readouts()[j.index()..j.index() + 1],
+            Some(ChannelSource::Sensor(j)) => &sim.sensors()[j.index()..j.index() + 1],
+            Some(ChannelSource::Motor(j)) => &sim.motors()[j.index()..j.index() + 1],
+            Some(ChannelSource::Timing(..)) => &scratch[i..i + 1],
+            Some(ChannelSource::Truth(j)) => &truth[j..j + 1],
         });
         if let Err(e) = r {
             self.error = Some(e);

@@ -23,7 +23,7 @@ const FORBIDDEN: &[(&str, &[&str])] = &[
     ),
     (
         "compile",
-        &["runtime", "world", "trace", "plot", "cli", "thesis"],
+        &["runtime", "world", "trace", "plot", "cli", "thesis", "live"],
     ),
     (
         "plan",
@@ -33,16 +33,20 @@ const FORBIDDEN: &[(&str, &[&str])] = &[
     ),
     (
         "runtime",
-        &["spec", "compile", "trace", "plot", "cli", "thesis"],
+        &["spec", "compile", "trace", "plot", "cli", "thesis", "live"],
     ),
     (
         "world",
         &[
-            "spec", "compile", "runtime", "trace", "plot", "cli", "thesis",
+            "spec", "compile", "runtime", "trace", "plot", "cli", "thesis", "live",
         ],
     ),
-    ("trace", &["spec", "compile", "cli", "thesis"]),
-    ("campaign", &["spec", "compile", "trace", "cli"]),
+    ("trace", &["spec", "compile", "cli", "thesis", "live"]),
+    ("campaign", &["spec", "compile", "trace", "cli", "live"]),
+    // A live run's server and worker sit beside the trace recorder: they read
+    // what the runtime publishes and recompile through the compiler, never the
+    // command line's.
+    ("live", &["spec", "cli", "thesis", "campaign", "plot"]),
     (
         "plot",
         &[

@@ -17,6 +17,7 @@ mod diagnostics_doc;
 mod fuzz_compiler;
 mod golden;
 mod layering;
+mod live;
 mod plane;
 mod repo;
 mod runtime;

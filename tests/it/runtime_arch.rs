@@ -48,6 +48,9 @@ fn dfc_run_exit_codes() {
         every: 1,
         plot: None,
         realtime: false,
+        live: None,
+        live_rate: None,
+        watch: false,
         robot: Default::default(),
     };
     assert_eq!(

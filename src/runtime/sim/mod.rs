@@ -25,7 +25,8 @@
 //! update moves it by less than `1e-9·dt/τ·|x − x∞|`.
 //!
 //! Files: `build.rs` (the plan's tables laid out for the hot loops), `step.rs`
-//! (the step itself), `isa.rs` (the instruction sets it is compiled for).
+//! (the step itself), `isa.rs` (the instruction sets it is compiled for),
+//! `carry.rs` (state carried over to the simulation of a re-lowered plan).
 //!
 //! Noise: one `normal::Stream` (eight xoshiro256++ lanes and a side generator)
 //! per node, field and timing system, all keyed by the run's seed, stream number
@@ -38,11 +39,13 @@
 //! pads and FFT scratch included) is sized in [`Simulation::new`].
 
 mod build;
+mod carry;
 mod isa;
 mod step;
 
 use std::sync::Arc;
 
+pub use carry::Carried;
 pub use isa::Isa;
 
 use super::conv::Conv;

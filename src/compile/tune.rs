@@ -1,0 +1,277 @@
+//! Tunable parameters: the numbers a person changes while watching a run
+//! (resting levels, time constants, self-excitation, inputs and boosts, kernel
+//! strengths, coupling weights, timing constants), each under a stable name, and
+//! the compile that takes some of them from elsewhere than the file (`dfc run
+//! --live`: Foxglove's Parameters panel).
+//!
+//! Names are built from the expanded elements' full names, so they stay the same
+//! across edits that do not rename an element:
+//!
+//! | what | name |
+//! |---|---|
+//! | a node's or field's `h`, `tau`, `beta`, `noise` | `node.task.h`, `field.perc.tau` |
+//! | a node's self-excitation | `node.task.self` |
+//! | a constant input | `node.task.input` |
+//! | a boost's weight, a Gaussian's amplitude | `field.perc.boost@ball.catchable.weight`, `field.perc.gauss@ball.catch_point.amplitude` |
+//! | a `near` input's weight | `node.n.near@a,b.weight` |
+//! | a kernel's strengths | `field.perc.kernel.c_exc`, `field.perc.kernel.c_inh` |
+//! | a coupling's weight | `coupling.task->mtc.int.weight` |
+//! | a readout's `tau` | `readout.catch.tau` |
+//! | a timing constant | `timing.mtc.timer.a` (also `tau`, `update_rate`, `noise`, `coupling`, `arrive`, `min_half_cycle`) |
+//!
+//! A second element of the same name (two couplings between one pair, two
+//! boosts from one signal) gets `#2`, `#3`, … before the last part.
+//!
+//! Why in the IR and not in the text: a value given from outside is then checked
+//! by exactly the rules a value in the file meets (sign rules, the sec. 2.2.2
+//! inequality, `dt/τ`), with the same diagnostics, and a module instance's values
+//! are tuned one instance at a time although the module file holds them once.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+
+use super::ir::{InputIr, InputKind, Ir, SigIr};
+use super::{Compiled, Diagnostics, check, expand, graph, lower};
+use crate::plan::SourceFile;
+
+/// A tunable value of a compiled architecture.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Param {
+    /// Stable name (module docs).
+    pub name: String,
+    /// The value the plan was compiled with.
+    pub value: f64,
+    /// The value the file says (differs from `value` when it was set from
+    /// outside).
+    pub file_value: f64,
+}
+
+/// A compilation with parameters set from outside: the plan and its tunable
+/// parameters, and the names of overrides that match no parameter.
+#[derive(Debug)]
+pub struct Tuned {
+    /// The compilation.
+    pub compiled: Compiled,
+    /// Every tunable parameter, in element order.
+    pub params: Vec<Param>,
+    /// Overrides that name no parameter (ignored).
+    pub unknown: Vec<String>,
+}
+
+/// Hands out unique names: the `k`-th repeat of `base.last` becomes `base#k.last`.
+#[derive(Default)]
+struct Names(HashMap<String, usize>);
+
+impl Names {
+    fn unique(&mut self, base: String) -> String {
+        let n = self.0.entry(base.clone()).or_insert(0);
+        *n += 1;
+        if *n == 1 { base } else { format!("{base}#{n}") }
+    }
+}
+
+/// Calls `f(name, value)` for the inputs of element `prefix`.
+fn inputs(
+    prefix: &str,
+    list: &mut [InputIr],
+    sig: &[String],
+    names: &mut Names,
+    f: &mut dyn FnMut(&str, &mut f64),
+) {
+    for i in list {
+        let (base, last, v) = match &mut i.kind {
+            InputKind::Constant(v) => (format!("{prefix}.input"), None, v),
+            InputKind::Boost { signal, weight, .. } => (
+                format!("{prefix}.boost@{}", sig[signal.index()]),
+                Some("weight"),
+                weight,
+            ),
+            InputKind::Gauss {
+                center, amplitude, ..
+            } => (
+                format!("{prefix}.gauss@{}", sig[center.index()]),
+                Some("amplitude"),
+                amplitude,
+            ),
+            InputKind::Near { a, b, weight, .. } => (
+                format!("{prefix}.near@{},{}", sig[a.index()], sig[b.index()]),
+                Some("weight"),
+                weight,
+            ),
+        };
+        let base = names.unique(base);
+        match last {
+            Some(l) => f(&format!("{base}.{l}"), v),
+            None => f(&base, v),
+        }
+    }
+}
+
+/// Calls `f(name, value)` for every tunable value of `ir`, in element order.
+fn visit(ir: &mut Ir, f: &mut dyn FnMut(&str, &mut f64)) {
+    let sig: Vec<String> = ir
+        .signals
+        .iter()
+        .map(|s| match s {
+            SigIr::Lit(x) => format!("{x}"),
+            SigIr::Ref(r) => r.name.clone(),
+        })
+        .collect();
+    let mut names = Names::default();
+    for n in &mut ir.nodes {
+        let p = format!("node.{}", n.name);
+        f(&format!("{p}.h"), &mut n.dynp.h);
+        f(&format!("{p}.tau"), &mut n.dynp.tau);
+        f(&format!("{p}.self"), &mut n.self_exc);
+        f(&format!("{p}.beta"), &mut n.dynp.beta);
+        f(&format!("{p}.noise"), &mut n.dynp.noise);
+        inputs(&p, &mut n.inputs, &sig, &mut names, f);
+    }
+    for fl in &mut ir.fields {
+        let p = format!("field.{}", fl.name);
+        f(&format!("{p}.h"), &mut fl.dynp.h);
+        f(&format!("{p}.tau"), &mut fl.dynp.tau);
+        f(&format!("{p}.beta"), &mut fl.dynp.beta);
+        f(&format!("{p}.noise"), &mut fl.dynp.noise);
+        if let Some(k) = &mut fl.kernel {
+            f(&format!("{p}.kernel.c_exc"), &mut k.c_exc);
+            f(&format!("{p}.kernel.c_inh"), &mut k.c_inh);
+        }
+        inputs(&p, &mut fl.inputs, &sig, &mut names, f);
+    }
+    let mut couples = Names::default();
+    for c in &mut ir.couples {
+        let base = couples.unique(format!("coupling.{}->{}", c.from.name, c.to.name));
+        f(&format!("{base}.weight"), &mut c.weight);
+    }
+    for r in &mut ir.readouts {
+        f(&format!("readout.{}.tau", r.name), &mut r.tau);
+    }
+    for t in &mut ir.timings {
+        let p = format!("timing.{}", t.name);
+        let tp = &mut t.params;
+        f(&format!("{p}.tau"), &mut tp.tau);
+        f(&format!("{p}.a"), &mut tp.a);
+        f(&format!("{p}.update_rate"), &mut tp.update_rate);
+        f(&format!("{p}.noise"), &mut tp.noise);
+        f(&format!("{p}.coupling"), &mut tp.coupling);
+        f(&format!("{p}.arrive"), &mut tp.arrive);
+        f(&format!("{p}.min_half_cycle"), &mut tp.min_half_cycle);
+    }
+}
+
+/// An expanded architecture, kept to be checked and lowered again with other
+/// values (each set from the viewer), without reading or parsing the files again.
+#[derive(Debug)]
+pub struct Expanded {
+    ir: Ir,
+    sources: crate::diag::Sources,
+    /// Warnings of the expansion.
+    warnings: Vec<crate::diag::Diagnostic>,
+}
+
+impl Expanded {
+    /// Expand `path` (text `text`); the diagnostics when that fails.
+    pub fn from_source(path: &Path, text: String) -> Result<Expanded, Diagnostics> {
+        let ex = expand::Expander::run(path, text);
+        let mut diags = Diagnostics {
+            sources: ex.sources,
+            items: ex.diags,
+        };
+        if diags.has_errors() {
+            diags.sort();
+            return Err(diags);
+        }
+        Ok(Expanded {
+            ir: ex.ir,
+            sources: diags.sources,
+            warnings: diags.items,
+        })
+    }
+
+    /// Read and expand `path`.
+    pub fn from_file(path: &Path) -> Result<Expanded, Diagnostics> {
+        match expand::read_text(path) {
+            Ok(text) => Self::from_source(path, text),
+            Err(msg) => {
+                let mut d = Diagnostics::default();
+                d.items
+                    .push(crate::diag::Diagnostic::error(crate::diag::Code::Io, msg));
+                Err(d)
+            }
+        }
+    }
+
+    /// The files read (entry file first), as the plan will hold them.
+    pub fn sources(&self) -> Vec<SourceFile> {
+        self.sources
+            .iter()
+            .map(|(_, p, t)| SourceFile {
+                path: p.to_string(),
+                text: t.to_string(),
+            })
+            .collect()
+    }
+
+    /// Check and lower with the values of `overrides` in place of the file's,
+    /// checked like the file's own (a value that breaks a rule gives that rule's
+    /// diagnostic); an override that is not finite is an error too. With `world`,
+    /// the ports are checked against the world's.
+    pub fn check(
+        &self,
+        world: Option<super::WorldPorts<'_>>,
+        overrides: &BTreeMap<String, f64>,
+    ) -> (Option<Tuned>, Diagnostics) {
+        use crate::diag::{Code, Diagnostic};
+        let mut diags = Diagnostics {
+            sources: self.sources.clone(),
+            items: self.warnings.clone(),
+        };
+        let mut ir = self.ir.clone();
+        let mut params = Vec::new();
+        let mut used = Vec::new();
+        visit(&mut ir, &mut |name: &str, v: &mut f64| {
+            let file_value = *v;
+            if let Some(&o) = overrides.get(name) {
+                if o.is_finite() {
+                    *v = o;
+                } else {
+                    diags.items.push(Diagnostic::error(
+                        Code::NonFinite,
+                        format!("{name} cannot be {o}: values must be finite"),
+                    ));
+                }
+                used.push(name.to_string());
+            }
+            params.push(Param {
+                name: name.to_string(),
+                value: *v,
+                file_value,
+            });
+        });
+        let unknown = overrides
+            .keys()
+            .filter(|k| !used.contains(k))
+            .cloned()
+            .collect();
+        if diags.has_errors() {
+            return (None, diags);
+        }
+        let (checked, mut more) = check::check(ir, world);
+        diags.items.append(&mut more);
+        diags.sort();
+        let Some(checked) = checked else {
+            return (None, diags);
+        };
+        let plan = lower::lower(&checked, self.sources());
+        let graph = graph::build(&checked);
+        (
+            Some(Tuned {
+                compiled: Compiled { plan, graph },
+                params,
+                unknown,
+            }),
+            diags,
+        )
+    }
+}

@@ -1,0 +1,125 @@
+//! State carry-over: a simulation of a re-lowered plan (an edited architecture, a
+//! parameter set from the viewer) takes over the state of the one that ran so far,
+//! so the run continues instead of starting again.
+//!
+//! Elements are matched by full name and kind; a node, readout, timing system or
+//! sensor of the same name carries its state over, a field only when its sampling
+//! (sample count, range) is unchanged — a field resampled onto another grid is a
+//! new field. Noise streams go with the state, so an element the edit did not
+//! touch draws the same numbers it would have drawn without the edit. Elements of
+//! the new plan that the old one did not have keep their `init` (built by
+//! [`Simulation::new`]). The step count (and so the time) is the old one.
+
+use std::collections::HashMap;
+
+use super::Simulation;
+
+/// What [`Simulation::carry_over`] did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Carried {
+    /// Elements whose state came from the old simulation.
+    pub carried: usize,
+    /// Elements of the new plan that start at their `init`.
+    pub fresh: usize,
+    /// Elements of the old plan that are gone.
+    pub dropped: usize,
+}
+
+/// Position of each name.
+fn index(names: &[String]) -> HashMap<&str, usize> {
+    names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (n.as_str(), i))
+        .collect()
+}
+
+impl Simulation {
+    /// Take over the state of `old` (same seed assumed) for every element whose
+    /// name and shape are unchanged; the rest keep their initial state. Call on a
+    /// freshly built simulation of the new plan, before its first step.
+    pub fn carry_over(&mut self, old: &Simulation) -> Carried {
+        let mut c = Carried::default();
+        self.step = old.step;
+        let (new, prev) = (&*self.st, &*old.st);
+
+        let map = index(&prev.node_names);
+        let mut matched = 0;
+        for (i, n) in new.node_names.iter().enumerate() {
+            match map.get(n.as_str()) {
+                Some(&j) => {
+                    self.u_nodes[i] = old.u_nodes[j];
+                    self.rng_nodes[i] = old.rng_nodes[j].clone();
+                    c.carried += 1;
+                    matched += 1;
+                }
+                None => c.fresh += 1,
+            }
+        }
+        c.dropped += prev.node_names.len() - matched;
+
+        let map = index(&prev.field_names);
+        let mut matched = 0;
+        for (i, n) in new.field_names.iter().enumerate() {
+            let same = map
+                .get(n.as_str())
+                .copied()
+                .filter(|&j| new.fields[i].n == prev.fields[j].n && new.dims[i] == prev.dims[j]);
+            match same {
+                Some(j) => {
+                    let (a, b) = (&new.fields[i], &prev.fields[j]);
+                    self.u_fields[a.offset..a.offset + a.n]
+                        .copy_from_slice(&old.u_fields[b.offset..b.offset + b.n]);
+                    self.rng_fields[i] = old.rng_fields[j].clone();
+                    c.carried += 1;
+                    matched += 1;
+                }
+                None => c.fresh += 1,
+            }
+        }
+        c.dropped += prev.field_names.len() - matched;
+
+        let map = index(&prev.readout_names);
+        let mut matched = 0;
+        for (i, n) in new.readout_names.iter().enumerate() {
+            match map.get(n.as_str()) {
+                Some(&j) => {
+                    self.readouts[i] = old.readouts[j];
+                    c.carried += 1;
+                    matched += 1;
+                }
+                None => c.fresh += 1,
+            }
+        }
+        c.dropped += prev.readout_names.len() - matched;
+
+        let map = index(&prev.timing_names);
+        let mut matched = 0;
+        for (i, n) in new.timing_names.iter().enumerate() {
+            match map.get(n.as_str()) {
+                Some(&j) => {
+                    self.timings[i] = old.timings[j];
+                    self.timing_seen[i] = old.timing_seen[j];
+                    self.rng_timings[i] = old.rng_timings[j].clone();
+                    c.carried += 1;
+                    matched += 1;
+                }
+                None => c.fresh += 1,
+            }
+        }
+        c.dropped += prev.timing_names.len() - matched;
+
+        // Sensors are not counted as elements: the world delivers them anew each
+        // step; the last good value and the hold counter carry over.
+        let map = index(&prev.sensor_names);
+        for (i, n) in new.sensor_names.iter().enumerate() {
+            if let Some(&j) = map.get(n.as_str()) {
+                self.sensors[i] = old.sensors[j];
+                self.sensor_stale[i] = old.sensor_stale[j];
+            }
+        }
+        self.node_outputs_and_selects();
+        self.eval_motors();
+        c
+    }
+}
