@@ -275,3 +275,90 @@ impl Expanded {
         )
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diag::Code;
+
+    fn catching() -> Expanded {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("architectures/catching.toml");
+        Expanded::from_file(&p).unwrap_or_else(|d| panic!("{}", d.render()))
+    }
+
+    fn codes(d: &Diagnostics) -> Vec<Code> {
+        d.items
+            .iter()
+            .filter(|d| d.is_error())
+            .map(|d| d.code)
+            .collect()
+    }
+
+    #[test]
+    fn names_are_stable_and_unique() {
+        let ex = catching();
+        let (t, d) = ex.check(None, &BTreeMap::new());
+        let t = t.unwrap_or_else(|| panic!("{}", d.render()));
+        let names: Vec<&str> = t.params.iter().map(|p| p.name.as_str()).collect();
+        for n in [
+            "node.task.h",
+            "node.task.self",
+            "node.task.input",
+            "field.perception.kernel.c_exc",
+            "field.perception.boost@ball.catchable.weight",
+            "field.perception.gauss@ball.catch_point.amplitude",
+            "coupling.mtc.int->targets.catch.weight",
+            "coupling.mtc.perc->mtc.int.weight",
+            "readout.targets.catch_at.tau",
+            "timing.mm.timing.a",
+        ] {
+            assert!(names.contains(&n), "{n} missing from {names:?}");
+        }
+        let mut sorted = names.clone();
+        sorted.sort_unstable();
+        sorted.dedup();
+        assert_eq!(sorted.len(), names.len(), "names are unique");
+        assert!(t.params.iter().all(|p| p.value == p.file_value));
+        // Checked again, the same names in the same order.
+        let (again, _) = ex.check(None, &BTreeMap::new());
+        let again: Vec<String> = again.unwrap().params.into_iter().map(|p| p.name).collect();
+        assert_eq!(again, names);
+    }
+
+    #[test]
+    fn overrides_are_checked_like_the_file() {
+        let ex = catching();
+        let set = |name: &str, v: f64| BTreeMap::from([(name.to_string(), v)]);
+        // A good value reaches the plan.
+        let (t, _) = ex.check(None, &set("node.task.h", -4.0));
+        let t = t.expect("checks");
+        let p = t.params.iter().find(|p| p.name == "node.task.h").unwrap();
+        assert_eq!((p.value, p.file_value), (-4.0, -5.0));
+        let base = ex.check(None, &BTreeMap::new()).0.unwrap().compiled.plan;
+        let task = |plan: &crate::plan::Plan| {
+            plan.nodes
+                .iter()
+                .find(|n| n.name == "task")
+                .unwrap()
+                .dyn_
+                .bias
+        };
+        assert_eq!(task(&t.compiled.plan) - task(&base), 1.0);
+        // A sign rule.
+        let (t, d) = ex.check(None, &set("coupling.mtc.int->targets.catch.weight", -1.0));
+        assert!(t.is_none());
+        assert_eq!(codes(&d), [Code::SignMismatch]);
+        // The sec. 2.2.2 inequality.
+        let (t, d) = ex.check(None, &set("coupling.mtc.perc->mtc.int.weight", -1.0));
+        assert!(t.is_none());
+        assert_eq!(codes(&d), [Code::WeakInhibition], "{}", d.render());
+        // dt/tau, and numbers that are not finite.
+        let (_, d) = ex.check(None, &set("node.task.tau", -1.0));
+        assert_eq!(codes(&d), [Code::BadTau]);
+        let (_, d) = ex.check(None, &set("node.task.h", f64::NAN));
+        assert_eq!(codes(&d), [Code::NonFinite]);
+        // An unknown name is reported back, not applied.
+        let (t, _) = ex.check(None, &set("node.nobody.h", 1.0));
+        assert_eq!(t.unwrap().unknown, ["node.nobody.h"]);
+    }
+}

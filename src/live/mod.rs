@@ -149,6 +149,7 @@ impl Session {
         let worker = if server.is_some() || options.watch {
             let cfg = reload::Config {
                 path: path.to_path_buf(),
+                dt: plan.dt,
                 seed: options.seed,
                 world: world.name().to_string(),
                 sensors: world.sensors().to_vec(),

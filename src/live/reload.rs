@@ -74,6 +74,9 @@ pub(crate) struct Applied {
 /// What the worker needs to know of the run.
 pub(crate) struct Config {
     pub(crate) path: PathBuf,
+    /// The running plan's step, s (a plan of another `dt` is refused: the world
+    /// and the step count go on at this one).
+    pub(crate) dt: f64,
     pub(crate) seed: u64,
     pub(crate) world: String,
     pub(crate) sensors: Vec<PortDecl>,
@@ -207,6 +210,12 @@ impl Worker {
     /// Build the candidate's simulation and binding; the error says why not.
     fn build(&self, tuned: &Tuned) -> Result<(Simulation, Binding), String> {
         let plan = &tuned.compiled.plan;
+        if plan.dt != self.cfg.dt {
+            return Err(format!(
+                "dt changed from {} s to {} s: a running simulation keeps its step; restart the run for another dt",
+                self.cfg.dt, plan.dt
+            ));
+        }
         let binding = bind_ports(plan, &self.cfg.world, &self.cfg.sensors, &self.cfg.motors)
             .map_err(|e| e.to_string())?;
         let sim = Simulation::new(plan, self.cfg.seed).map_err(|e| e.to_string())?;

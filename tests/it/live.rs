@@ -550,3 +550,88 @@ fn watch_swaps_the_plan_on_a_good_edit_and_keeps_running_on_a_bad_one() {
     ]);
     assert!(diff.contains("architecture-swapped"), "{diff}");
 }
+
+/// Steps per second of a catching run: alone, serving with no client, and
+/// serving a client subscribed to every channel. A measurement, not a check
+/// (`cargo test --release live_overhead -- --ignored --nocapture`).
+#[test]
+#[ignore]
+fn live_overhead() {
+    let dir = catching_copy("live-overhead");
+    let rate = |lines: &[String]| -> f64 {
+        let l = lines
+            .iter()
+            .find(|l| l.contains("steps,") && l.contains("wall"))
+            .expect("summary");
+        let steps: f64 = l.split(' ').next().unwrap().parse().unwrap();
+        let wall: f64 = l
+            .split(" in ")
+            .nth(1)
+            .unwrap()
+            .split(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        steps / wall
+    };
+    let base = [
+        "run",
+        "catching.toml",
+        "--world",
+        "catching",
+        "--duration",
+        "400",
+    ];
+    let alone = Run::start(&dir, &base).wait(Duration::from_secs(300)).1;
+    let served = Run::start(&dir, &[&base[..], &["--live", "127.0.0.1:0"]].concat())
+        .wait(Duration::from_secs(300))
+        .1;
+    // Watched: the simulated time the client sees pass per wall-clock second.
+    let long = [
+        "run",
+        "catching.toml",
+        "--world",
+        "catching",
+        "--duration",
+        "4000",
+    ];
+    let mut run = Run::start(&dir, &[&long[..], &["--live", "127.0.0.1:0"]].concat());
+    let line = run.wait_line("live: serving on ", Duration::from_secs(20));
+    let url = line
+        .split_whitespace()
+        .find(|w| w.starts_with("ws://"))
+        .unwrap()
+        .to_string();
+    let mut c = Client::connect(&url);
+    c.until(Duration::from_secs(5), |c, _| {
+        c.channels.contains_key("events").then_some(())
+    });
+    let topics: Vec<String> = c.channels.keys().cloned().collect();
+    for (k, t) in topics.iter().enumerate() {
+        c.subscribe(t, k as u32 + 1);
+    }
+    let mut messages = 0u64;
+    let mut first: Option<(f64, Instant)> = None;
+    let mut last = (0.0, Instant::now());
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(3) {
+        if let Some((topic, p)) = c.read() {
+            messages += 1;
+            if topic == "/nodes" {
+                let (t, _) = c.scalar(&topic, &p, "task");
+                first.get_or_insert((t, Instant::now()));
+                last = (t, Instant::now());
+            }
+        }
+    }
+    let (t0, w0) = first.expect("messages");
+    let watched = (last.0 - t0) / 0.02 / (last.1 - w0).as_secs_f64();
+    eprintln!(
+        "steps/s: alone {:.0}, serving {:.0}, serving a client of all {} channels {:.0} ({messages} messages in 3 s)",
+        rate(&alone),
+        rate(&served),
+        topics.len(),
+        watched
+    );
+}

@@ -123,3 +123,80 @@ impl Simulation {
         c
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plan::{DimPlan, Dynamics, Plan};
+
+    /// Nodes `a` and `b` (and `extra` with `more`), a noisy field `f`.
+    fn plan(more: bool, samples: usize) -> Plan {
+        let mut b = Plan::builder("p", 0.01);
+        let a = b.node("a", Dynamics::new(0.05, -1.0, 4.0, 0.1));
+        if more {
+            b.node("extra", Dynamics::new(0.05, -3.0, 4.0, 0.1));
+        }
+        let n = b.node("b", Dynamics::new(0.05, -2.0, 4.0, 0.1));
+        b.node_node(a, n, 3.0);
+        let f = b.field(
+            "f",
+            DimPlan::new("x", 0.0, 1.0, samples, "m"),
+            Dynamics::new(0.05, -1.0, 4.0, 0.2),
+            None,
+        );
+        b.node_field(a, f, 2.0);
+        b.finish()
+    }
+
+    #[test]
+    fn a_carried_run_continues_bit_for_bit() {
+        let p = plan(false, 21);
+        let mut whole = Simulation::new(&p, 9).unwrap();
+        let mut first = Simulation::new(&p, 9).unwrap();
+        for _ in 0..50 {
+            whole.step().unwrap();
+            first.step().unwrap();
+        }
+        let mut second = Simulation::new(&p, 9).unwrap();
+        let c = second.carry_over(&first);
+        assert_eq!(
+            c,
+            Carried {
+                carried: 3,
+                fresh: 0,
+                dropped: 0
+            }
+        );
+        for _ in 0..50 {
+            whole.step().unwrap();
+            second.step().unwrap();
+        }
+        assert_eq!(whole.state_bits(), second.state_bits());
+    }
+
+    #[test]
+    fn new_elements_start_at_init_and_resampled_fields_are_new() {
+        let old_plan = plan(false, 21);
+        let mut old = Simulation::new(&old_plan, 9).unwrap();
+        for _ in 0..30 {
+            old.step().unwrap();
+        }
+        let new_plan = plan(true, 31);
+        let mut new = Simulation::new(&new_plan, 9).unwrap();
+        let c = new.carry_over(&old);
+        assert_eq!(
+            c,
+            Carried {
+                carried: 2,
+                fresh: 2,
+                dropped: 1
+            }
+        );
+        assert_eq!(new.steps(), 30);
+        let u = new.node_activations();
+        assert_eq!(u[0], old.node_activations()[0]);
+        assert_eq!(u[1], -3.0, "extra starts at its init");
+        assert_eq!(u[2], old.node_activations()[1]);
+        assert!(new.field(0).iter().all(|&x| x == -1.0), "f resampled: init");
+    }
+}
