@@ -8,16 +8,27 @@
 //! subscribers. A step is published at most every [`MIN_INTERVAL`] of wall
 //! clock, so a run going flat out does not make thousands of messages a second
 //! that no panel could show.
+//!
+//! Beside each field's `dfc.Field` channel (the samples of one step, for Raw
+//! Messages and Plot), `/kymograph/FIELD` shows its recent history to Foxglove's
+//! Image panel: a `foxglove.RawImage` of encoding `32FC1` (the activations as
+//! they are; the panel's colour map and range choose the look), one row per
+//! published step, the newest at the bottom, [`KYMOGRAPH_ROWS`] rows, sent at
+//! most every [`KYMOGRAPH_INTERVAL`]. Rows are gathered only while someone
+//! watches.
 
 use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use foxglove::messages::{RawImage, Timestamp};
 use foxglove::websocket::{
     AnyClient, Capability, GetParametersResponder, Parameter, ParameterHandler, ParameterType,
     ParameterValue, SetParametersResponder,
 };
-use foxglove::{ChannelBuilder, Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
+use foxglove::{
+    Channel, ChannelBuilder, Context, Encode, PartialMetadata, RawChannel, Schema, WebSocketServer,
+};
 
 use super::reload::Command;
 use crate::plan::Plan;
@@ -28,6 +39,11 @@ use crate::world::World;
 
 /// Shortest wall-clock time between two published steps (at most 200 a second).
 pub const MIN_INTERVAL: Duration = Duration::from_millis(5);
+
+/// Rows of a kymograph (published steps of history).
+pub(crate) const KYMOGRAPH_ROWS: usize = 100;
+/// Shortest wall-clock time between two kymograph images of one field.
+pub(crate) const KYMOGRAPH_INTERVAL: Duration = Duration::from_millis(50);
 
 /// The parameters as the viewer sees them (the worker writes, the server's
 /// handler reads; the simulation never touches it).
@@ -113,12 +129,61 @@ struct Vector {
     max: f64,
 }
 
+/// One field's recent history as an image.
+struct Kymograph {
+    chan: Channel<RawImage>,
+    name: String,
+    offset: usize,
+    len: usize,
+    /// Up to [`KYMOGRAPH_ROWS`] rows of `len` samples, oldest first.
+    rows: Vec<f32>,
+    last: Option<Instant>,
+}
+
+impl Kymograph {
+    fn publish(&mut self, t: f64, u: &[f64], now: Instant) {
+        if !self.chan.has_sinks() {
+            self.rows.clear();
+            return;
+        }
+        if self.rows.len() >= KYMOGRAPH_ROWS * self.len {
+            self.rows.drain(..self.len);
+        }
+        self.rows.extend(
+            u[self.offset..self.offset + self.len]
+                .iter()
+                .map(|&x| x as f32),
+        );
+        if self.last.is_some_and(|l| now - l < KYMOGRAPH_INTERVAL) {
+            return;
+        }
+        self.last = Some(now);
+        let data: Vec<u8> = self.rows.iter().flat_map(|x| x.to_le_bytes()).collect();
+        let ns = log_time(t);
+        let image = RawImage {
+            timestamp: Some(Timestamp::new(
+                (ns / 1_000_000_000) as u32,
+                (ns % 1_000_000_000) as u32,
+            )),
+            frame_id: self.name.clone(),
+            width: self.len as u32,
+            height: (self.rows.len() / self.len.max(1)) as u32,
+            encoding: "32FC1".into(),
+            step: 4 * self.len as u32,
+            data: foxglove::bytes::Bytes::from(data),
+        };
+        self.chan
+            .log_with_meta(&image, PartialMetadata::with_log_time(ns));
+    }
+}
+
 /// The data channels of one plan.
 struct Layout {
     /// What the channels are (to tell whether a new plan needs new ones).
     specs: Vec<ChannelSpec>,
     scalars: Vec<Scalars>,
     vectors: Vec<Vector>,
+    kymographs: Vec<Kymograph>,
 }
 
 impl Layout {
@@ -128,6 +193,9 @@ impl Layout {
         }
         for v in &self.vectors {
             v.chan.close();
+        }
+        for k in &self.kymographs {
+            k.chan.close();
         }
     }
 }
@@ -152,6 +220,7 @@ fn build_layout(
     let err = |e: foxglove::FoxgloveError| format!("live: cannot create a channel: {e}");
     let mut groups: Vec<(Group, Vec<(ChannelSpec, ChannelSource)>)> = Vec::new();
     let mut vectors = Vec::new();
+    let mut kymographs = Vec::new();
     let specs = list.iter().map(|(s, _)| s.clone()).collect();
     for (spec, src) in list {
         match (spec.kind, src) {
@@ -173,6 +242,22 @@ fn build_layout(
                     len,
                     min,
                     max,
+                });
+                let raw = ChannelBuilder::new(format!("/kymograph/{}", spec.name))
+                    .message_encoding(<RawImage as Encode>::get_message_encoding())
+                    .schema(<RawImage as Encode>::get_schema())
+                    .add_metadata("min", &format!("{min:?}"))
+                    .add_metadata("max", &format!("{max:?}"))
+                    .context(ctx)
+                    .build_raw()
+                    .map_err(err)?;
+                kymographs.push(Kymograph {
+                    chan: Channel::from_raw_channel(raw),
+                    name: spec.name.clone(),
+                    offset,
+                    len,
+                    rows: Vec::new(),
+                    last: None,
                 });
             }
             _ => match groups.iter_mut().find(|g| g.0 == spec.group) {
@@ -216,6 +301,7 @@ fn build_layout(
         specs,
         scalars,
         vectors,
+        kymographs,
     })
 }
 
@@ -359,6 +445,9 @@ impl Server {
             let u = &sim.field_activations()[v.offset..v.offset + v.len];
             proto::encode_field(&mut self.buf, t, u, v.min, v.max);
             v.chan.log_with_meta(&self.buf, meta());
+        }
+        for k in &mut self.layout.kymographs {
+            k.publish(t, sim.field_activations(), now);
         }
     }
 

@@ -247,12 +247,17 @@ impl Client {
         let schema = base64(c["schema"].as_str().unwrap());
         let set = prost_types::FileDescriptorSet::decode(&schema[..]).expect("descriptor set");
         let name = c["schemaName"].as_str().unwrap();
-        let msg = name.strip_prefix("dfc.").expect("dfc message");
-        let m = set.file[0]
-            .message_type
+        let m = set
+            .file
             .iter()
-            .find(|m| m.name() == msg)
-            .expect("the message in its schema");
+            .flat_map(|f| {
+                f.message_type
+                    .iter()
+                    .map(move |m| (format!("{}.{}", f.package(), m.name()), m))
+            })
+            .find(|(full, _)| full == name)
+            .map(|(_, m)| m)
+            .unwrap_or_else(|| panic!("{name} in its schema"));
         let fields = m
             .field
             .iter()
@@ -396,6 +401,18 @@ fn live_view_serves_channels_and_takes_checked_parameters() {
         })
     });
     assert_eq!(samples, 41, "the field's 41 samples per message");
+    // Its history as an image for the Image panel.
+    c.subscribe("/kymograph/perception", 3);
+    let image = c.until(Duration::from_secs(5), |_, m| {
+        let (_, p) = m.filter(|m| m.0 == "/kymograph/perception")?;
+        let image = foxglove::messages::RawImage::decode(&p[..]).expect("a RawImage");
+        (image.height >= 3).then_some(image)
+    });
+    assert_eq!(
+        (image.width, image.encoding.as_str(), image.step),
+        (41, "32FC1", 164)
+    );
+    assert_eq!(image.data.len(), 164 * image.height as usize);
 
     // The parameters: listed, readable.
     c.send(json!({"op": "getParameters", "parameterNames": [], "id": "all"}));
