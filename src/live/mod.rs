@@ -45,7 +45,7 @@ use crate::world::{World, WorldEvent};
 pub use server::MIN_INTERVAL;
 
 /// The `source` of the events a live run adds to the trace.
-pub const EVENT_SOURCE: &str = "live";
+pub const EVENT_SOURCE: &str = crate::trace::LIVE_SOURCE;
 
 /// What `dfc run` asked for.
 #[derive(Debug, Clone, Default, PartialEq)]

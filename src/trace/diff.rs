@@ -6,10 +6,13 @@
 //! **fails** when a shared channel diverges or the world's events differ;
 //! channels present in only one trace and differences in derived events
 //! (on/off, peak formed/lost — peak-moved is left out, it follows from values
-//! already compared) are reported beside it.
+//! already compared) are reported beside it, and so are the events of live
+//! runs (`dfc run --live --watch`: parameter sets and architecture swaps, source
+//! `live`), which say where an architecture changed under a run — compared
+//! apart from the world's, so one swap does not shift every world event after it.
 
 use super::events::{EventOptions, extract};
-use super::{ChannelData, Event, Selector, Trace};
+use super::{ChannelData, Event, LIVE_SOURCE, Selector, Trace};
 
 /// Time within which two samples or events count as simultaneous, s.
 const SAME_TIME: f64 = 1e-6;
@@ -103,6 +106,9 @@ pub struct DiffReport {
     pub world_events: Vec<String>,
     /// Differences in derived events, one sentence each.
     pub events: Vec<String>,
+    /// Events of live runs (parameter sets, architecture swaps) in one trace and
+    /// not the other, one sentence each.
+    pub live_events: Vec<String>,
 }
 
 impl DiffReport {
@@ -157,7 +163,12 @@ impl DiffReport {
         for n in &self.only_b {
             s.push_str(&format!("{n}: only in {b}\n"));
         }
-        for e in self.world_events.iter().chain(&self.events) {
+        for e in self
+            .world_events
+            .iter()
+            .chain(&self.events)
+            .chain(&self.live_events)
+        {
             s.push_str(&e.replace("{A}", a).replace("{B}", b));
             s.push('\n');
         }
@@ -322,6 +333,28 @@ pub fn compare_world(a: &[Event], b: &[Event], out: &mut Vec<String>) {
     }
 }
 
+/// Live events of one trace without an equal one (name, detail, time) in the
+/// other.
+fn compare_live(a: &[Event], b: &[Event], out: &mut Vec<String>) {
+    let same = |x: &Event, y: &Event| {
+        x.name == y.name && x.detail == y.detail && (x.t - y.t).abs() <= SAME_TIME
+    };
+    let mut found = Vec::new();
+    for (mine, theirs, me, them) in [(a, b, "{A}", "{B}"), (b, a, "{B}", "{A}")] {
+        for e in mine.iter().filter(|e| !theirs.iter().any(|o| same(e, o))) {
+            found.push((
+                e.t,
+                format!(
+                    "{} at {:.3} s in {me} ({}), not in {them}",
+                    e.name, e.t, e.detail
+                ),
+            ));
+        }
+    }
+    found.sort_by(|x, y| x.0.total_cmp(&y.0));
+    out.extend(found.into_iter().map(|(_, l)| l));
+}
+
 /// Compare trace `a` against trace `b`.
 pub fn diff(a: &Trace, b: &Trace, o: &DiffOptions) -> DiffReport {
     let mut r = DiffReport::default();
@@ -337,7 +370,15 @@ pub fn diff(a: &Trace, b: &Trace, o: &DiffOptions) -> DiffReport {
             r.only_b.push(cb.spec.name.clone());
         }
     }
-    compare_world(&a.events, &b.events, &mut r.world_events);
+    let live = |t: &Trace| -> (Vec<Event>, Vec<Event>) {
+        t.events
+            .iter()
+            .cloned()
+            .partition(|e| e.source == LIVE_SOURCE)
+    };
+    let ((la, wa), (lb, wb)) = (live(a), live(b));
+    compare_world(&wa, &wb, &mut r.world_events);
+    compare_live(&la, &lb, &mut r.live_events);
     // Derived events of the shared, selected channels only.
     let shared = |t: &Trace| {
         let chans = t

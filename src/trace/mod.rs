@@ -51,6 +51,10 @@ use crate::plan::{
 
 /// Topic of the events channel.
 pub const EVENTS_TOPIC: &str = "events";
+/// `source` of the events a live run records (`dfc run --live --watch`:
+/// `parameter-set`, `architecture-swapped`); `dfc diff` compares them apart
+/// from the world's.
+pub const LIVE_SOURCE: &str = "live";
 /// Message encoding of the earlier compact encoding (`f64` time, `f32` values,
 /// little-endian, no schema), still read; [`Encoding::Binary`] now writes protobuf.
 pub const BINARY_ENCODING: &str = "dfc.f32le";

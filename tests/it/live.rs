@@ -28,7 +28,12 @@ struct Run {
 
 impl Run {
     fn start(dir: &Path, args: &[&str]) -> Run {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_dfc"))
+        Run::with(Path::new(env!("CARGO_BIN_EXE_dfc")), dir, args)
+    }
+
+    /// [`Run::start`] with another binary.
+    fn with(exe: &Path, dir: &Path, args: &[&str]) -> Run {
+        let mut child = Command::new(exe)
             .args(args)
             .current_dir(dir)
             .stdin(Stdio::null())
@@ -565,16 +570,28 @@ fn watch_swaps_the_plan_on_a_good_edit_and_keeps_running_on_a_bad_one() {
         dir.join("ref.mcap").to_str().unwrap(),
         out.to_str().unwrap(),
     ]);
-    assert!(diff.contains("architecture-swapped"), "{diff}");
+    assert!(
+        diff.contains(&format!("architecture-swapped at {t_swap:.3} s in ")),
+        "{diff}"
+    );
+    assert!(
+        diff.contains(&format!("task: first diverges at t = {:.3} s", b[k].0)),
+        "{diff}"
+    );
 }
 
-/// Steps per second of a catching run: alone, serving with no client, and
-/// serving a client subscribed to every channel. A measurement, not a check
-/// (`cargo test --release live_overhead -- --ignored --nocapture`).
+/// Steps per second of a catching run: alone, serving with no client, serving a
+/// client that reads every channel, and one that subscribes to every channel and
+/// never reads. A measurement, not a check: `DFC_LIVE_BIN=target/release/dfc
+/// DFC_LIVE_DURATION=4000 cargo test live_overhead -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn live_overhead() {
     let dir = catching_copy("live-overhead");
+    let exe = std::env::var("DFC_LIVE_BIN")
+        .map(|b| repo("").join(b))
+        .unwrap_or_else(|_| PathBuf::from(env!("CARGO_BIN_EXE_dfc")));
+    let duration = std::env::var("DFC_LIVE_DURATION").unwrap_or_else(|_| "400".into());
     let rate = |lines: &[String]| -> f64 {
         let l = lines
             .iter()
@@ -598,57 +615,52 @@ fn live_overhead() {
         "--world",
         "catching",
         "--duration",
-        "400",
+        &duration,
     ];
-    let alone = Run::start(&dir, &base).wait(Duration::from_secs(300)).1;
-    let served = Run::start(&dir, &[&base[..], &["--live", "127.0.0.1:0"]].concat())
-        .wait(Duration::from_secs(300))
-        .1;
-    // Watched: the simulated time the client sees pass per wall-clock second.
-    let long = [
-        "run",
-        "catching.toml",
-        "--world",
-        "catching",
-        "--duration",
-        "4000",
-    ];
-    let mut run = Run::start(&dir, &[&long[..], &["--live", "127.0.0.1:0"]].concat());
-    let line = run.wait_line("live: serving on ", Duration::from_secs(20));
-    let url = line
-        .split_whitespace()
-        .find(|w| w.starts_with("ws://"))
-        .unwrap()
-        .to_string();
-    let mut c = Client::connect(&url);
-    c.until(Duration::from_secs(5), |c, _| {
-        c.channels.contains_key("events").then_some(())
-    });
-    let topics: Vec<String> = c.channels.keys().cloned().collect();
-    for (k, t) in topics.iter().enumerate() {
-        c.subscribe(t, k as u32 + 1);
-    }
-    let mut messages = 0u64;
-    let mut first: Option<(f64, Instant)> = None;
-    let mut last = (0.0, Instant::now());
-    let start = Instant::now();
-    while start.elapsed() < Duration::from_secs(3) {
-        if let Some((topic, p)) = c.read() {
-            messages += 1;
-            if topic == "/nodes" {
-                let (t, _) = c.scalar(&topic, &p, "task");
-                first.get_or_insert((t, Instant::now()));
-                last = (t, Instant::now());
+    let live = [&base[..], &["--live", "127.0.0.1:0"]].concat();
+    let alone = rate(
+        &Run::with(&exe, &dir, &base)
+            .wait(Duration::from_secs(600))
+            .1,
+    );
+    let served = rate(
+        &Run::with(&exe, &dir, &live)
+            .wait(Duration::from_secs(600))
+            .1,
+    );
+    let mut watched = Vec::new();
+    for reads in [true, false] {
+        let mut run = Run::with(&exe, &dir, &live);
+        let line = run.wait_line("live: serving on ", Duration::from_secs(20));
+        let url = line
+            .split_whitespace()
+            .find(|w| w.starts_with("ws://"))
+            .unwrap()
+            .to_string();
+        let mut c = Client::connect(&url);
+        c.until(Duration::from_secs(5), |c, _| {
+            c.channels.contains_key("events").then_some(())
+        });
+        let topics: Vec<String> = c.channels.keys().cloned().collect();
+        for (k, t) in topics.iter().enumerate() {
+            c.subscribe(t, k as u32 + 1);
+        }
+        let mut messages = 0u64;
+        while run.child.try_wait().unwrap().is_none() {
+            if reads {
+                messages += u64::from(c.read().is_some());
+            } else {
+                std::thread::sleep(Duration::from_millis(50));
             }
         }
+        watched.push((
+            rate(&run.wait(Duration::from_secs(10)).1),
+            messages,
+            topics.len(),
+        ));
     }
-    let (t0, w0) = first.expect("messages");
-    let watched = (last.0 - t0) / 0.02 / (last.1 - w0).as_secs_f64();
     eprintln!(
-        "steps/s: alone {:.0}, serving {:.0}, serving a client of all {} channels {:.0} ({messages} messages in 3 s)",
-        rate(&alone),
-        rate(&served),
-        topics.len(),
-        watched
+        "steps/s: alone {alone:.0}, serving {served:.0}, serving a client reading all {} channels {:.0} ({} messages read), a client subscribed to all that never reads {:.0}",
+        watched[0].2, watched[0].0, watched[0].1, watched[1].0
     );
 }
