@@ -121,8 +121,8 @@ struct Worker {
     bad: Option<Vec<Option<String>>>,
 }
 
-/// Start the worker; it ends when the run drops its ends of the channels.
-/// `ex` and `params` are the running plan's.
+/// Start the worker on the architecture at `cfg.path`; it ends when the run
+/// sets `ends.stop` or drops its ends of the channels.
 pub(crate) fn spawn(cfg: Config, ends: Ends) -> Result<std::thread::JoinHandle<()>, String> {
     // The expansion holds `Rc`s, so it is made on the worker's own thread; the
     // first result comes back to say whether the worker could start.
@@ -255,6 +255,14 @@ impl Worker {
         if valid.is_empty() {
             self.refuse(&problems.join("\n"));
             responder.respond(Vec::new());
+            return true;
+        }
+        // Values the plan already has change nothing: no swap, no event.
+        if valid.iter().all(|(_, old, new)| old == new) {
+            if !problems.is_empty() {
+                self.refuse(&problems.join("\n"));
+            }
+            responder.respond(current(self, &mut valid.iter().map(|v| &v.0)));
             return true;
         }
         let mut next = self.overrides.clone();

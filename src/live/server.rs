@@ -480,3 +480,27 @@ fn log_time(t: f64) -> u64 {
         0
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn addresses() {
+        assert_eq!(parse_addr("127.0.0.1:8765"), Ok(("127.0.0.1".into(), 8765)));
+        assert_eq!(parse_addr("0"), Ok(("127.0.0.1".into(), 0)));
+        assert_eq!(parse_addr("[::1]:9000"), Ok(("::1".into(), 9000)));
+        assert!(parse_addr("host").is_err());
+        assert!(parse_addr(":80").is_err());
+        assert!(parse_addr("h:70000").is_err());
+    }
+
+    #[test]
+    fn parameters_are_typed_floats() {
+        let p = parameter("node.task.h", -5.0);
+        let json = serde_json::to_value(&p).expect("serializes");
+        assert_eq!(json["name"], "node.task.h");
+        assert_eq!(json["type"], "float64");
+        assert_eq!(json["value"], -5.0);
+    }
+}

@@ -423,6 +423,12 @@ fn live_view_serves_channels_and_takes_checked_parameters() {
     c.send(json!({"op": "getParameters", "parameterNames": [], "id": "all"}));
     let all = c.reply("all", Duration::from_secs(5));
     assert_eq!(value_of(&all, "node.task.self"), Some(4.0));
+    let typed = all["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|p| p["type"] == "float64");
+    assert!(typed, "numbers typed float64, so 4.0 stays a float: {all}");
     assert_eq!(
         value_of(&all, "coupling.mtc.int->targets.catch.weight"),
         Some(4.0)
