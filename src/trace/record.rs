@@ -467,6 +467,18 @@ impl Recorder {
             .map_err(|e| mcap_err(&self.path, e))
     }
 
+    /// Write the texts of sources a run switched to (`dfc run --watch`) as a
+    /// metadata record `dfc.sources.HASH` (path → text), so the trace holds every
+    /// architecture it ran, beside the `architecture-swapped` event naming HASH.
+    pub fn sources(&mut self, hash: u64, sources: &[(String, String)]) -> Result<(), TraceError> {
+        self.writer
+            .write_metadata(&mcap::records::Metadata {
+                name: format!("{SOURCES_RECORD}.{hash:016x}"),
+                metadata: sources.iter().cloned().collect(),
+            })
+            .map_err(|e| mcap_err(&self.path, e))
+    }
+
     /// Record one of the world's events (`source` = `world`).
     pub fn world_event(&mut self, e: &crate::world::WorldEvent) -> Result<(), TraceError> {
         self.event(e.t, "world", &e.name, &e.detail)

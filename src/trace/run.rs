@@ -20,6 +20,8 @@ pub struct RunRecorder {
     sources: Vec<Option<ChannelSource>>,
     /// NaNs for channels that are gone.
     nan: Vec<f64>,
+    /// Hash of the sources last written to the file.
+    source_hash: u64,
     /// Values computed for the step (timing variables), one slot per channel.
     scratch: Vec<f64>,
     /// The world's truth values of the step.
@@ -62,15 +64,32 @@ impl RunRecorder {
             specs,
             sources: sources.into_iter().map(Some).collect(),
             nan,
+            source_hash: plan.source_hash(),
             error: None,
         })
     }
 
-    /// The run continues on `plan` (`dfc run --watch`, `--live`): each recorded
+    /// The run continues on `plan` (`dfc run --watch`, `--live`): sources not
+    /// yet in the file are written (`Recorder::sources`); each recorded
     /// channel follows the element of the same name and shape; channels of
     /// elements that are gone record NaN, and elements the trace did not have
     /// are not recorded (a trace's channels are fixed when it is created).
     pub fn swap(&mut self, plan: &Plan) {
+        let hash = plan.source_hash();
+        if hash != self.source_hash {
+            self.source_hash = hash;
+            let texts: Vec<(String, String)> = plan
+                .sources
+                .iter()
+                .map(|s| (s.path.clone(), s.text.clone()))
+                .collect();
+            if let Some(rec) = self.rec.as_mut()
+                && let Err(e) = rec.sources(hash, &texts)
+            {
+                self.error = Some(e);
+                self.rec = None;
+            }
+        }
         let next = ChannelSpec::for_plan(plan);
         for (spec, src) in self.specs.iter().zip(&mut self.sources) {
             if matches!(src, Some(ChannelSource::Truth(_))) {

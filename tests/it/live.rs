@@ -568,6 +568,22 @@ fn watch_swaps_the_plan_on_a_good_edit_and_keeps_running_on_a_bad_one() {
         b[k].1,
         a[k].1
     );
+    // The trace holds the new sources under their hash (a metadata record).
+    let hash = swapped
+        .split("source hash ")
+        .nth(1)
+        .and_then(|s| s.split(';').next())
+        .expect("hash");
+    let bytes = std::fs::read(&out).unwrap();
+    let find = |needle: &[u8]| bytes.windows(needle.len()).any(|w| w == needle);
+    assert!(
+        find(format!("dfc.sources.{hash}").as_bytes()),
+        "record of {hash}"
+    );
+    assert!(
+        find(b"self = 5.0\ninput = 6.0"),
+        "the edited text in the trace"
+    );
     // The swap is an event of the trace: `dfc events` lists it, `dfc diff` says it.
     let (_, events, _) = dfc(&["events", out.to_str().unwrap()]);
     assert!(events.contains("architecture-swapped"), "{events}");
