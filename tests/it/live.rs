@@ -241,6 +241,8 @@ impl Client {
             {
                 None
             }
+            // The run is over (the overhead measurement reads to the end).
+            Err(tungstenite::Error::ConnectionClosed | tungstenite::Error::AlreadyClosed) => None,
             Err(e) => panic!("read: {e}"),
         }
     }
