@@ -279,7 +279,12 @@ impl Worker {
             Err(e) => {
                 problems.push(e);
                 self.refuse(&problems.join("\n"));
-                responder.respond(current(self, &mut valid.iter().map(|v| &v.0)));
+                // The viewer may already show the refused value: put it back.
+                let now = current(self, &mut valid.iter().map(|v| &v.0));
+                if let Some(h) = &self.cfg.server {
+                    h.publish_parameter_values(now.clone());
+                }
+                responder.respond(now);
                 return true;
             }
         };

@@ -346,8 +346,7 @@ fn live_view_serves_channels_and_takes_checked_parameters() {
             "60",
             "--live",
             "127.0.0.1:0",
-            "--live-rate",
-            "1",
+            "--realtime",
             "--out",
             out.to_str().unwrap(),
         ],
@@ -437,6 +436,20 @@ fn live_view_serves_channels_and_takes_checked_parameters() {
     );
     assert!(value_of(&all, "timing.mm.timing.a").is_some(), "{all}");
 
+    // The Parameters panel subscribes to updates (sets by other clients, refusals).
+    c.send(json!({"op": "subscribeParameterUpdates",
+        "parameterNames": ["node.task.self", "coupling.mtc.int->targets.catch.weight"]}));
+    let update = |c: &mut Client, name: &str| {
+        let name = name.to_string();
+        c.until(Duration::from_secs(5), move |c, _| {
+            let k = c.texts.iter().position(|v| {
+                v["op"] == "parameterValues"
+                    && v.get("id").is_none()
+                    && value_of(v, &name).is_some()
+            })?;
+            value_of(&c.texts.remove(k), &name)
+        })
+    };
     // A value that breaks a sign rule is refused with the diagnostic's text.
     c.send(json!({"op": "setParameters", "id": "bad",
         "parameters": [{"name": "coupling.mtc.int->targets.catch.weight", "value": -1.0}]}));
@@ -454,12 +467,18 @@ fn live_view_serves_channels_and_takes_checked_parameters() {
     });
     assert!(status.contains("dfc::sign-mismatch"), "{status}");
     assert!(status.contains("excitatory"), "{status}");
+    assert_eq!(
+        update(&mut c, "coupling.mtc.int->targets.catch.weight"),
+        4.0,
+        "the panel is told the value stays"
+    );
 
     // A good one takes effect from the next step: the task node rises to ~6.
     c.send(json!({"op": "setParameters", "id": "good",
         "parameters": [{"name": "node.task.self", "value": 5.0}]}));
     let good = c.reply("good", Duration::from_secs(10));
     assert_eq!(value_of(&good, "node.task.self"), Some(5.0), "{good}");
+    assert_eq!(update(&mut c, "node.task.self"), 5.0);
     let set_line = run.wait_line("node.task.self = 5", Duration::from_secs(5));
     let t_set: f64 = set_line
         .split("t = ")
