@@ -146,14 +146,13 @@ impl Kymograph {
             self.rows.clear();
             return;
         }
+        let Some(row) = u.get(self.offset..self.offset + self.len) else {
+            return;
+        };
         if self.rows.len() >= KYMOGRAPH_ROWS * self.len {
             self.rows.drain(..self.len);
         }
-        self.rows.extend(
-            u[self.offset..self.offset + self.len]
-                .iter()
-                .map(|&x| x as f32),
-        );
+        self.rows.extend(row.iter().map(|&x| x as f32));
         if self.last.is_some_and(|l| now - l < KYMOGRAPH_INTERVAL) {
             return;
         }
@@ -424,15 +423,7 @@ impl Server {
             }
             s.template[1..9].copy_from_slice(&t.to_le_bytes());
             for (src, &pos) in s.members.iter().zip(&s.positions) {
-                let v = match *src {
-                    ChannelSource::Node(j) => sim.node_activations()[j.index()],
-                    ChannelSource::Readout(j) => sim.readouts()[j.index()],
-                    ChannelSource::Timing(i, var) => sim.timing_var(i, var),
-                    ChannelSource::Sensor(j) => sim.sensors()[j.index()],
-                    ChannelSource::Motor(j) => sim.motors()[j.index()],
-                    ChannelSource::Truth(j) => self.truth[j],
-                    ChannelSource::Field { .. } => f64::NAN,
-                };
+                let v = value(sim, *src, &self.truth);
                 s.template[pos..pos + 4].copy_from_slice(&(v as f32).to_le_bytes());
             }
             s.chan.log_with_meta(&s.template, meta());
@@ -442,7 +433,9 @@ impl Server {
                 continue;
             }
             self.buf.clear();
-            let u = &sim.field_activations()[v.offset..v.offset + v.len];
+            let Some(u) = sim.field_activations().get(v.offset..v.offset + v.len) else {
+                continue;
+            };
             proto::encode_field(&mut self.buf, t, u, v.min, v.max);
             v.chan.log_with_meta(&self.buf, meta());
         }
@@ -469,6 +462,21 @@ impl Drop for Server {
         {
             drop(h.stop());
         }
+    }
+}
+
+/// The value of a scalar channel in `sim` (NaN if the layout and the plan ever
+/// disagree: a layout that could not be rebuilt after a swap).
+fn value(sim: &Simulation, src: ChannelSource, truth: &[f64]) -> f64 {
+    let at = |v: &[f64], j: usize| v.get(j).copied().unwrap_or(f64::NAN);
+    match src {
+        ChannelSource::Node(j) => at(sim.node_activations(), j.index()),
+        ChannelSource::Readout(j) => at(sim.readouts(), j.index()),
+        ChannelSource::Timing(i, var) if i.index() < sim.timings().len() => sim.timing_var(i, var),
+        ChannelSource::Sensor(j) => at(sim.sensors(), j.index()),
+        ChannelSource::Motor(j) => at(sim.motors(), j.index()),
+        ChannelSource::Truth(j) => at(truth, j),
+        ChannelSource::Timing(..) | ChannelSource::Field { .. } => f64::NAN,
     }
 }
 

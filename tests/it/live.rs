@@ -526,7 +526,7 @@ fn watch_swaps_the_plan_on_a_good_edit_and_keeps_running_on_a_bad_one() {
     let dir = catching_copy("live-watch");
     let file = dir.join("catching.toml");
     let text = std::fs::read_to_string(&file).unwrap();
-    let common = ["--world", "catching", "--duration", "5", "--seed", "7"];
+    let common = ["--world", "catching", "--duration", "6", "--seed", "7"];
     // The reference: the same run without edits.
     let (code, _, err) = dfc(&[
         &["run", file.to_str().unwrap()][..],
@@ -545,6 +545,8 @@ fn watch_swaps_the_plan_on_a_good_edit_and_keeps_running_on_a_bad_one() {
                 "--watch",
                 "--live-rate",
                 "2",
+                "--live",
+                "127.0.0.1:0",
                 "--out",
                 out.to_str().unwrap(),
             ],
@@ -567,6 +569,11 @@ fn watch_swaps_the_plan_on_a_good_edit_and_keeps_running_on_a_bad_one() {
     // A broken edit: reported, and the run goes on.
     std::fs::write(&file, edited.replacen("self = 5.0", "self = \"five\"", 1)).unwrap();
     run.wait_line("does not check; the run goes on", Duration::from_secs(5));
+    // A new element starts at its init; the others keep their state.
+    let grown = format!("{edited}\n[node.extra]\ndoc = \"added while running\"\n");
+    std::fs::write(&file, grown).unwrap();
+    let line = run.wait_line("running the new plan", Duration::from_secs(5));
+    assert!(line.contains(", 1 new, 0 gone"), "{line}");
     let (code, err) = run.wait(Duration::from_secs(20));
     assert_eq!(code, 0, "{}", err.join("\n"));
 
