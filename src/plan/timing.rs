@@ -33,8 +33,14 @@ pub struct TimingParams {
     pub rule: TimeRule,
     /// Coupling strength `c_w` of eq. 3.6 (only for [`TimeRule::Coupling`]).
     pub coupling: f64,
-    /// Distance to the target under which the oscillation is switched off.
+    /// Distance to the target under which the oscillation is switched off
+    /// (only with `arrival_guard`).
     pub arrive: f64,
+    /// Whether the timing system itself ends a movement at its target (the
+    /// guard latches `c_hopf = 0` on arrival). Without it the movement is ended
+    /// by the dynamics alone, as sec. 3.2.1 has it: the 'move' CoS switches the
+    /// 'move' intention off and 'fix' takes over.
+    pub arrival_guard: bool,
     /// Lower bound on `T_hcycle`, s.
     pub min_half_cycle: f64,
     /// Euler sub-steps per plan step.
@@ -57,6 +63,7 @@ impl Default for TimingParams {
             rule: TimeRule::Frequency,
             coupling: 3.0,
             arrive: 1e-3,
+            arrival_guard: true,
             min_half_cycle: 0.05,
             substeps: 10,
             length_scale: 1.0,
@@ -131,11 +138,15 @@ pub struct TimingReads<S> {
     pub time_to_impact: S,
     /// How much the update rule is in force, in [0, 1].
     pub rule_gate: S,
+    /// What the rule's distance `d(t)` is measured to (eq. 3.3: the target;
+    /// eq. 4.21: the desired racket orientation φ_des, which the swing passes at
+    /// the hit on its way to its target).
+    pub rule_target: S,
 }
 
 impl<S> TimingReads<S> {
     /// The keys of `[timing.NAME]` that give each input, in [`TimingReads::each`]'s order.
-    pub const NAMES: [&'static str; 9] = [
+    pub const NAMES: [&'static str; 10] = [
         "c_post",
         "c_hopf",
         "c_up",
@@ -145,10 +156,11 @@ impl<S> TimingReads<S> {
         "half_cycle",
         "time_to_impact",
         "rule_gate",
+        "rule_target",
     ];
 
     /// Every input, in the order of [`TimingReads::NAMES`].
-    pub fn each(&self) -> [&S; 9] {
+    pub fn each(&self) -> [&S; 10] {
         [
             &self.c_post,
             &self.c_hopf,
@@ -159,6 +171,7 @@ impl<S> TimingReads<S> {
             &self.half_cycle,
             &self.time_to_impact,
             &self.rule_gate,
+            &self.rule_target,
         ]
     }
 
@@ -175,6 +188,7 @@ impl<S> TimingReads<S> {
             half_cycle: f(&self.half_cycle),
             time_to_impact: f(&self.time_to_impact),
             rule_gate: f(&self.rule_gate),
+            rule_target: f(&self.rule_target),
         }
     }
 }
