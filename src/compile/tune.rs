@@ -14,6 +14,7 @@
 //! | a constant input | `node.task.input` |
 //! | a boost's weight, a Gaussian's amplitude | `field.perc.boost@ball.catchable.weight`, `field.perc.gauss@ball.catch_point.amplitude` |
 //! | a `near` input's weight | `node.n.near@a,b.weight` |
+//! | a `window` input's weight | `node.n.window@ball.tim.weight` |
 //! | a kernel's strengths | `field.perc.kernel.c_exc`, `field.perc.kernel.c_inh` |
 //! | a coupling's weight | `coupling.task->mtc.int.weight` |
 //! | a readout's `tau` | `readout.catch.tau` |
@@ -95,6 +96,11 @@ fn inputs(
             ),
             InputKind::Near { a, b, weight, .. } => (
                 format!("{prefix}.near@{},{}", sig[a.index()], sig[b.index()]),
+                Some("weight"),
+                weight,
+            ),
+            InputKind::Window { signal, weight, .. } => (
+                format!("{prefix}.window@{}", sig[signal.index()]),
                 Some("weight"),
                 weight,
             ),
