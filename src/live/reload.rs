@@ -9,7 +9,9 @@
 //! Files are polled (every [`POLL`]); a change is acted on once the texts are
 //! the same on two polls in a row, so a save caught half-written is not
 //! reported as an error. An edit that does not check is printed once (and shown
-//! in the viewer's problems list); the run goes on with the plan it has.
+//! in the viewer's problems list); the run goes on with the plan it has. It is
+//! tried again quietly every second, since what it lacks may be a file the
+//! running plan does not read (a module about to be created).
 //!
 //! Overrides and edits: a value set from the viewer stays in force across edits
 //! of the file until the file's own value of that parameter changes — then the
@@ -33,6 +35,9 @@ use crate::runtime::bind::{Binding, bind_ports};
 
 /// How often the architecture's files are read to look for edits.
 pub(crate) const POLL: Duration = Duration::from_millis(100);
+
+/// Polls between two quiet retries of an edit that did not check (1 s).
+const RETRY_EVERY: u32 = 10;
 
 /// Status id of the problems an edit that does not check leaves in the viewer.
 const WATCH_STATUS: &str = "dfc-watch";
@@ -117,8 +122,11 @@ struct Worker {
     params: Vec<Param>,
     /// Texts of the last poll that differed from the running sources.
     seen: Option<Vec<Option<String>>>,
-    /// Texts of the last edit that did not check (reported once).
-    bad: Option<Vec<Option<String>>>,
+    /// Texts of the last edit that did not check and its diagnostics (reported
+    /// once).
+    bad: Option<(Vec<Option<String>>, String)>,
+    /// Polls since `bad` was reported.
+    retries: u32,
 }
 
 /// Start the worker on the architecture at `cfg.path`; it ends when the run
@@ -150,6 +158,7 @@ pub(crate) fn spawn(cfg: Config, ends: Ends) -> Result<std::thread::JoinHandle<(
                 params: tuned.params,
                 seen: None,
                 bad: None,
+                retries: 0,
             };
             w.post_board();
             let _ = ok_tx.send(Ok(()));
@@ -357,8 +366,16 @@ impl Worker {
             self.seen = Some(disk);
             return true;
         }
-        if self.bad.as_ref() == Some(&disk) {
-            return true;
+        // The same bad texts: tried again now and then, quietly, since what
+        // they lack may be a file the running plan does not read (a module
+        // about to be created).
+        if let Some((texts, _)) = &self.bad
+            && texts == &disk
+        {
+            self.retries += 1;
+            if self.retries % RETRY_EVERY != 0 {
+                return true;
+            }
         }
         match self.reload(&changed) {
             Ok(true) => {
@@ -366,6 +383,14 @@ impl Worker {
                 true
             }
             Ok(false) => false,
+            Err(e)
+                if self
+                    .bad
+                    .as_ref()
+                    .is_some_and(|(t, old)| t == &disk && old == &e) =>
+            {
+                true
+            }
             Err(e) => {
                 eprintln!(
                     "watch: {} does not check; the run goes on with the previous plan:\n{e}",
@@ -379,7 +404,8 @@ impl Worker {
                     ))
                     .with_id(WATCH_STATUS),
                 );
-                self.bad = Some(disk);
+                self.bad = Some((disk, e));
+                self.retries = 0;
                 true
             }
         }

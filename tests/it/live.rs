@@ -104,6 +104,16 @@ impl Drop for Run {
     }
 }
 
+/// Ctrl-C to the run (by its process id).
+fn sigint(run: &Run) {
+    let pid = run.child.id().to_string();
+    let killed = Command::new("kill")
+        .args(["-INT", &pid])
+        .status()
+        .expect("kill");
+    assert!(killed.success());
+}
+
 /// A copy of catching.toml and its modules in a fresh directory.
 fn catching_copy(tag: &str) -> PathBuf {
     let dir = scratch(tag);
@@ -498,12 +508,7 @@ fn live_view_serves_channels_and_takes_checked_parameters() {
     drop(c);
     // A vanished client does not stop the run; SIGINT finishes the trace.
     std::thread::sleep(Duration::from_millis(300));
-    let pid = run.child.id().to_string();
-    let killed = Command::new("kill")
-        .args(["-INT", &pid])
-        .status()
-        .expect("kill");
-    assert!(killed.success());
+    sigint(&run);
     let (code, _) = run.wait(Duration::from_secs(10));
     assert_eq!(code, 130);
     let (code, events, err) = dfc(&["events", out.to_str().unwrap()]);
@@ -526,12 +531,17 @@ fn watch_swaps_the_plan_on_a_good_edit_and_keeps_running_on_a_bad_one() {
     let dir = catching_copy("live-watch");
     let file = dir.join("catching.toml");
     let text = std::fs::read_to_string(&file).unwrap();
-    let common = ["--world", "catching", "--duration", "6", "--seed", "7"];
+    let common = ["--world", "catching", "--seed", "7"];
     // The reference: the same run without edits.
     let (code, _, err) = dfc(&[
         &["run", file.to_str().unwrap()][..],
         &common,
-        &["--out", dir.join("ref.mcap").to_str().unwrap()],
+        &[
+            "--duration",
+            "6",
+            "--out",
+            dir.join("ref.mcap").to_str().unwrap(),
+        ],
     ]
     .concat());
     assert_eq!(code, 0, "{err}");
@@ -542,6 +552,8 @@ fn watch_swaps_the_plan_on_a_good_edit_and_keeps_running_on_a_bad_one() {
             &["run", "catching.toml"][..],
             &common,
             &[
+                "--duration",
+                "120",
                 "--watch",
                 "--live-rate",
                 "2",
@@ -574,20 +586,42 @@ fn watch_swaps_the_plan_on_a_good_edit_and_keeps_running_on_a_bad_one() {
     std::fs::write(&file, grown).unwrap();
     let line = run.wait_line("running the new plan", Duration::from_secs(5));
     assert!(line.contains(", 1 new, 0 gone"), "{line}");
+    // An edit that needs a file not there yet checks once the file is made.
+    let grown = std::fs::read_to_string(&file).unwrap();
+    let wants = grown.replacen(
+        "module = \"lib/higher_eb.toml\"\ndoc = \"'move to catch'\"",
+        "module = \"lib/higher_eb2.toml\"\ndoc = \"'move to catch'\"",
+        1,
+    );
+    assert_ne!(wants, grown);
+    std::fs::write(&file, wants).unwrap();
+    run.wait_line("does not check; the run goes on", Duration::from_secs(5));
+    std::fs::copy(
+        dir.join("lib/higher_eb.toml"),
+        dir.join("lib/higher_eb2.toml"),
+    )
+    .unwrap();
+    let line = run.wait_line("running the new plan", Duration::from_secs(5));
+    assert!(line.contains(", 0 new, 0 gone"), "{line}");
+    // The run has gone on through all of it; Ctrl-C ends it, the trace finished.
+    sigint(&run);
     let (code, err) = run.wait(Duration::from_secs(20));
-    assert_eq!(code, 0, "{}", err.join("\n"));
+    assert_eq!(code, 130, "{}", err.join("\n"));
 
     // Identical up to the swap, different from the next step on.
     let (a, b) = (
         samples(&dir.join("ref.mcap"), "task"),
         samples(&out, "task"),
     );
-    assert_eq!(a.len(), b.len());
+
     let k = b
         .iter()
         .position(|s| s.0 > t_swap + 1e-9)
         .expect("steps after the swap");
-    assert!(k > 0);
+    assert!(
+        k > 0 && k < a.len(),
+        "swap at {t_swap} s, within the reference"
+    );
     assert_eq!(a[..k], b[..k], "the same run before the swap");
     assert!(
         b[k].1 > a[k].1 + 0.3,
