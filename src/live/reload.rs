@@ -373,7 +373,7 @@ impl Worker {
             && texts == &disk
         {
             self.retries += 1;
-            if self.retries % RETRY_EVERY != 0 {
+            if !self.retries.is_multiple_of(RETRY_EVERY) {
                 return true;
             }
         }
