@@ -24,15 +24,8 @@ use dfc::world::plane::port;
 
 const DT: f64 = 0.02;
 
-/// Tests on the wall clock take turns: on a loaded two-core machine, several at
-/// once starve each other's serving threads past the acknowledge timeouts.
-static WALL_CLOCK: Mutex<()> = Mutex::new(());
-
-fn wall_clock_turn() -> std::sync::MutexGuard<'static, ()> {
-    WALL_CLOCK
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner)
-}
+// Tests on the wall clock take turns (`common::wall_clock_turn`).
+use crate::common::wall_clock_turn;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

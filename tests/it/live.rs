@@ -16,7 +16,7 @@ use tungstenite::client::IntoClientRequest;
 use tungstenite::stream::MaybeTlsStream;
 use tungstenite::{Message, WebSocket};
 
-use crate::common::{dfc, repo, scratch};
+use crate::common::{dfc, repo, scratch, wall_clock_turn};
 
 /// A `dfc` child process whose stderr lines arrive on a channel; killed (by its
 /// own id) when dropped.
@@ -343,6 +343,7 @@ fn value_of(reply: &Value, name: &str) -> Option<f64> {
 
 #[test]
 fn live_view_serves_channels_and_takes_checked_parameters() {
+    let _turn = wall_clock_turn();
     let dir = catching_copy("live-view");
     let out = dir.join("live.mcap");
     let mut run = Run::start(
@@ -528,6 +529,7 @@ fn samples(trace: &Path, name: &str) -> Vec<(f64, f64)> {
 
 #[test]
 fn watch_swaps_the_plan_on_a_good_edit_and_keeps_running_on_a_bad_one() {
+    let _turn = wall_clock_turn();
     let dir = catching_copy("live-watch");
     let file = dir.join("catching.toml");
     let text = std::fs::read_to_string(&file).unwrap();
@@ -671,6 +673,7 @@ fn watch_swaps_the_plan_on_a_good_edit_and_keeps_running_on_a_bad_one() {
 #[test]
 #[ignore]
 fn live_overhead() {
+    let _turn = wall_clock_turn();
     let dir = catching_copy("live-overhead");
     let exe = std::env::var("DFC_LIVE_BIN")
         .map(|b| repo("").join(b))

@@ -15,6 +15,19 @@ use dfc::runtime::driver::run_lockstep;
 use dfc::trace::{Options, RunRecorder, Trace};
 use dfc::world::World;
 
+/// Tests on the wall clock take turns: on a loaded two-core machine, several at
+/// once starve each other's serving threads past the acknowledge timeouts (the
+/// CoRA link's real-time runs, the live runs' paced ones).
+static WALL_CLOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Wait for this test's turn on the wall clock; the turn lasts while the guard
+/// lives.
+pub fn wall_clock_turn() -> std::sync::MutexGuard<'static, ()> {
+    WALL_CLOCK
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 /// The repository root.
 pub fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
