@@ -261,6 +261,9 @@ pub(crate) struct DimIr {
     pub samples_at: Origin,
     /// Unit.
     pub unit: String,
+    /// Where the unit was written; `None` when it was not (then it is `"1"` for
+    /// field→field couplings, and unchecked against signals).
+    pub unit_at: Option<Origin>,
 }
 
 /// Declared role of a coupling.
@@ -343,6 +346,8 @@ pub(crate) struct SensorIr {
     pub at: Origin,
     /// Unit.
     pub unit: String,
+    /// Where the unit was written (`None`: not written, not checked).
+    pub unit_at: Option<Origin>,
     /// Hold steps.
     pub hold: f64,
     /// Initial value.
@@ -360,6 +365,8 @@ pub(crate) struct MotorIr {
     pub from: SigId,
     /// Unit.
     pub unit: String,
+    /// Where the unit was written (`None`: not written, not checked).
+    pub unit_at: Option<Origin>,
 }
 
 /// The expanded architecture.
@@ -391,6 +398,26 @@ pub(crate) struct Ir {
     pub motors: Vec<MotorIr>,
     /// Every signal read by the elements above.
     pub signals: Vec<SigIr>,
+    /// Full names of elements (and instances) that could not be read or
+    /// expanded, already reported: a reference to one of them, or to a name
+    /// under one (`inst.x` when `inst` failed), is not reported again.
+    pub dropped: std::collections::HashSet<String>,
+    /// Full names of the module instances expanded (`mm`, `mm.up`).
+    pub instances: std::collections::HashSet<String>,
+    /// The instance each element was written in (`""` at top level), by full
+    /// name: `grasp.prec` written beside an instance `grasp` is not in it.
+    pub scopes: std::collections::HashMap<String, String>,
+}
+
+impl Ir {
+    /// Whether `name` is, or lies under, an element that already failed.
+    pub(crate) fn is_dropped(&self, name: &str) -> bool {
+        !self.dropped.is_empty()
+            && (self.dropped.contains(name)
+                || name
+                    .match_indices('.')
+                    .any(|(i, _)| self.dropped.contains(&name[..i])))
+    }
 }
 
 impl Ir {

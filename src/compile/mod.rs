@@ -21,7 +21,7 @@ use crate::diag::Code;
 pub use crate::diag::{Diagnostic, Diagnostics, Severity};
 pub use check::WorldPorts;
 
-use crate::plan::Plan;
+use crate::plan::{Plan, SourceFile};
 
 /// A successful compilation: the plan, its graph, and any warnings.
 #[derive(Debug)]
@@ -35,8 +35,26 @@ pub struct Compiled {
 /// Compile an architecture file into a [`Plan`]. Warnings are dropped; use
 /// [`check_file`] to see them.
 pub fn compile(path: impl AsRef<Path>) -> Result<Plan, Diagnostics> {
-    let (compiled, diags) = check_file(path.as_ref(), None);
-    compiled.map(|c| c.plan).ok_or(diags)
+    let (compiled, mut diags) = check_file(path.as_ref(), None);
+    match compiled {
+        Some(c) => Ok(c.plan),
+        None => {
+            if !diags.has_errors() {
+                // A module file checks clean on its own but has nothing to run.
+                diags.items.push(
+                    Diagnostic::error(
+                        Code::MissingHeader,
+                        format!(
+                            "{} is a module file: it has no [architecture] to run",
+                            path.as_ref().display()
+                        ),
+                    )
+                    .hint("run an architecture that uses it with [use.NAME] module = \"...\""),
+                );
+            }
+            Err(diags)
+        }
+    }
 }
 
 /// Compile and report everything: the result when there is no error, and all
@@ -64,13 +82,36 @@ pub fn check_source(
     text: String,
     world: Option<WorldPorts<'_>>,
 ) -> (Option<Compiled>, Diagnostics) {
-    match tune::Expanded::from_source(path, text) {
-        Ok(ex) => {
-            let (tuned, diags) = ex.check(world, &Default::default());
-            (tuned.map(|t| t.compiled), diags)
-        }
-        Err(diags) => (None, diags),
+    let ex = expand::Expander::run(path, text);
+    let mut diags = Diagnostics {
+        sources: ex.sources,
+        items: ex.diags,
+    };
+    // After syntax errors (or an unreadable header) only the tables that could be
+    // read were reported; anything further would guess at the rest.
+    if ex.unreadable {
+        diags.sort();
+        return (None, diags);
     }
+    // Expansion errors do not stop the checks of everything that expanded.
+    let expanded = !diags.has_errors();
+    let (checked, mut more) = check::check(ex.ir, world, expanded && !ex.module_entry);
+    diags.items.append(&mut more);
+    diags.sort();
+    let Some(checked) = checked.filter(|_| expanded && !ex.module_entry) else {
+        return (None, diags);
+    };
+    let sources = diags
+        .sources
+        .iter()
+        .map(|(_, p, t)| SourceFile {
+            path: p.to_string(),
+            text: t.to_string(),
+        })
+        .collect();
+    let plan = lower::lower(&checked, sources);
+    let graph = graph::build(&checked);
+    (Some(Compiled { plan, graph }), diags)
 }
 
 /// Whether `path`'s diagnostics are an I/O failure rather than problems in the file

@@ -177,16 +177,26 @@ pub struct Expanded {
 }
 
 impl Expanded {
-    /// Expand `path` (text `text`); the diagnostics when that fails.
+    /// Expand `path` (text `text`); when that fails, the diagnostics
+    /// [`check_source`](super::check_source) gives (everything it can find).
     pub fn from_source(path: &Path, text: String) -> Result<Expanded, Diagnostics> {
-        let ex = expand::Expander::run(path, text);
-        let mut diags = Diagnostics {
+        let ex = expand::Expander::run(path, text.clone());
+        let diags = Diagnostics {
             sources: ex.sources,
             items: ex.diags,
         };
-        if diags.has_errors() {
-            diags.sort();
-            return Err(diags);
+        if ex.unreadable || ex.module_entry || diags.has_errors() {
+            let (_, mut d) = super::check_source(path, text, None);
+            if ex.module_entry {
+                d.items.push(crate::diag::Diagnostic::error(
+                    crate::diag::Code::MissingHeader,
+                    format!(
+                        "{} is a module file: run the architecture that uses it",
+                        path.display()
+                    ),
+                ));
+            }
+            return Err(d);
         }
         Ok(Expanded {
             ir: ex.ir,
@@ -263,7 +273,7 @@ impl Expanded {
         if diags.has_errors() {
             return (None, diags);
         }
-        let (checked, mut more) = check::check(ir, world);
+        let (checked, mut more) = check::check(ir, world, true);
         diags.items.append(&mut more);
         diags.sort();
         let Some(checked) = checked else {

@@ -22,10 +22,9 @@ use dfc::robot::world::{Bus, RobotWorld, THETA0};
 use dfc::world::World;
 use dfc::world::plane::port;
 
-const DT: f64 = 0.02;
-
-// Tests on the wall clock take turns (`common::wall_clock_turn`).
 use crate::common::wall_clock_turn;
+
+const DT: f64 = 0.02;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

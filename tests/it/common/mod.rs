@@ -3,6 +3,7 @@
 
 #![allow(dead_code)]
 
+pub mod events;
 pub mod golden;
 
 use std::path::{Path, PathBuf};
@@ -14,19 +15,6 @@ use dfc::runtime::bind::bind;
 use dfc::runtime::driver::run_lockstep;
 use dfc::trace::{Options, RunRecorder, Trace};
 use dfc::world::World;
-
-/// Tests on the wall clock take turns: on a loaded two-core machine, several at
-/// once starve each other's serving threads past the acknowledge timeouts (the
-/// CoRA link's real-time runs, the live runs' paced ones).
-static WALL_CLOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-/// Wait for this test's turn on the wall clock; the turn lasts while the guard
-/// lives.
-pub fn wall_clock_turn() -> std::sync::MutexGuard<'static, ()> {
-    WALL_CLOCK
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner)
-}
 
 /// The repository root.
 pub fn root() -> &'static Path {
@@ -61,6 +49,20 @@ pub fn scratch_file(tag: &str, name: &str, text: &str) -> PathBuf {
     p
 }
 
+/// Tests on the wall clock take turns: on a loaded two-core machine, several at
+/// once starve each other's serving threads past the acknowledge timeouts. Tests
+/// that keep a core busy for a while (the world fuzzers) take the same turns, so
+/// a real-time run does not miss its deadlines because of them; so do the live
+/// runs (`live.rs`), paced on the wall clock themselves.
+static WALL_CLOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// Wait for the wall clock (see [`WALL_CLOCK`]).
+pub fn wall_clock_turn() -> std::sync::MutexGuard<'static, ()> {
+    WALL_CLOCK
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
 /// Run the `dfc` binary in the repository root: (exit code, stdout, stderr).
 pub fn dfc(args: &[&str]) -> (i32, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_dfc"))
@@ -92,7 +94,20 @@ pub fn compile(rel_or_abs: impl AsRef<Path>) -> Plan {
 /// encoding), and read the trace back.
 pub fn recorded_run(
     plan: &Plan,
+    world: Box<dyn World>,
+    scenario: &str,
+    seed: u64,
+    options: Options,
+    tag: &str,
+) -> Trace {
+    recorded_run_for(plan, world, None, scenario, seed, options, tag)
+}
+
+/// [`recorded_run`] for `duration` s (`None`: the world's own duration).
+pub fn recorded_run_for(
+    plan: &Plan,
     mut world: Box<dyn World>,
+    duration: Option<f64>,
     scenario: &str,
     seed: u64,
     options: Options,
@@ -100,7 +115,8 @@ pub fn recorded_run(
 ) -> Trace {
     let binding = bind(plan, world.as_ref()).expect("binding");
     let mut sim = Simulation::new(plan, seed).expect("plan");
-    let steps = (world.duration().expect("a scenario duration") / plan.dt).round() as u64;
+    let duration = duration.or(world.duration()).expect("a duration");
+    let steps = (duration / plan.dt).round() as u64;
     // A scenario may be a path: only its stem names the trace file.
     let stem = std::path::Path::new(scenario)
         .file_stem()
