@@ -342,6 +342,28 @@ mod tests {
     }
 
     #[test]
+    fn every_shipped_architecture_has_unique_names() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("architectures");
+        let mut seen = 0;
+        for e in std::fs::read_dir(&dir).expect("architectures/") {
+            let p = e.expect("entry").path();
+            if p.extension().is_none_or(|x| x != "toml") {
+                continue;
+            }
+            let ex = Expanded::from_file(&p).unwrap_or_else(|d| panic!("{}", d.render()));
+            let (t, d) = ex.check(None, &BTreeMap::new());
+            let t = t.unwrap_or_else(|| panic!("{}", d.render()));
+            let mut names: Vec<&str> = t.params.iter().map(|p| p.name.as_str()).collect();
+            let n = names.len();
+            names.sort_unstable();
+            names.dedup();
+            assert_eq!(names.len(), n, "{}: names are unique", p.display());
+            seen += 1;
+        }
+        assert!(seen >= 2, "catching and hitting at least");
+    }
+
+    #[test]
     fn overrides_are_checked_like_the_file() {
         let ex = catching();
         let set = |name: &str, v: f64| BTreeMap::from([(name.to_string(), v)]);
