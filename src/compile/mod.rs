@@ -13,6 +13,7 @@ mod expand;
 pub mod graph;
 mod ir;
 mod lower;
+pub mod tune;
 
 use std::path::Path;
 

@@ -19,6 +19,7 @@ mod fuzz_worlds;
 mod golden;
 mod hitting;
 mod layering;
+mod live;
 mod plane;
 mod repo;
 mod runtime;

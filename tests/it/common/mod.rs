@@ -52,7 +52,8 @@ pub fn scratch_file(tag: &str, name: &str, text: &str) -> PathBuf {
 /// Tests on the wall clock take turns: on a loaded two-core machine, several at
 /// once starve each other's serving threads past the acknowledge timeouts. Tests
 /// that keep a core busy for a while (the world fuzzers) take the same turns, so
-/// a real-time run does not miss its deadlines because of them.
+/// a real-time run does not miss its deadlines because of them; so do the live
+/// runs (`live.rs`), paced on the wall clock themselves.
 static WALL_CLOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 /// Wait for the wall clock (see [`WALL_CLOCK`]).
