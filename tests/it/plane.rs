@@ -470,3 +470,15 @@ fn physics_rate_accuracy() {
         }
     }
 }
+
+#[test]
+fn a_malformed_world_file_is_reported_without_rust_type_names() {
+    let path = crate::common::scratch_file("plane-files", "bad-world.toml", "plane = 5\n");
+    let e = dfc::world::plane::open_with(Some(&path), None, 1)
+        .err()
+        .expect("a number where a table belongs is an error");
+    let m = e.to_string();
+    assert!(m.contains("bad-world.toml") && m.contains("line 1"), "{m}");
+    assert!(m.contains("expected a table"), "{m}");
+    assert!(!m.contains("struct"), "{m}");
+}

@@ -295,7 +295,9 @@ pub struct ScenarioFile {
 }
 
 fn parse<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Result<T, WorldError> {
-    toml::from_str(text).map_err(|e| WorldError::new(format!("{}: {e}", path.display())))
+    // The message names keys and lines, not the Rust types behind them.
+    toml::from_str(text)
+        .map_err(|e| WorldError::new(format!("{}: {}", path.display(), files::toml_message(&e))))
 }
 
 impl PlaneConfig {
