@@ -198,8 +198,9 @@ fn hitting_scenarios_match_their_golden_references() {
 }
 
 /// Sec. 4.3.1: the thesis keeps the ball in play for 20.9 hits per sequence at 5°.
-/// The figure, at least 10 per sequence over seeds 1-5 in 300 s, is
-/// `scripts/hitting_rally.sh`; this is the same count over 100 s, seeds 1-3.
+/// The figure, at least 10 per sequence over seeds 1-5 in 300 s, is in
+/// docs/hitting.md ("Keeping the ball in play": 53 on average); this is the same
+/// count over 100 s, seeds 1-3, which a test can afford.
 #[test]
 fn the_default_world_is_kept_in_play() {
     let plan = plan();
