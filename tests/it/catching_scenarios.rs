@@ -50,12 +50,6 @@ fn run(plan: &Plan, scenario: &str, seed: u64) -> Log {
     };
     let trace = catching_run(plan, scenario, seed, options, "scenario");
     let ev = EventLog::of(&trace);
-    let arm = trace
-        .channels
-        .iter()
-        .find(|c| c.spec.name == "arm.x")
-        .unwrap();
-    let xs: Vec<f64> = arm.points().into_iter().map(|(_, x)| x).collect();
     let channel = |name: &str| {
         trace
             .channels
@@ -64,6 +58,7 @@ fn run(plan: &Plan, scenario: &str, seed: u64) -> Log {
             .unwrap_or_else(|| panic!("no channel {name}"))
             .points()
     };
+    let xs: Vec<f64> = channel("arm.x").into_iter().map(|(_, x)| x).collect();
     let move_int = channel("mm.move.int");
     let move_starts = move_int
         .windows(2)
