@@ -16,10 +16,12 @@ mod common;
 use std::time::Instant;
 
 use dfc::Plan;
+use dfc::runtime::bind::Binding;
 use dfc::runtime::bind::bind;
-use dfc::runtime::driver::{NoObserver, run_lockstep};
+use dfc::runtime::driver::{NoObserver, Observer, run_lockstep};
 use dfc::runtime::{Isa, Simulation};
-use dfc::world::registry;
+use dfc::trace::{Encoding, Options, RunRecorder};
+use dfc::world::{World, registry};
 
 fn cpu_ns() -> Option<u64> {
     let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
@@ -103,27 +105,45 @@ fn main() {
             );
         }
     }
-    if filter
-        .as_ref()
-        .is_none_or(|f| "catching/world".contains(f.as_str()))
-    {
-        let (cpu, wall) = catching_world();
+    let rows = [
+        ("catching/world", None),
+        ("catching/world+trace (compact)", Some(Encoding::Binary)),
+        ("catching/world+trace (json)", Some(Encoding::Json)),
+    ];
+    let mut unrecorded = None;
+    for (id, encoding) in rows {
+        if filter.as_ref().is_some_and(|f| !id.contains(f.as_str())) {
+            continue;
+        }
+        let (cpu, wall) = catching_world(encoding);
+        let ratio = match (encoding, unrecorded) {
+            (None, _) => {
+                unrecorded = Some(wall);
+                String::new()
+            }
+            (Some(_), Some(u)) => format!("  {:.2} of the unrecorded wall rate", wall / u),
+            (Some(_), None) => String::new(),
+        };
         println!(
-            "{:<34} {:>8} {cpu:>14.0} {wall:>14.0}",
-            "catching/world",
+            "{id:<34} {:>8} {cpu:>14.0} {wall:>14.0}{ratio}",
             format!("{:?}", Isa::detect())
         );
     }
 }
 
 /// The catching architecture against the catching world, through the lock-step
-/// driver (sense, step, act, advance), restarting the episode when it ends.
-fn catching_world() -> (f64, f64) {
+/// driver (sense, step, act, advance), restarting the episode when it ends;
+/// with `record`, every episode is recorded to a trace of every element, as
+/// `dfc run --out` does (the file created and finished inside the timing). The
+/// cpu column is the run's thread only: the trace's writer thread works beside
+/// it, which is what the wall column shows.
+fn catching_world(record: Option<Encoding>) -> (f64, f64) {
     let plan = common::catching();
+    let path = std::env::temp_dir().join(format!("dfc-bench-{}.mcap", std::process::id()));
     let mut runs = Vec::new();
     for _ in 0..3 {
         let (mut steps, mut cpu, mut wall) = (0u64, 0.0, 0.0);
-        while wall < 0.3 {
+        while wall < 0.5 {
             let mut w = registry::open(
                 "catching",
                 &registry::WorldArgs {
@@ -135,11 +155,24 @@ fn catching_world() -> (f64, f64) {
             .expect("world");
             let b = bind(&plan, w.as_ref()).expect("binding");
             let mut sim = Simulation::new(&plan, 1).expect("plan");
+            // Freeing the last episode's file is the file system's work, not
+            // recording's (`File::create` would truncate it inside the timing).
+            let _ = std::fs::remove_file(&path);
             let c0 = cpu_ns();
             let t0 = Instant::now();
-            let n = match run_lockstep(&mut sim, w.as_mut(), &b, 2000, &mut NoObserver) {
-                Ok(s) => s.steps,
-                Err(f) => f.summary.steps,
+            let n = match record {
+                None => episode(&mut sim, w.as_mut(), &b, &mut NoObserver),
+                Some(encoding) => {
+                    let options = Options {
+                        encoding,
+                        ..Options::default()
+                    };
+                    let mut rec = RunRecorder::create(&path, &plan, w.as_ref(), "", 1, options)
+                        .expect("trace");
+                    let n = episode(&mut sim, w.as_mut(), &b, &mut rec);
+                    rec.finish().expect("trace finished");
+                    n
+                }
             };
             wall += t0.elapsed().as_secs_f64();
             cpu += match (c0, cpu_ns()) {
@@ -150,6 +183,23 @@ fn catching_world() -> (f64, f64) {
         }
         runs.push((steps as f64 / cpu, steps as f64 / wall));
     }
-    runs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let _ = std::fs::remove_file(&path);
+    // The median by wall when recording: the writer thread's work shows there.
+    if record.is_some() {
+        runs.sort_by(|a, b| a.1.total_cmp(&b.1));
+    } else {
+        runs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
     runs[1]
+}
+
+/// Steps of one episode (200 s of catching): a run as `dfc run` makes one, so a
+/// recorded episode's file creation and summary weigh as they do there.
+const EPISODE: u64 = 10_000;
+
+fn episode(sim: &mut Simulation, w: &mut dyn World, b: &Binding, obs: &mut dyn Observer) -> u64 {
+    match run_lockstep(sim, w, b, EPISODE, obs) {
+        Ok(s) => s.steps,
+        Err(f) => f.summary.steps,
+    }
 }

@@ -29,7 +29,7 @@ use crate::runtime::bind::bind;
 use crate::runtime::driver::{
     Observer, Replacement, RunError, RunSummary, run_lockstep, run_realtime,
 };
-use crate::trace::{Encoding, Options, RunRecorder};
+use crate::trace::{Compression, Encoding, Options, RunRecorder};
 use crate::world::World;
 use crate::world::registry;
 
@@ -62,10 +62,15 @@ pub struct RunArgs {
     /// Record only channels matching these globs (`*`, `?`; repeat or comma-separate).
     #[arg(long, value_name = "GLOB")]
     pub record: Vec<String>,
-    /// Trace message encoding: `json`, or `binary` (alias `protobuf`: compact, f32
-    /// values, schema in the file); Foxglove reads both.
-    #[arg(long, value_name = "E", default_value = "json")]
+    /// Trace message encoding: `binary` (alias `protobuf`: compact, f32 values,
+    /// schema in the file; the cheap one to record), or `json` (f64 values, text);
+    /// Foxglove and the official MCAP readers decode both.
+    #[arg(long, value_name = "E", default_value = "binary")]
     pub encoding: String,
+    /// Chunk compression: `none`, `lz4` or `zstd` (default: none for the compact
+    /// encoding, whose noisy samples hardly shrink; zstd for JSON).
+    #[arg(long, value_name = "C")]
+    pub compression: Option<String>,
     /// Record every k-th step.
     #[arg(long, value_name = "K", default_value_t = 1)]
     pub every: u32,
@@ -222,6 +227,17 @@ fn run_plan(plan: &Plan, args: &RunArgs, interrupt: &Interrupt) -> Result<RunSum
             )));
         }
     };
+    let compression = match args.compression.as_deref() {
+        None => None,
+        Some("none") => Some(Compression::Uncompressed),
+        Some("lz4") => Some(Compression::Lz4),
+        Some("zstd") => Some(Compression::Zstd),
+        Some(other) => {
+            return Err(Fail::Setup(format!(
+                "--compression must be none, lz4 or zstd, not {other}"
+            )));
+        }
+    };
     if args.plot.is_some() && args.out.is_none() {
         return Err(Fail::Setup("--plot draws the trace: give --out too".into()));
     }
@@ -261,6 +277,7 @@ fn run_plan(plan: &Plan, args: &RunArgs, interrupt: &Interrupt) -> Result<RunSum
             let options = Options {
                 select: args.record.clone(),
                 encoding,
+                compression,
                 every: args.every.max(1),
                 ..Options::default()
             };
@@ -528,6 +545,7 @@ mod tests {
             out: None,
             record: Vec::new(),
             encoding: "json".into(),
+            compression: None,
             every: 1,
             plot: None,
             realtime: false,

@@ -21,10 +21,14 @@
 //!   significant digits; compare with a matching `--rtol`), times `f64`. Files of the
 //!   earlier compact encoding (`dfc.f32le`, no schema) are still read.
 //!
-//! Chunks are zstd-compressed (the compact encoding at level 1: its `f32` samples
-//! shrink 1.5× at any level, and level 3 cost four times a catching step). The recorder finishes a chunk (and flushes the file)
+//! A thread of the recorder's own compresses and writes while the run goes
+//! (`writer`). JSON chunks are zstd-compressed; compact ones are not by default
+//! (its noisy `f32` samples shrink only 1.2-1.5×, at the cost of a second
+//! simulation's worth of CPU; see [`Compression`]).
+//! The recorder finishes a chunk (and flushes the file)
 //! every [`Options::flush_every`] recorded steps, so a run killed outright leaves
-//! every finished chunk readable (`dfc run` finishes the file properly on SIGINT
+//! every chunk the writer had finished readable (it may lose what was still queued
+//! for the writer, at most 0.5 MiB) (`dfc run` finishes the file properly on SIGINT
 //! and SIGTERM); [`Trace::open`] reads a file that was
 //! cut short (no summary or footer) up to the last complete record and reports it
 //! through [`Trace::truncated`].
@@ -39,6 +43,7 @@ pub(crate) mod proto;
 mod read;
 mod record;
 mod run;
+mod writer;
 
 pub use glob::Selector;
 pub use read::{ChannelData, Trace, TruncationInfo};
@@ -386,6 +391,31 @@ pub enum Encoding {
     Binary,
 }
 
+/// How a trace's chunks are compressed. Foxglove and the official MCAP readers
+/// read all three.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Compression {
+    /// Chunks as they are: the compact encoding's noisy `f32` samples hardly
+    /// compress (catching: 3.6 kB a step, 2.9 kB with LZ4), and compressing them
+    /// costs the writer about as much as the step itself.
+    Uncompressed,
+    /// LZ4 (fast; little gain on noisy samples).
+    Lz4,
+    /// zstd, level 1 (the smallest files; JSON's default).
+    Zstd,
+}
+
+impl Compression {
+    /// What an encoding gets unless told otherwise: JSON zstd (its text shrinks
+    /// 3x), compact none (docs/runtime.md, "Traces").
+    pub fn default_for(encoding: Encoding) -> Self {
+        match encoding {
+            Encoding::Json => Compression::Zstd,
+            Encoding::Binary => Compression::Uncompressed,
+        }
+    }
+}
+
 /// Recording options.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Options {
@@ -394,6 +424,8 @@ pub struct Options {
     pub select: Vec<String>,
     /// Message encoding.
     pub encoding: Encoding,
+    /// Chunk compression; `None`: [`Compression::default_for`] the encoding.
+    pub compression: Option<Compression>,
     /// Record every k-th call of [`Recorder::record`] (1: every step).
     pub every: u32,
     /// Finish the current chunk and flush the file every this many recorded steps
@@ -406,6 +438,7 @@ impl Default for Options {
         Self {
             select: Vec::new(),
             encoding: Encoding::Json,
+            compression: None,
             every: 1,
             flush_every: 50,
         }

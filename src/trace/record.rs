@@ -2,15 +2,16 @@
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::{BufWriter, Write as _};
+use std::io::BufWriter;
 use std::path::Path;
 
 use mcap::records::MessageHeader;
 
 use super::proto;
+use super::writer::{WriterThread, mcap_err};
 use super::{
-    ChannelKind, ChannelSpec, EVENTS_TOPIC, Encoding, Group, META_RECORD, Metadata, Options,
-    SOURCES_RECORD, Selector, TraceError,
+    ChannelKind, ChannelSpec, Compression, EVENTS_TOPIC, Encoding, Group, META_RECORD, Metadata,
+    Options, SOURCES_RECORD, Selector, TraceError,
 };
 
 const SCALAR_SCHEMA: &str = r#"{"title":"dfc scalar","type":"object","properties":{"t":{"type":"number","description":"time, s"},"value":{"type":"number"}},"required":["t","value"]}"#;
@@ -47,9 +48,10 @@ enum Body {
 /// Writes one MCAP trace. Call [`record`](Recorder::record) once per step,
 /// [`event`](Recorder::event) for world events, then [`finish`](Recorder::finish).
 /// Dropping a recorder without `finish` also completes the file (best effort).
+/// The recorder encodes; a thread of its own compresses and writes (see
+/// `trace::writer`).
 pub struct Recorder {
-    path: String,
-    writer: mcap::Writer<BufWriter<File>>,
+    out: WriterThread,
     slots: Vec<Slot>,
     events_id: u16,
     event_seq: u32,
@@ -58,14 +60,6 @@ pub struct Recorder {
     options: Options,
     calls: u64,
     recorded: u64,
-    buf: Vec<u8>,
-}
-
-fn mcap_err(path: &str, e: mcap::McapError) -> TraceError {
-    TraceError::Mcap {
-        path: path.to_string(),
-        message: e.to_string(),
-    }
 }
 
 fn log_time(t: f64) -> u64 {
@@ -118,18 +112,20 @@ impl Recorder {
             path: p.clone(),
             source: e,
         })?;
-        // Both zstd. JSON compresses well at the default level; the compact
-        // encoding's f32 samples hardly do (catching: 3.3 kB a step raw, 2.2 kB at
-        // level 3 and at level 1 alike, 2.9 kB with LZ4), and level 3 cost four
-        // times the catching step itself, level 1 about a third of that
-        // (docs/runtime.md, "Traces").
-        let level = match options.encoding {
-            Encoding::Json => 0,
-            Encoding::Binary => 1,
+        let compression = options
+            .compression
+            .unwrap_or(Compression::default_for(options.encoding));
+        // Compression runs on the writer thread (`trace::writer`); zstd's own
+        // worker threads would only add locking on two cores.
+        let (compression, level) = match compression {
+            Compression::Uncompressed => (None, 0),
+            Compression::Lz4 => (Some(mcap::Compression::Lz4), 0),
+            Compression::Zstd => (Some(mcap::Compression::Zstd), 1),
         };
         let mut writer = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
+            .compression(compression)
             .compression_level(level)
+            .compression_threads(0)
             .profile("")
             .library(format!("dfc {}", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::new(file))
@@ -303,8 +299,7 @@ impl Recorder {
             ..options
         };
         Ok(Recorder {
-            path: p,
-            writer,
+            out: WriterThread::spawn(p, writer)?,
             slots,
             events_id,
             event_seq: 0,
@@ -312,7 +307,6 @@ impl Recorder {
             options,
             calls: 0,
             recorded: 0,
-            buf: Vec::with_capacity(4096),
         })
     }
 
@@ -358,33 +352,34 @@ impl Recorder {
             return Ok(());
         }
         let lt = log_time(t);
+        let batch = self.out.batch();
         for slot in &mut self.slots {
-            self.buf.clear();
+            let buf = batch.bytes();
             match &mut slot.body {
                 Body::Json { index, spec } => {
                     let v = checked(value(*index), spec)?;
-                    self.buf.extend_from_slice(b"{\"t\":");
-                    push_num(&mut self.buf, t);
+                    buf.extend_from_slice(b"{\"t\":");
+                    push_num(buf, t);
                     match spec.kind {
                         ChannelKind::Scalar => {
-                            self.buf.extend_from_slice(b",\"value\":");
-                            push_num(&mut self.buf, v[0]);
+                            buf.extend_from_slice(b",\"value\":");
+                            push_num(buf, v[0]);
                         }
                         ChannelKind::Vector { min, max, .. } => {
-                            self.buf.extend_from_slice(b",\"values\":[");
+                            buf.extend_from_slice(b",\"values\":[");
                             for (k, &x) in v.iter().enumerate() {
                                 if k > 0 {
-                                    self.buf.push(b',');
+                                    buf.push(b',');
                                 }
-                                push_num(&mut self.buf, x);
+                                push_num(buf, x);
                             }
-                            self.buf.extend_from_slice(b"],\"min\":");
-                            push_num(&mut self.buf, min);
-                            self.buf.extend_from_slice(b",\"max\":");
-                            push_num(&mut self.buf, max);
+                            buf.extend_from_slice(b"],\"min\":");
+                            push_num(buf, min);
+                            buf.extend_from_slice(b",\"max\":");
+                            push_num(buf, max);
                         }
                     }
-                    self.buf.push(b'}');
+                    buf.push(b'}');
                 }
                 Body::PbVector {
                     index,
@@ -393,7 +388,7 @@ impl Recorder {
                     max,
                 } => {
                     let v = checked(value(*index), spec)?;
-                    proto::encode_field(&mut self.buf, t, v, *min, *max);
+                    proto::encode_field(buf, t, v, *min, *max);
                 }
                 Body::PbScalars { members, template } => {
                     template[1..9].copy_from_slice(&t.to_le_bytes());
@@ -408,7 +403,7 @@ impl Recorder {
                         }
                         template[*pos..*pos + 4].copy_from_slice(&(v[0] as f32).to_le_bytes());
                     }
-                    self.buf.extend_from_slice(template);
+                    buf.extend_from_slice(template);
                 }
             }
             let header = MessageHeader {
@@ -418,10 +413,9 @@ impl Recorder {
                 publish_time: lt,
             };
             slot.sequence = slot.sequence.wrapping_add(1);
-            self.writer
-                .write_to_known_channel(&header, &self.buf)
-                .map_err(|e| mcap_err(&self.path, e))?;
+            batch.push(header);
         }
+        self.out.submit_if_full()?;
         self.recorded += 1;
         if self
             .recorded
@@ -440,43 +434,40 @@ impl Recorder {
         name: &str,
         detail: &str,
     ) -> Result<(), TraceError> {
-        self.buf.clear();
+        let batch = self.out.batch();
+        let buf = batch.bytes();
         if self.pb_events {
-            proto::encode_event(&mut self.buf, t, source, name, detail);
+            proto::encode_event(buf, t, source, name, detail);
         } else {
-            self.buf.extend_from_slice(b"{\"t\":");
-            push_num(&mut self.buf, t);
-            self.buf.extend_from_slice(b",\"source\":");
-            let _ = serde_json::to_writer(&mut self.buf, source);
-            self.buf.extend_from_slice(b",\"event\":");
-            let _ = serde_json::to_writer(&mut self.buf, name);
-            self.buf.extend_from_slice(b",\"detail\":");
-            let _ = serde_json::to_writer(&mut self.buf, detail);
-            self.buf.push(b'}');
+            buf.extend_from_slice(b"{\"t\":");
+            push_num(buf, t);
+            buf.extend_from_slice(b",\"source\":");
+            let _ = serde_json::to_writer(&mut *buf, source);
+            buf.extend_from_slice(b",\"event\":");
+            let _ = serde_json::to_writer(&mut *buf, name);
+            buf.extend_from_slice(b",\"detail\":");
+            let _ = serde_json::to_writer(&mut *buf, detail);
+            buf.push(b'}');
         }
         let lt = log_time(t);
-        let header = MessageHeader {
+        batch.push(MessageHeader {
             channel_id: self.events_id,
             sequence: self.event_seq,
             log_time: lt,
             publish_time: lt,
-        };
+        });
         self.event_seq = self.event_seq.wrapping_add(1);
-        self.writer
-            .write_to_known_channel(&header, &self.buf)
-            .map_err(|e| mcap_err(&self.path, e))
+        self.out.submit_if_full()
     }
 
     /// Write the texts of sources a run switched to (`dfc run --watch`) as a
     /// metadata record `dfc.sources.HASH` (path → text), so the trace holds every
     /// architecture it ran, beside the `architecture-swapped` event naming HASH.
     pub fn sources(&mut self, hash: u64, sources: &[(String, String)]) -> Result<(), TraceError> {
-        self.writer
-            .write_metadata(&mcap::records::Metadata {
-                name: format!("{SOURCES_RECORD}.{hash:016x}"),
-                metadata: sources.iter().cloned().collect(),
-            })
-            .map_err(|e| mcap_err(&self.path, e))
+        self.out.metadata(mcap::records::Metadata {
+            name: format!("{SOURCES_RECORD}.{hash:016x}"),
+            metadata: sources.iter().cloned().collect(),
+        })
     }
 
     /// Record one of the world's events (`source` = `world`).
@@ -484,22 +475,16 @@ impl Recorder {
         self.event(e.t, "world", &e.name, &e.detail)
     }
 
-    /// Finish the current chunk and push everything written so far to the file.
+    /// Finish the current chunk and push everything recorded so far to the file
+    /// (queued: the writer thread does it in order).
     pub fn flush(&mut self) -> Result<(), TraceError> {
-        self.writer.flush().map_err(|e| mcap_err(&self.path, e))
+        self.out.flush()
     }
 
     /// Write the summary and footer and close the file; returns the number of
     /// steps recorded.
-    pub fn finish(mut self) -> Result<u64, TraceError> {
-        self.writer.finish().map_err(|e| mcap_err(&self.path, e))?;
-        // `finish` wrote the footer into the buffered writer; push it to the file.
-        let path = self.path.clone();
-        let recorded = self.recorded;
-        let mut inner = self.writer.into_inner();
-        inner
-            .flush()
-            .map_err(|e| TraceError::Io { path, source: e })?;
-        Ok(recorded)
+    pub fn finish(self) -> Result<u64, TraceError> {
+        self.out.finish()?;
+        Ok(self.recorded)
     }
 }

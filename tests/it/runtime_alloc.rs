@@ -102,3 +102,46 @@ fn a_step_allocates_nothing() {
     assert!(allocs() > before);
     drop(c);
 }
+
+/// Recording a step allocates nothing on the run's thread once every batch of
+/// the recorder has been filled once (the writer thread's allocations are its
+/// own; the counter is per thread).
+#[test]
+fn recording_a_step_allocates_nothing() {
+    use dfc::trace::{ChannelSpec, Encoding, Group, Metadata, Options, Recorder};
+    let mut specs: Vec<ChannelSpec> = (0..16)
+        .map(|i| ChannelSpec::scalar(format!("n.node{i}"), "1", Group::NODE))
+        .collect();
+    specs.extend((0..8).map(|i| ChannelSpec::vector(format!("field{i}"), 80, 0.0, 1.0)));
+    let field = [0.25; 80];
+    for encoding in [Encoding::Binary, Encoding::Json] {
+        let path = crate::common::scratch_path("alloc", &format!("{encoding:?}.mcap"));
+        let options = Options {
+            encoding,
+            ..Options::default()
+        };
+        let mut rec = Recorder::create(&path, &Metadata::default(), specs.clone(), options)
+            .expect("recorder");
+        let step = |rec: &mut Recorder, k: usize| {
+            rec.record(k as f64 * 0.02, |i| {
+                if i < 16 { &field[..1] } else { &field[..] }
+            })
+            .expect("record");
+        };
+        // Enough steps for every batch to go round at least once (JSON: ~4 kB a
+        // step, compact: ~1.4 kB; eight batches of 64 KiB).
+        for k in 0..2000 {
+            step(&mut rec, k);
+        }
+        let before = allocs();
+        for k in 2000..6000 {
+            step(&mut rec, k);
+        }
+        assert_eq!(
+            allocs() - before,
+            0,
+            "{encoding:?}: allocations in 4000 recorded steps"
+        );
+        rec.finish().expect("finish");
+    }
+}

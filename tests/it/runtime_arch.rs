@@ -45,6 +45,7 @@ fn dfc_run_exit_codes() {
         out: None,
         record: Vec::new(),
         encoding: "json".into(),
+        compression: None,
         every: 1,
         plot: None,
         realtime: false,

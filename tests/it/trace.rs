@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use dfc::trace::{ChannelSpec, Encoding, Group, Metadata, Options, Recorder, Trace};
+use dfc::trace::{ChannelSpec, Compression, Encoding, Group, Metadata, Options, Recorder, Trace};
 
 fn tmp(name: &str) -> PathBuf {
     crate::common::scratch_path("trace", name)
@@ -145,10 +145,12 @@ fn binary_encoding_is_f32_and_smaller() {
     let pj = tmp("enc.json.mcap");
     let pb = tmp("enc.bin.mcap");
     let written = write(&pj, Options::default(), 400);
+    // The encodings compared under the same compression (JSON's default, zstd).
     write(
         &pb,
         Options {
             encoding: Encoding::Binary,
+            compression: Some(Compression::Zstd),
             ..Options::default()
         },
         400,
@@ -164,6 +166,62 @@ fn binary_encoding_is_f32_and_smaller() {
     let sj = std::fs::metadata(&pj).unwrap().len();
     let sb = std::fs::metadata(&pb).unwrap().len();
     assert!(sb < sj, "binary {sb} B, json {sj} B");
+}
+
+/// Every compression reads back to the same values; the compact encoding's
+/// default is no compression; on this smooth (compressible) signal zstd beats
+/// LZ4 beats none.
+#[test]
+fn every_compression_reads_back_the_same() {
+    let size = |name: &str, encoding, compression| {
+        let p = tmp(name);
+        write(
+            &p,
+            Options {
+                encoding,
+                compression,
+                ..Options::default()
+            },
+            400,
+        );
+        (
+            Trace::open(&p).unwrap(),
+            std::fs::metadata(&p).unwrap().len(),
+        )
+    };
+    for encoding in [Encoding::Binary, Encoding::Json] {
+        let (reference, _) = size("c-ref.mcap", encoding, Some(Compression::Uncompressed));
+        let mut sizes = Vec::new();
+        for c in [
+            Compression::Uncompressed,
+            Compression::Lz4,
+            Compression::Zstd,
+        ] {
+            let (t, n) = size(&format!("c-{c:?}.mcap"), encoding, Some(c));
+            assert!(t.truncated().is_none());
+            for (a, b) in t.channels.iter().zip(&reference.channels) {
+                assert_eq!(a.times, b.times, "{encoding:?} {c:?} {}", a.spec.name);
+                let same = a.values.iter().zip(&b.values);
+                assert!(
+                    same.clone()
+                        .all(|(x, y)| x == y || (x.is_nan() && y.is_nan()))
+                );
+                assert_eq!(a.values.len(), b.values.len());
+            }
+            assert_eq!(t.events, reference.events);
+            sizes.push(n);
+        }
+        assert!(
+            sizes[2] < sizes[1] && sizes[1] < sizes[0],
+            "{encoding:?}: {sizes:?}"
+        );
+        let (_, default) = size("c-default.mcap", encoding, None);
+        let expected = match encoding {
+            Encoding::Binary => sizes[0],
+            Encoding::Json => sizes[2],
+        };
+        assert_eq!(default, expected, "{encoding:?}: the default compression");
+    }
 }
 
 #[test]
@@ -367,5 +425,36 @@ fn a_killed_recording_process_leaves_a_readable_file() {
     assert!(c.times.windows(2).all(|w| w[1] > w[0]));
     for ch in &tr.channels[1..] {
         assert!(ch.len() + 1 >= c.len() && ch.len() <= c.len() + 1);
+    }
+}
+
+/// A full disk is an error that names the cause (`/dev/full` refuses the first
+/// write; the writer thread's own errors are tested in `trace::writer`).
+#[cfg(target_os = "linux")]
+#[test]
+fn a_full_disk_is_an_error_that_says_so() {
+    let p = std::path::Path::new("/dev/full");
+    if !p.exists() {
+        eprintln!("SKIPPED: no /dev/full");
+        return;
+    }
+    for encoding in [Encoding::Binary, Encoding::Json] {
+        let options = Options {
+            encoding,
+            ..Options::default()
+        };
+        let msg = match Recorder::create(p, &meta(), specs(), options) {
+            Ok(mut rec) => {
+                let s = [0.5; 5];
+                let first = (0..10_000).find_map(|k| {
+                    rec.record(k as f64 * 0.02, |i| if i == 2 { &s[..] } else { &s[..1] })
+                        .err()
+                });
+                first.or(rec.finish().err()).expect("refused").to_string()
+            }
+            Err(e) => e.to_string(),
+        };
+        assert!(msg.starts_with("/dev/full:"), "{msg}");
+        assert!(msg.contains("No space left on device"), "{msg}");
     }
 }

@@ -405,11 +405,25 @@ fn official(script: &str, path: &Path, mode: &str) -> serde_json::Value {
     serde_json::from_str(&text).expect("json from the script")
 }
 
+/// The official reader decodes a protobuf trace of the catch with each chunk
+/// compression (the default, none, and both the others).
 #[test]
 fn the_official_reader_decodes_a_protobuf_trace_of_the_catch() {
-    let p = tmp("official.mcap");
+    let Some(script) = official_reader() else {
+        return;
+    };
+    for compression in [None, Some("lz4"), Some("zstd")] {
+        official_reader_matches_ours(script, compression);
+    }
+}
+
+fn official_reader_matches_ours(script: &str, compression: Option<&str>) {
+    let p = tmp(&format!(
+        "official-{}.mcap",
+        compression.unwrap_or("default")
+    ));
     let arch = concat!(env!("CARGO_MANIFEST_DIR"), "/architectures/catching.toml");
-    let (code, _, err) = dfc(&[
+    let mut args = vec![
         "run",
         arch,
         "--world",
@@ -420,11 +434,12 @@ fn the_official_reader_decodes_a_protobuf_trace_of_the_catch() {
         "protobuf",
         "--out",
         p.to_str().unwrap(),
-    ]);
+    ];
+    if let Some(c) = compression {
+        args.extend(["--compression", c]);
+    }
+    let (code, _, err) = dfc(&args);
     assert_eq!(code, 0, "{err}");
-    let Some(script) = official_reader() else {
-        return;
-    };
     let py = official(script, &p, "decode");
     let ours = dfc::trace::Trace::open(&p).unwrap();
     assert_eq!(py["schemas"], serde_json::json!(["protobuf"]));
