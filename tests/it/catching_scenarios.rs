@@ -16,6 +16,8 @@ const SEEDS: std::ops::RangeInclusive<u64> = 1..=20;
 const BASE: f64 = 0.25;
 /// How close to the base counts as back (mtb's offset node holds within 3 cm).
 const BACK_AT_BASE: f64 = 0.02;
+/// How close to its target a movement ended by its 'move' CoS must end (issue 16).
+const COS_END: f64 = 0.005;
 
 /// What one run did.
 struct Log {
@@ -28,6 +30,20 @@ struct Log {
     move_starts: Vec<f64>,
     /// (t, catch point sensor, x_target of the timing system) per step.
     targets: Vec<(f64, f64, f64)>,
+    /// Every movement ended by its 'move' CoS, in order.
+    cos_ends: Vec<CosEnd>,
+}
+
+/// A movement that the 'move' CoS ended (sec. 3.2.1, 3.3.1).
+#[derive(Debug)]
+struct CosEnd {
+    /// When the CoS node turned on (output above ½).
+    t: f64,
+    /// x_target of the timing system the step before.
+    target: f64,
+    /// The timing variable x where the oscillation stopped: the first step from
+    /// the CoS on at which the 'move' intention's output is below ½ (`c_hopf`).
+    x: f64,
 }
 
 impl std::ops::Deref for Log {
@@ -60,13 +76,19 @@ fn run(plan: &Plan, scenario: &str, seed: u64) -> Log {
     };
     let xs: Vec<f64> = channel("arm.x").into_iter().map(|(_, x)| x).collect();
     let move_int = channel("mm.move.int");
-    let move_starts = move_int
+    let move_starts: Vec<f64> = move_int
         .windows(2)
         .filter(|w| w[0].1 <= 0.0 && w[1].1 > 0.0)
         .map(|w| w[1].0)
         .collect();
-    // Sensors and timing variables are separate channels: pair them by time.
     let x_target = channel("mm.timing.x_target");
+    let cos_ends = cos_ends(
+        &move_int,
+        &channel("mm.move.cos"),
+        &x_target,
+        &channel("mm.timing.x"),
+    );
+    // Sensors and timing variables are separate channels: pair them by time.
     let targets = channel("ball.catch_point")
         .into_iter()
         .filter_map(|(t, cp)| {
@@ -83,6 +105,58 @@ fn run(plan: &Plan, scenario: &str, seed: u64) -> Log {
         arm_max: xs.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         move_starts,
         targets,
+        cos_ends,
+    }
+}
+
+/// The movements the 'move' CoS ended: for each oscillation start (the intention's
+/// u crossing 0), the first step before the next start at which the CoS node's u
+/// crosses ½ (its "on" event). The channels are one point per step, in step.
+fn cos_ends(
+    move_int: &[(f64, f64)],
+    move_cos: &[(f64, f64)],
+    x_target: &[(f64, f64)],
+    x: &[(f64, f64)],
+) -> Vec<CosEnd> {
+    let n = move_int.len();
+    assert!(move_cos.len() == n && x_target.len() == n && x.len() == n);
+    let starts: Vec<usize> = (1..n)
+        .filter(|&i| move_int[i - 1].1 <= 0.0 && move_int[i].1 > 0.0)
+        .collect();
+    let mut ends = Vec::new();
+    for (k, &start) in starts.iter().enumerate() {
+        let next = starts.get(k + 1).copied().unwrap_or(n);
+        let Some(on) = (start + 1..next).find(|&i| move_cos[i - 1].1 <= 0.5 && move_cos[i].1 > 0.5)
+        else {
+            continue;
+        };
+        let stop = (on..n).find(|&i| move_int[i].1 <= 0.0).unwrap_or(n - 1);
+        ends.push(CosEnd {
+            t: move_cos[on].0,
+            target: x_target[on - 1].1,
+            x: x[stop].1,
+        });
+    }
+    ends
+}
+
+/// `n` movements, each ended by its CoS within [`COS_END`] of its target.
+fn assert_cos_ends(log: &Log, n: usize, run: &str) {
+    assert_eq!(
+        log.cos_ends.len(),
+        n,
+        "{run}: movements ended by the 'move' CoS: {:?}",
+        log.cos_ends
+    );
+    for end in &log.cos_ends {
+        assert!(
+            (end.x - end.target).abs() <= COS_END,
+            "{run}: the movement the CoS ended at {:.2} s stopped at {:.4} m, {:.1} mm from its target {:.4} m",
+            end.t,
+            end.x,
+            1000.0 * (end.x - end.target).abs(),
+            end.target
+        );
     }
 }
 
@@ -122,7 +196,8 @@ fn success_catches_and_returns_to_base_for_20_seeds() {
                 "mm.move.sup on",
                 "mm.fix.int off",
                 "world caught",
-                "mtc.perc on",
+                "mm.move.cos on",
+                "mtc.cos on",
                 "mtc.int off",
                 "mtb.int on",
                 "mm.up.int on",
@@ -135,6 +210,12 @@ fn success_catches_and_returns_to_base_for_20_seeds() {
             ],
             &r,
         );
+        // Sec. 3.5.1: "'mtc CoS' inhibits 'mtc int'" — the catch is ended by its
+        // CoS, not only by the perceptual precondition (back once the ball is in).
+        log.assert_count("mtc.cos on", 1, &r);
+        log.assert_in_order(&["world caught", "mtc.perc on", "mtc.int off"], &r);
+        // Both movements are ended by the 'move' CoS, each within 5 mm of its target.
+        assert_cos_ends(&log, 2, &r);
         log.assert_count("world caught", 1, &r);
         log.assert_count("world missed", 0, &r);
         log.assert_count("mtc.int on", 1, &r);
@@ -201,6 +282,15 @@ fn reflect_aborts_the_catch_and_returns_to_base_for_20_seeds() {
         );
         // One return, and it stays done.
         log.assert_count("mtb.int on", 1, &r);
+        // The aborted catch and the 4 cm return, no other oscillation; the return is
+        // ended by its CoS within 5 mm of the base.
+        assert_eq!(log.move_starts.len(), 2, "{r}: {:?}", log.move_starts);
+        assert_cos_ends(&log, 1, &r);
+        assert!(
+            (log.cos_ends[0].target - BASE).abs() < 1e-3,
+            "{r}: {:?}",
+            log.cos_ends
+        );
         assert_back_at_base(&log, &r);
     }
 }
@@ -251,6 +341,13 @@ fn reactivate_starts_a_new_catch_from_the_current_position_for_20_seeds() {
         // Sec. 3.5.3: the module runs four times, each time after an update.
         log.assert_count("mm.move.int on", 4, &r);
         log.assert_count("mm.up.int on", 4, &r);
+        // No other oscillation, not even for a step (a handover that lets 'move to
+        // base' drive the intention before the update's precondition is back).
+        assert_eq!(log.move_starts.len(), 4, "{r}: {:?}", log.move_starts);
+        // The new catch and its return are ended by the 'move' CoS, within 5 mm;
+        // the first catch was aborted and the first return interrupted.
+        log.assert_count("mtc.cos on", 1, &r);
+        assert_cos_ends(&log, 2, &r);
         log.assert_count("world caught", 1, &r);
         assert!(near(log.first("world caught"), 1.82, 0.01), "{r}");
         assert_back_at_base(&log, &r);
@@ -287,6 +384,11 @@ fn deviate_accelerates_and_still_catches_for_20_seeds() {
             log.arm_max
         );
         log.assert_count("mtc.int on", 1, &r);
+        // The catch at the shifted point and the return, each ended by the 'move'
+        // CoS within 5 mm of its target.
+        assert_eq!(log.move_starts.len(), 2, "{r}: {:?}", log.move_starts);
+        log.assert_count("mtc.cos on", 1, &r);
+        assert_cos_ends(&log, 2, &r);
         assert_back_at_base(&log, &r);
         // The shift reaches x_target two steps after the sensor shows it.
         let latency = target_latency(&log);
@@ -344,6 +446,9 @@ fn shifts_up_to_half_way_into_the_movement_are_caught_for_20_seeds() {
                 latency <= 0.04 + 1e-9,
                 "{r}: x_target followed in {latency:.3} s"
             );
+            // The catch is ended by the 'move' CoS within 5 mm of the shifted
+            // point (the run ends before the return does).
+            assert_cos_ends(&log, 1, &r);
         }
     }
 }
