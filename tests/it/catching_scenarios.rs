@@ -37,7 +37,7 @@ struct Log {
 /// A movement that the 'move' CoS ended (sec. 3.2.1, 3.3.1).
 #[derive(Debug)]
 struct CosEnd {
-    /// When the CoS node turned on (output above ½).
+    /// When the CoS node turned on (u above +0.5, its "on" event).
     t: f64,
     /// x_target of the timing system the step before.
     target: f64,
@@ -76,7 +76,7 @@ fn run(plan: &Plan, scenario: &str, seed: u64) -> Log {
     };
     let xs: Vec<f64> = channel("arm.x").into_iter().map(|(_, x)| x).collect();
     let move_int = channel("mm.move.int");
-    let move_starts: Vec<f64> = move_int
+    let move_starts = move_int
         .windows(2)
         .filter(|w| w[0].1 <= 0.0 && w[1].1 > 0.0)
         .map(|w| w[1].0)
