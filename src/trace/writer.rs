@@ -10,8 +10,10 @@
 //! behind (a slow disk) makes the recorder wait for a batch to come back, so it
 //! slows the run down rather than letting memory grow.
 
+use std::collections::VecDeque;
 use std::io::{Seek, Write};
 use std::sync::mpsc::{self, Receiver, SyncSender};
+use std::sync::{Arc, Condvar, Mutex, PoisonError};
 use std::thread::JoinHandle;
 
 use mcap::records::MessageHeader;
@@ -55,6 +57,62 @@ impl Batch {
     }
 }
 
+/// The empty batches, handed back by the writer. A mutex and a condition
+/// variable rather than a channel: waiting on them allocates nothing (a
+/// channel's first blocking receive on a thread does), so a recorder that has to
+/// wait for its writer stays allocation-free too.
+struct Pool {
+    state: Mutex<Spare>,
+    returned: Condvar,
+}
+
+struct Spare {
+    /// First in, first out, so every batch takes its turn: each has grown to
+    /// its working size once the first few have been written.
+    batches: VecDeque<Batch>,
+    /// The writer has stopped: nothing more comes back.
+    closed: bool,
+}
+
+impl Pool {
+    fn lock(&self) -> std::sync::MutexGuard<'_, Spare> {
+        // A panic elsewhere cannot leave the list inconsistent.
+        self.state.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// An empty batch, waiting for the writer if need be; `None` once it stopped.
+    fn take(&self) -> Option<Batch> {
+        let mut spare = self.lock();
+        loop {
+            if let Some(b) = spare.batches.pop_front() {
+                return Some(b);
+            }
+            if spare.closed {
+                return None;
+            }
+            spare = self
+                .returned
+                .wait(spare)
+                .unwrap_or_else(PoisonError::into_inner);
+        }
+    }
+
+    fn give_back(&self, batch: Batch) {
+        self.lock().batches.push_back(batch);
+        self.returned.notify_one();
+    }
+}
+
+/// Closes the pool when the writer thread ends, however it ends.
+struct Closer(Arc<Pool>);
+
+impl Drop for Closer {
+    fn drop(&mut self) {
+        self.0.lock().closed = true;
+        self.0.returned.notify_all();
+    }
+}
+
 /// What the recorder hands its writer, in the order it is to be written.
 enum Job {
     Messages(Batch),
@@ -68,7 +126,7 @@ enum Job {
 pub(super) struct WriterThread {
     path: String,
     jobs: Option<SyncSender<Job>>,
-    spare: Receiver<Batch>,
+    pool: Arc<Pool>,
     thread: Option<JoinHandle<Result<(), TraceError>>>,
     current: Batch,
 }
@@ -98,15 +156,20 @@ impl WriterThread {
         // Room for every batch with a flush or metadata record after each: the
         // recorder waits for spare batches, not for room in the queue.
         let (jobs, queue) = mpsc::sync_channel(2 * BATCHES + 2);
-        let (give_back, spare) = mpsc::channel();
-        for _ in 1..BATCHES {
-            // The receiver is alive: it is `spare`, right here.
-            let _ = give_back.send(Batch::new());
-        }
+        let mut batches = VecDeque::with_capacity(BATCHES);
+        batches.extend((1..BATCHES).map(|_| Batch::new()));
+        let pool = Arc::new(Pool {
+            state: Mutex::new(Spare {
+                batches,
+                closed: false,
+            }),
+            returned: Condvar::new(),
+        });
+        let closer = Closer(Arc::clone(&pool));
         let p = path.clone();
         let thread = std::thread::Builder::new()
             .name("dfc-trace".into())
-            .spawn(move || write(&p, writer, queue, give_back))
+            .spawn(move || write(&p, writer, queue, closer))
             .map_err(|e| TraceError::Io {
                 path: path.clone(),
                 source: e,
@@ -114,7 +177,7 @@ impl WriterThread {
         Ok(Self {
             path,
             jobs: Some(jobs),
-            spare,
+            pool,
             thread: Some(thread),
             current: Batch::new(),
         })
@@ -138,7 +201,7 @@ impl WriterThread {
         if self.current.ends.is_empty() {
             return Ok(());
         }
-        let Ok(next) = self.spare.recv() else {
+        let Some(next) = self.pool.take() else {
             return Err(self.stopped());
         };
         let full = std::mem::replace(&mut self.current, next);
@@ -220,7 +283,7 @@ fn write<W: Write + Seek>(
     path: &str,
     mut writer: mcap::Writer<W>,
     jobs: Receiver<Job>,
-    give_back: mpsc::Sender<Batch>,
+    pool: Closer,
 ) -> Result<(), TraceError> {
     for job in jobs {
         match job {
@@ -233,8 +296,7 @@ fn write<W: Write + Seek>(
                     start = *end;
                 }
                 batch.clear();
-                // The recorder may have gone (it finishes without taking spares).
-                let _ = give_back.send(batch);
+                pool.0.give_back(batch);
             }
             Job::Metadata(m) => writer.write_metadata(&m).map_err(|e| mcap_err(path, e))?,
             Job::Flush => writer.flush().map_err(|e| mcap_err(path, e))?,

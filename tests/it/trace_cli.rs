@@ -519,7 +519,15 @@ fn interrupted_run(signal: &str, code: i32) {
         t.truncated()
     );
     let n = t.channel("mtc.int").expect("mtc.int").len();
-    assert!(n > 50, "{n} steps read back");
+    // Everything the run says it recorded is in the file.
+    let said: usize = err
+        .split(" steps recorded")
+        .next()
+        .and_then(|s| s.rsplit('(').next())
+        .and_then(|s| s.trim().parse().ok())
+        .unwrap_or_else(|| panic!("a step count in: {err}"));
+    assert!(n > 20, "{n} steps read back");
+    assert_eq!(n, said, "{err}");
     if let Some(script) = official_reader() {
         let py = official(script, &p, "summary");
         assert!(py["messages"].as_u64().unwrap() >= n as u64, "{py}");

@@ -121,8 +121,11 @@ pub fn recorded_run_for(
     let stem = std::path::Path::new(scenario)
         .file_stem()
         .map_or(scenario.into(), |s| s.to_string_lossy());
+    // Unique per call: two tests may record the same scenario and seed at once.
+    static RUNS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = RUNS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let path = std::env::temp_dir().join(format!(
-        "dfc-it-{}-{tag}-{stem}-{seed}.mcap",
+        "dfc-it-{}-{tag}-{stem}-{seed}-{n}.mcap",
         std::process::id()
     ));
     let mut rec = RunRecorder::create(&path, plan, world.as_ref(), scenario, seed, options)
