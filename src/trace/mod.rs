@@ -380,7 +380,9 @@ const META_RECORD: &str = "dfc";
 /// Name of the metadata record holding the source texts (path → text).
 const SOURCES_RECORD: &str = "dfc.sources";
 
-/// Message encoding of the recorded channels.
+/// Message encoding of the recorded channels. The library's default is JSON, whose
+/// `f64` values read back exactly (the golden tests rely on it); `dfc run` records
+/// the compact encoding unless told otherwise, being ten times cheaper to write.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Encoding {
     /// JSON Schema + JSON messages (Foxglove-readable).
