@@ -17,7 +17,6 @@
 //! most every [`KYMOGRAPH_INTERVAL`]. Rows are gathered only while someone
 //! watches.
 
-use std::collections::BTreeMap;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -269,18 +268,8 @@ fn build_layout(
     for (group, members) in groups {
         let msg = proto::group_message_name(group);
         let names: Vec<String> = members.iter().map(|(s, _)| s.name.clone()).collect();
-        let units: Vec<&str> = members.iter().map(|(s, _)| s.unit.as_str()).collect();
         let descriptor = proto::file_descriptor_set(vec![proto::group_message(msg, &names)]);
-        let mut meta = BTreeMap::new();
-        meta.insert("group".to_string(), group.name().to_string());
-        meta.insert(
-            "names".to_string(),
-            serde_json::to_string(&names).unwrap_or_default(),
-        );
-        meta.insert(
-            "units".to_string(),
-            serde_json::to_string(&units).unwrap_or_default(),
-        );
+        let meta = proto::group_meta(group, members.iter().map(|(s, _)| s));
         let chan = ChannelBuilder::new(proto::group_topic(group))
             .message_encoding("protobuf")
             .schema(Schema::new(format!("dfc.{msg}"), "protobuf", descriptor))

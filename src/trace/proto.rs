@@ -26,7 +26,9 @@ use prost::Message as _;
 use prost_types::field_descriptor_proto::{Label, Type};
 use prost_types::{DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet};
 
-use super::Group;
+use std::collections::BTreeMap;
+
+use super::{ChannelSpec, Group};
 use crate::plan::ElementKind;
 
 /// Message type of a group's scalars (without the package).
@@ -42,6 +44,22 @@ pub(crate) fn group_message_name(g: Group) -> &'static str {
         Group::Element(ElementKind::Dimension) => "Dimensions",
         Group::World => "World",
     }
+}
+
+/// Channel metadata of a group's message: the group, and its members' true
+/// names and units in field order (a protobuf field name has its dots replaced).
+pub(crate) fn group_meta<'a>(
+    g: Group,
+    members: impl Iterator<Item = &'a ChannelSpec> + Clone,
+) -> BTreeMap<String, String> {
+    let names: Vec<&str> = members.clone().map(|s| s.name.as_str()).collect();
+    let units: Vec<&str> = members.map(|s| s.unit.as_str()).collect();
+    let mut meta = BTreeMap::new();
+    meta.insert("group".to_string(), g.name().to_string());
+    let json = |v: &[&str]| serde_json::to_string(v).unwrap_or_default();
+    meta.insert("names".to_string(), json(&names));
+    meta.insert("units".to_string(), json(&units));
+    meta
 }
 
 /// Topic of a group's scalars (a leading `/` keeps it apart from element names).

@@ -76,11 +76,23 @@ fn push_num(buf: &mut Vec<u8>, x: f64) {
     let _ = serde_json::to_writer(&mut *buf, &x);
 }
 
-/// Channel metadata every encoding writes: the element's group and unit.
+/// Metadata of one element's channel, in either encoding: its group and unit,
+/// and its kind (a vector's length and metric range too).
 fn channel_meta(spec: &ChannelSpec) -> BTreeMap<String, String> {
     let mut meta = BTreeMap::new();
     meta.insert("group".to_string(), spec.group.name().to_string());
     meta.insert("unit".to_string(), spec.unit.clone());
+    match spec.kind {
+        ChannelKind::Scalar => {
+            meta.insert("kind".into(), "scalar".into());
+        }
+        ChannelKind::Vector { len, min, max } => {
+            meta.insert("kind".into(), "vector".into());
+            meta.insert("len".into(), len.to_string());
+            meta.insert("min".into(), format!("{min:?}"));
+            meta.insert("max".into(), format!("{max:?}"));
+        }
+    }
     meta
 }
 
@@ -161,19 +173,10 @@ impl Recorder {
                     .add_schema("dfc.Field", "jsonschema", VECTOR_SCHEMA.as_bytes())
                     .map_err(err)?;
                 for (index, spec) in chosen {
-                    let mut meta = channel_meta(&spec);
+                    let meta = channel_meta(&spec);
                     let schema = match spec.kind {
-                        ChannelKind::Scalar => {
-                            meta.insert("kind".into(), "scalar".into());
-                            scalar
-                        }
-                        ChannelKind::Vector { len, min, max } => {
-                            meta.insert("kind".into(), "vector".into());
-                            meta.insert("len".into(), len.to_string());
-                            meta.insert("min".into(), format!("{min:?}"));
-                            meta.insert("max".into(), format!("{max:?}"));
-                            vector
-                        }
+                        ChannelKind::Scalar => scalar,
+                        ChannelKind::Vector { .. } => vector,
                     };
                     let id = writer
                         .add_channel(schema, &spec.name, "json", &meta)
@@ -226,14 +229,10 @@ impl Recorder {
                 };
                 let field_schema = schema(&mut writer, "Field").map_err(err)?;
                 for (index, spec) in vectors {
-                    let ChannelKind::Vector { len, min, max } = spec.kind else {
+                    let ChannelKind::Vector { min, max, .. } = spec.kind else {
                         unreachable!("vectors only")
                     };
                     let mut meta = channel_meta(&spec);
-                    meta.insert("kind".into(), "vector".into());
-                    meta.insert("len".into(), len.to_string());
-                    meta.insert("min".into(), format!("{min:?}"));
-                    meta.insert("max".into(), format!("{max:?}"));
                     meta.insert("index".into(), index.to_string());
                     let id = writer
                         .add_channel(field_schema, &spec.name, "protobuf", &meta)
@@ -251,19 +250,8 @@ impl Recorder {
                 }
                 for ((group, members), (msg_name, _)) in groups.into_iter().zip(&group_names) {
                     let sid = schema(&mut writer, msg_name).map_err(err)?;
-                    let mut meta = BTreeMap::new();
-                    meta.insert("group".to_string(), group.name().to_string());
+                    let mut meta = proto::group_meta(group, members.iter().map(|(_, s)| s));
                     meta.insert("kind".to_string(), "scalars".to_string());
-                    let names: Vec<&str> = members.iter().map(|(_, s)| s.name.as_str()).collect();
-                    let units: Vec<&str> = members.iter().map(|(_, s)| s.unit.as_str()).collect();
-                    meta.insert(
-                        "names".into(),
-                        serde_json::to_string(&names).unwrap_or_default(),
-                    );
-                    meta.insert(
-                        "units".into(),
-                        serde_json::to_string(&units).unwrap_or_default(),
-                    );
                     let indices: Vec<usize> = members.iter().map(|(i, _)| *i).collect();
                     meta.insert(
                         "indices".into(),

@@ -218,18 +218,25 @@ impl WriterThread {
 
     /// The writer has gone: its error, once; afterwards a plain statement.
     fn stopped(&mut self) -> TraceError {
+        self.join()
+            .err()
+            .unwrap_or_else(|| self.error("the trace writer stopped after an earlier error"))
+    }
+
+    /// Hang up and wait for the writer to end: what it returned.
+    fn join(&mut self) -> Result<(), TraceError> {
         self.jobs = None;
-        let earlier = || TraceError::Mcap {
-            path: self.path.clone(),
-            message: "the trace writer stopped after an earlier error".into(),
-        };
         match self.thread.take().map(JoinHandle::join) {
-            Some(Ok(Err(e))) => e,
-            Some(Err(_)) => TraceError::Mcap {
-                path: self.path.clone(),
-                message: "the trace writer thread panicked".into(),
-            },
-            _ => earlier(),
+            Some(Ok(r)) => r,
+            Some(Err(_)) => Err(self.error("the trace writer thread panicked")),
+            None => Err(self.error("the trace writer stopped after an earlier error")),
+        }
+    }
+
+    fn error(&self, message: &str) -> TraceError {
+        TraceError::Mcap {
+            path: self.path.clone(),
+            message: message.into(),
         }
     }
 
@@ -250,18 +257,7 @@ impl WriterThread {
     /// to be complete.
     pub(super) fn finish(mut self) -> Result<(), TraceError> {
         self.submit()?;
-        self.jobs = None;
-        match self.thread.take().map(JoinHandle::join) {
-            Some(Ok(r)) => r,
-            Some(Err(_)) => Err(TraceError::Mcap {
-                path: self.path.clone(),
-                message: "the trace writer thread panicked".into(),
-            }),
-            None => Err(TraceError::Mcap {
-                path: self.path.clone(),
-                message: "the trace writer stopped after an earlier error".into(),
-            }),
-        }
+        self.join()
     }
 }
 
@@ -269,10 +265,7 @@ impl Drop for WriterThread {
     fn drop(&mut self) {
         if self.thread.is_some() {
             let _ = self.submit();
-            self.jobs = None;
-            if let Some(t) = self.thread.take() {
-                let _ = t.join();
-            }
+            let _ = self.join();
         }
     }
 }
