@@ -34,6 +34,29 @@ fn index(names: &[String]) -> HashMap<&str, usize> {
         .collect()
 }
 
+impl Carried {
+    /// Pairs `(new, old)` of elements of one kind that have the same name and for
+    /// which `same` holds (their shape is unchanged), counted into `self`.
+    fn pair(
+        &mut self,
+        new: &[String],
+        old: &[String],
+        same: impl Fn(usize, usize) -> bool,
+    ) -> Vec<(usize, usize)> {
+        let map = index(old);
+        let pairs: Vec<(usize, usize)> = new
+            .iter()
+            .enumerate()
+            .filter_map(|(i, n)| map.get(n.as_str()).map(|&j| (i, j)))
+            .filter(|&(i, j)| same(i, j))
+            .collect();
+        self.carried += pairs.len();
+        self.fresh += new.len() - pairs.len();
+        self.dropped += old.len() - pairs.len();
+        pairs
+    }
+}
+
 impl Simulation {
     /// Take over the state of `old` (same seed assumed) for every element whose
     /// name and shape are unchanged; the rest keep their initial state. Call on a
@@ -43,71 +66,27 @@ impl Simulation {
         self.step = old.step;
         let (new, prev) = (&*self.st, &*old.st);
 
-        let map = index(&prev.node_names);
-        let mut matched = 0;
-        for (i, n) in new.node_names.iter().enumerate() {
-            match map.get(n.as_str()) {
-                Some(&j) => {
-                    self.u_nodes[i] = old.u_nodes[j];
-                    self.rng_nodes[i] = old.rng_nodes[j].clone();
-                    c.carried += 1;
-                    matched += 1;
-                }
-                None => c.fresh += 1,
-            }
+        let any = |_, _| true;
+        for (i, j) in c.pair(&new.node_names, &prev.node_names, any) {
+            self.u_nodes[i] = old.u_nodes[j];
+            self.rng_nodes[i] = old.rng_nodes[j].clone();
         }
-        c.dropped += prev.node_names.len() - matched;
-
-        let map = index(&prev.field_names);
-        let mut matched = 0;
-        for (i, n) in new.field_names.iter().enumerate() {
-            let same = map
-                .get(n.as_str())
-                .copied()
-                .filter(|&j| new.fields[i].n == prev.fields[j].n && new.dims[i] == prev.dims[j]);
-            match same {
-                Some(j) => {
-                    let (a, b) = (&new.fields[i], &prev.fields[j]);
-                    self.u_fields[a.offset..a.offset + a.n]
-                        .copy_from_slice(&old.u_fields[b.offset..b.offset + b.n]);
-                    self.rng_fields[i] = old.rng_fields[j].clone();
-                    c.carried += 1;
-                    matched += 1;
-                }
-                None => c.fresh += 1,
-            }
+        let same_grid =
+            |i: usize, j: usize| new.fields[i].n == prev.fields[j].n && new.dims[i] == prev.dims[j];
+        for (i, j) in c.pair(&new.field_names, &prev.field_names, same_grid) {
+            let (a, b) = (&new.fields[i], &prev.fields[j]);
+            self.u_fields[a.offset..a.offset + a.n]
+                .copy_from_slice(&old.u_fields[b.offset..b.offset + b.n]);
+            self.rng_fields[i] = old.rng_fields[j].clone();
         }
-        c.dropped += prev.field_names.len() - matched;
-
-        let map = index(&prev.readout_names);
-        let mut matched = 0;
-        for (i, n) in new.readout_names.iter().enumerate() {
-            match map.get(n.as_str()) {
-                Some(&j) => {
-                    self.readouts[i] = old.readouts[j];
-                    c.carried += 1;
-                    matched += 1;
-                }
-                None => c.fresh += 1,
-            }
+        for (i, j) in c.pair(&new.readout_names, &prev.readout_names, any) {
+            self.readouts[i] = old.readouts[j];
         }
-        c.dropped += prev.readout_names.len() - matched;
-
-        let map = index(&prev.timing_names);
-        let mut matched = 0;
-        for (i, n) in new.timing_names.iter().enumerate() {
-            match map.get(n.as_str()) {
-                Some(&j) => {
-                    self.timings[i] = old.timings[j];
-                    self.timing_seen[i] = old.timing_seen[j];
-                    self.rng_timings[i] = old.rng_timings[j].clone();
-                    c.carried += 1;
-                    matched += 1;
-                }
-                None => c.fresh += 1,
-            }
+        for (i, j) in c.pair(&new.timing_names, &prev.timing_names, any) {
+            self.timings[i] = old.timings[j];
+            self.timing_seen[i] = old.timing_seen[j];
+            self.rng_timings[i] = old.rng_timings[j].clone();
         }
-        c.dropped += prev.timing_names.len() - matched;
 
         // Sensors are not counted as elements: the world delivers them anew each
         // step; the last good value and the hold counter carry over.
