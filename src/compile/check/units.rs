@@ -153,57 +153,47 @@ impl Checker<'_> {
         // Selects: every value in one unit.
         for s in &ir.selects {
             let values: Vec<SigId> = s.cases.iter().map(|c| c.1).chain([s.default]).collect();
-            let mut first: Option<(SigId, String)> = None;
-            for v in values {
-                let Some(u) = unit(v) else { continue };
-                match &first {
-                    None => first = Some((v, u)),
-                    Some((v0, u0)) if *u0 != u => {
-                        let at0 = place(*v0, &s.at);
-                        found.push(
-                            place(v, &s.at)
-                                .error(
-                                    Code::UnitMismatch,
-                                    format!("select '{}' chooses between values in '{u0}' and in '{u}'", s.name),
-                                    format!("in '{u}'"),
-                                )
-                                .related(at0.file, at0.span, format!("in '{u0}'"))
-                                .hint("the values of a select replace one another, so they need one unit"),
-                        );
-                        break;
-                    }
-                    Some(_) => {}
-                }
+            let values = values.into_iter().map(|v| (v, ()));
+            if let Some(((v0, u0, ()), (v, u, ()))) = first_mismatch(values, &unit) {
+                let at0 = place(v0, &s.at);
+                found.push(
+                    place(v, &s.at)
+                        .error(
+                            Code::UnitMismatch,
+                            format!(
+                                "select '{}' chooses between values in '{u0}' and in '{u}'",
+                                s.name
+                            ),
+                            format!("in '{u}'"),
+                        )
+                        .related(at0.file, at0.span, format!("in '{u0}'"))
+                        .hint("the values of a select replace one another, so they need one unit"),
+                );
             }
         }
         // Timing systems.
         for t in &ir.timings {
             let rd = &t.reads;
-            let mut first: Option<(SigId, String, &str)> = None;
-            for (v, what) in [
+            let lengths = [
                 (rd.target, "target"),
                 (rd.current, "current"),
                 (rd.post, "post"),
-            ] {
-                let Some(u) = unit(v) else { continue };
-                match &first {
-                    None => first = Some((v, u, what)),
-                    Some((v0, u0, w0)) if *u0 != u => {
-                        let at0 = place(*v0, &t.at);
-                        found.push(
-                            place(v, &t.at)
-                                .error(
-                                    Code::UnitMismatch,
-                                    format!("timing '{}' reads its {w0} in '{u0}' but its {what} in '{u}'", t.name),
-                                    format!("in '{u}'"),
-                                )
-                                .related(at0.file, at0.span, format!("{w0} in '{u0}'"))
-                                .hint("target, current state and posture of one movement share its unit"),
-                        );
-                        break;
-                    }
-                    Some(_) => {}
-                }
+            ];
+            if let Some(((v0, u0, w0), (v, u, what))) = first_mismatch(lengths, &unit) {
+                let at0 = place(v0, &t.at);
+                found.push(
+                    place(v, &t.at)
+                        .error(
+                            Code::UnitMismatch,
+                            format!(
+                                "timing '{}' reads its {w0} in '{u0}' but its {what} in '{u}'",
+                                t.name
+                            ),
+                            format!("in '{u}'"),
+                        )
+                        .related(at0.file, at0.span, format!("{w0} in '{u0}'"))
+                        .hint("target, current state and posture of one movement share its unit"),
+                );
             }
             for (v, what) in [
                 (rd.half_cycle, "half_cycle"),
@@ -245,6 +235,23 @@ fn spelled_out(unit: &str) -> Option<&'static str> {
 }
 
 /// The two signals of a `near` input compared.
+/// A signal with its known unit and a label for the message.
+type Known<T> = (SigId, String, T);
+
+/// Of signals that must share a unit, the first with a known unit and the first
+/// whose known unit differs from it (each with its label `T`), if any.
+fn first_mismatch<T>(
+    signals: impl IntoIterator<Item = (SigId, T)>,
+    unit: &impl Fn(SigId) -> Option<String>,
+) -> Option<(Known<T>, Known<T>)> {
+    let mut known = signals
+        .into_iter()
+        .filter_map(|(v, label)| unit(v).map(|u| (v, u, label)));
+    let first = known.next()?;
+    let other = known.find(|(_, u, _)| *u != first.1)?;
+    Some((first, other))
+}
+
 fn pair(
     unit: &impl Fn(SigId) -> Option<String>,
     place: &impl Fn(SigId, &Origin) -> Origin,
