@@ -25,7 +25,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         w.drain_events(&mut events);
         println!("{name}: {}", w.scenario().description);
         for e in events {
-            println!("  {:6.3} s  {:<11} {}", e.t, e.name, e.detail);
+            println!("  {:6.3} s  {:<11} {}", e.t, e.name(), e.detail());
         }
     }
     Ok(())

@@ -43,7 +43,7 @@ fn throw(seed: u64, inclination: f64) -> Result<Vec<Sample>, String> {
         out.push(Sample::now(&mut w));
         w.advance(DT).map_err(|e| e.to_string())?;
         w.drain_events(&mut ev);
-        if ev.iter().any(|e| e.name == "lost") {
+        if ev.iter().any(|e| e.name() == "lost") {
             break;
         }
     }

@@ -52,12 +52,14 @@ fn main() -> ExitCode {
         let mut out = std::io::stdout().lock();
         for e in &play.events {
             // A closed stdout (`| head`) ends the listing, not the program.
-            let written = match e.name.as_str() {
+            let written = match e.name() {
                 "hit" => {
                     n += 1;
-                    writeln!(out, "hit {n:3} t={:7.3} s {}", e.t, e.detail)
+                    writeln!(out, "hit {n:3} t={:7.3} s {}", e.t, e.detail())
                 }
-                "launched" | "lost" => writeln!(out, "{:>7} t={:7.3} s {}", e.name, e.t, e.detail),
+                "launched" | "lost" => {
+                    writeln!(out, "{:>7} t={:7.3} s {}", e.name(), e.t, e.detail())
+                }
                 _ => Ok(()),
             };
             if written.is_err() {

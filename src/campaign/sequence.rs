@@ -14,8 +14,9 @@ use crate::runtime::Simulation;
 use crate::runtime::bind::{Binding, bind};
 use crate::runtime::driver::{NoObserver, Observer};
 use crate::thesis::scripted_hitter::ScriptedHitter;
+use crate::world::event::PlaneEvent;
 use crate::world::plane::{PlaneConfig, PlaneWorld};
-use crate::world::{World, WorldError, WorldEvent};
+use crate::world::{EventKind, World, WorldError, WorldEvent};
 
 use super::results::{End, Hit, Sequence};
 use super::seed::sequence_seed;
@@ -197,7 +198,7 @@ impl<'a> Setup<'a> {
                 obs.on_events(&events);
             }
             obs.on_step(&sim, &*world);
-            if take_events(&mut events, out)? {
+            if take_events(&mut events, out) {
                 return Ok(Flow::Done);
             }
         }
@@ -231,7 +232,7 @@ impl<'a> Setup<'a> {
                 .map_err(|e| format!("world error at t = {} s: {e}", world.time()))?;
             out.steps += 1;
             world.drain_events(&mut events);
-            if take_events(&mut events, out)? {
+            if take_events(&mut events, out) {
                 return Ok(Flow::Done);
             }
         }
@@ -245,31 +246,29 @@ enum Flow {
 }
 
 /// Read a step's world events into `out`; `true` when the sequence is over.
-fn take_events(events: &mut Vec<WorldEvent>, out: &mut Sequence) -> Result<bool, String> {
+fn take_events(events: &mut Vec<WorldEvent>, out: &mut Sequence) -> bool {
     let mut over = false;
     for e in events.drain(..) {
-        match e.name.as_str() {
-            "hit" => {
-                let get = |k: &str| {
-                    e.value(k).ok_or_else(|| {
-                        format!("hit event at t = {} s without `{k}=`: {}", e.t, e.detail)
-                    })
-                };
+        let EventKind::Plane(p) = e.kind else {
+            continue;
+        };
+        match p {
+            PlaneEvent::Hit(h) => {
                 out.hit.push(Hit {
                     t: e.t,
-                    x: get("x")?,
-                    racket_x: get("racket_x")?,
-                    racket_y: get("racket_y")?,
-                    deviation_mm: get("deviation_mm")?,
-                    b_tim: e.value("b_tim"),
-                    face_speed: get("face_speed")?,
-                    speed_in: get("speed_in")?,
-                    speed_out: get("speed_out")?,
+                    x: h.x,
+                    racket_x: h.racket_x,
+                    racket_y: h.racket_y,
+                    deviation_mm: h.deviation_mm,
+                    b_tim: h.b_tim,
+                    face_speed: h.face_speed,
+                    speed_in: h.speed_in,
+                    speed_out: h.speed_out,
                 });
                 out.hits += 1;
             }
-            "lost" if !over => {
-                out.end = if e.value("x_cross").is_some() {
+            PlaneEvent::Lost { x_cross, .. } if !over => {
+                out.end = if x_cross.is_some() {
                     End::Miss
                 } else {
                     End::Lost
@@ -279,7 +278,7 @@ fn take_events(events: &mut Vec<WorldEvent>, out: &mut Sequence) -> Result<bool,
             _ => {}
         }
     }
-    Ok(over)
+    over
 }
 
 #[cfg(test)]

@@ -581,12 +581,13 @@ impl Progress {
 
     fn print_events(&self) {
         for e in &self.events {
-            let detail = if e.detail.is_empty() {
+            let detail = e.detail();
+            let detail = if detail.is_empty() {
                 String::new()
             } else {
-                format!(" ({})", e.detail)
+                format!(" ({detail})")
             };
-            eprintln!("world: {:.3} s {}{detail}", e.t, e.name);
+            eprintln!("world: {:.3} s {}{detail}", e.t, e.name());
         }
         if self.more > 0 {
             eprintln!(

@@ -208,7 +208,8 @@ impl Session {
     pub fn on_events(&mut self, events: &[WorldEvent]) {
         if let Some(s) = &mut self.server {
             for e in events {
-                s.event(e.t, "world", &e.name, &e.detail);
+                let data = serde_json::to_string(&e.kind).unwrap_or_default();
+                s.event(e.t, "world", e.name(), &e.detail(), &data);
             }
         }
     }
@@ -261,7 +262,7 @@ impl Session {
                 eprintln!("{e}");
             }
             for e in &events {
-                s.event(e.t, EVENT_SOURCE, &e.name, &e.detail);
+                s.event(e.t, EVENT_SOURCE, &e.name, &e.detail, "");
             }
         }
         self.force = true;

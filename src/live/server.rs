@@ -489,10 +489,11 @@ impl Server {
         }
     }
 
-    /// Publish an event on `events`.
-    pub(crate) fn event(&mut self, t: f64, source: &str, name: &str, detail: &str) {
+    /// Publish an event on `events`, with a world event's typed form `data` (JSON;
+    /// empty for none).
+    pub(crate) fn event(&mut self, t: f64, source: &str, name: &str, detail: &str, data: &str) {
         self.buf.clear();
-        proto::encode_event(&mut self.buf, t, source, name, detail);
+        proto::encode_event(&mut self.buf, t, source, name, detail, data);
         self.events
             .log_with_meta(&self.buf, PartialMetadata::with_log_time(log_time(t)));
     }

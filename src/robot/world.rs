@@ -27,6 +27,7 @@ use super::kinematics::{IkError, JOINTS, Joints, TaskPose, wrap};
 use super::link::{Link, LinkError, Startup};
 use super::powercube::ModuleId;
 use super::sim::{Fault, SimModules, SimTransport};
+use crate::world::event::RobotEvent;
 use crate::world::plane::{PlaneWorld, hand, port};
 use crate::world::registry::WorldArgs;
 use crate::world::{PortDecl, World, WorldError, WorldEvent};
@@ -214,15 +215,13 @@ impl RobotWorld {
             ));
         }
         let motors = plane.motors().to_vec();
-        let events = vec![WorldEvent {
-            t: 0.0,
-            name: "cora.ready".into(),
-            detail: format!(
-                "{} modules homed and checked in {:.2} s, at the start pose",
-                robot.joints.len(),
-                startup.seconds
-            ),
-        }];
+        let events = vec![WorldEvent::new(
+            0.0,
+            RobotEvent::Ready {
+                modules: robot.joints.len(),
+                seconds: startup.seconds,
+            },
+        )];
         let tick = clock.now();
         Ok(Self {
             plane,
@@ -274,11 +273,12 @@ impl RobotWorld {
 
     fn stop(&mut self, e: LinkError) -> WorldError {
         let msg = format!("cora: {e}");
-        self.events.push(WorldEvent {
-            t: self.plane.time(),
-            name: "cora.halted".into(),
-            detail: msg.clone(),
-        });
+        self.events.push(WorldEvent::new(
+            self.plane.time(),
+            RobotEvent::Halted {
+                message: msg.clone(),
+            },
+        ));
         self.failed = Some(msg.clone());
         WorldError::new(msg)
     }

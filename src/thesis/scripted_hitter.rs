@@ -10,8 +10,9 @@
 //!   cycle-time rule 4.21/3.3). Back to Track after `b_reachable = −1` for
 //!   `release_steps` consecutive steps (a hit resets the prediction).
 
+use crate::world::event::PlaneEvent;
 use crate::world::plane::{PlaneWorld, port};
-use crate::world::{World, WorldError, WorldEvent};
+use crate::world::{EventKind, World, WorldError, WorldEvent};
 
 /// Phase of the scripted hitter.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -157,7 +158,9 @@ pub struct Play {
 impl Play {
     /// The hit events.
     pub fn hits(&self) -> impl Iterator<Item = &WorldEvent> {
-        self.events.iter().filter(|e| e.name == "hit")
+        self.events
+            .iter()
+            .filter(|e| matches!(e.kind, EventKind::Plane(PlaneEvent::Hit(_))))
     }
 }
 
@@ -184,7 +187,9 @@ pub fn play(
         world.act(&m);
         world.advance(dt)?;
         world.drain_events(&mut ev);
-        let lost = ev.iter().any(|e| e.name == "lost");
+        let lost = ev
+            .iter()
+            .any(|e| matches!(e.kind, EventKind::Plane(PlaneEvent::Lost { .. })));
         out.events.append(&mut ev);
         if lost && stop_on_loss {
             break;

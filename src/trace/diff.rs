@@ -510,6 +510,7 @@ mod tests {
                 name: name.into(),
                 at: None,
                 detail: String::new(),
+                world: None,
             })
             .collect();
         Trace::new(Default::default(), vec![n, f], events)

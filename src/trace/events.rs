@@ -59,6 +59,7 @@ fn node_events(ch: &ChannelData, band: f64, out: &mut Vec<Event>) {
             name: name.into(),
             at: None,
             detail: String::new(),
+            world: None,
         });
     }
 }
@@ -102,6 +103,7 @@ fn field_events(ch: &ChannelData, opts: &EventOptions, out: &mut Vec<Event>) {
         name: name.into(),
         at: Some(at),
         detail: String::new(),
+        world: None,
     };
     for (i, &t) in ch.times.iter().enumerate() {
         let Some((umax, x)) = peak(&ch.spec.kind, ch.sample(i)) else {
@@ -176,7 +178,8 @@ pub fn human_line_in(e: &Event, axis: Option<&super::Axis>) -> String {
 }
 
 /// One JSON line: `{"t": 0.34, "source": "mtc.int", "event": "on"}`, plus `"at"`
-/// for field events and `"detail"` when there is one.
+/// for field events, `"detail"` when there is one and `"data"`, a world event's
+/// typed form, when the trace recorded it.
 pub fn json_line(e: &Event) -> String {
     let num = |x: f64| serde_json::to_string(&tidy(x)).unwrap_or_else(|_| "null".into());
     let st = |s: &str| serde_json::to_string(s).unwrap_or_else(|_| "\"\"".into());
@@ -191,6 +194,11 @@ pub fn json_line(e: &Event) -> String {
     }
     if !e.detail.is_empty() {
         s.push_str(&format!(", \"detail\": {}", st(&e.detail)));
+    }
+    if let Some(k) = &e.world
+        && let Ok(data) = serde_json::to_string(k)
+    {
+        s.push_str(&format!(", \"data\": {data}"));
     }
     s.push('}');
     s
@@ -310,6 +318,7 @@ mod tests {
             name: "caught".into(),
             at: None,
             detail: String::new(),
+            world: None,
         });
         let ev = extract(&tr, &EventOptions::default());
         let names: Vec<&str> = ev.iter().map(|e| e.name.as_str()).collect();
@@ -320,6 +329,7 @@ mod tests {
             name: "on".into(),
             at: None,
             detail: String::new(),
+            world: None,
         };
         assert_eq!(
             json_line(&on),
@@ -332,6 +342,7 @@ mod tests {
             name: "peak".into(),
             at: Some(0.5),
             detail: String::new(),
+            world: None,
         };
         assert_eq!(
             json_line(&p),

@@ -221,6 +221,7 @@ mod tests {
             name: "caught".into(),
             at: None,
             detail: String::new(),
+            world: None,
         };
         Trace::new(Default::default(), chans, vec![ev(2.0), ev(8.0)])
     }

@@ -505,6 +505,8 @@ pub struct Event {
     pub at: Option<f64>,
     /// Free-form detail.
     pub detail: String,
+    /// A world event's typed form, when the trace recorded it.
+    pub world: Option<crate::world::EventKind>,
 }
 
 /// Trace errors: I/O, a malformed file, misuse of the recorder.

@@ -12,7 +12,9 @@
 //!   every character outside `[A-Za-z0-9_]` replaced by `_` (`mtc.int` →
 //!   `mtc_int`; Foxglove plots `/nodes.mtc_int`). The channel's metadata lists the
 //!   true names (`names`, `units`, JSON arrays) in field-number order;
-//! - `dfc.Event { double t = 1; string source = 2; string event = 3; string detail = 4; }`
+//! - `dfc.Event { double t = 1; string source = 2; string event = 3; string detail = 4;
+//!   string data = 5; }` — `data` is a world event's typed form as JSON
+//!   ([`crate::world::EventKind`]), empty for other events.
 //!   on `events`.
 //!
 //! Grouping the scalars keeps a step to a handful of messages (the MCAP layer's
@@ -117,6 +119,7 @@ pub(crate) fn event_message() -> DescriptorProto {
             field("source", 2, Type::String, Label::Optional),
             field("event", 3, Type::String, Label::Optional),
             field("detail", 4, Type::String, Label::Optional),
+            field("data", 5, Type::String, Label::Optional),
         ],
     )
 }
@@ -218,10 +221,20 @@ pub(crate) fn encode_field(buf: &mut Vec<u8>, t: f64, v: &[f64], min: f64, max: 
 }
 
 /// Append a `dfc.Event` message.
-pub(crate) fn encode_event(buf: &mut Vec<u8>, t: f64, source: &str, event: &str, detail: &str) {
+pub(crate) fn encode_event(
+    buf: &mut Vec<u8>,
+    t: f64,
+    source: &str,
+    event: &str,
+    detail: &str,
+    data: &str,
+) {
     put_key(buf, 1, FIXED64);
     buf.extend_from_slice(&t.to_le_bytes());
-    for (k, s) in [(2, source), (3, event), (4, detail)] {
+    for (k, s) in [(2, source), (3, event), (4, detail), (5, data)] {
+        if k == 5 && s.is_empty() {
+            continue;
+        }
         put_key(buf, k, LEN);
         put_varint(buf, s.len() as u64);
         buf.extend_from_slice(s.as_bytes());
@@ -310,15 +323,32 @@ pub(crate) fn decode_field(data: &[u8], out: &mut Vec<f64>) -> Result<f64, Strin
     Ok(t)
 }
 
-/// Decode a `dfc.Event`: `(t, source, event, detail)`.
-pub(crate) fn decode_event(data: &[u8]) -> Result<(f64, String, String, String), String> {
-    let mut e = (0.0, String::new(), String::new(), String::new());
+/// A `dfc.Event` as decoded.
+pub(crate) struct DecodedEvent {
+    pub t: f64,
+    pub source: String,
+    pub event: String,
+    pub detail: String,
+    /// The typed form as JSON, empty when the event has none.
+    pub data: String,
+}
+
+/// Decode a `dfc.Event`.
+pub(crate) fn decode_event(data: &[u8]) -> Result<DecodedEvent, String> {
+    let mut e = DecodedEvent {
+        t: 0.0,
+        source: String::new(),
+        event: String::new(),
+        detail: String::new(),
+        data: String::new(),
+    };
     let text = |b: &[u8]| String::from_utf8_lossy(b).into_owned();
     fields(data, |k, v| match (k, v) {
-        (1, Value::Fixed64(b)) => e.0 = f64::from_le_bytes(b),
-        (2, Value::Bytes(b)) => e.1 = text(b),
-        (3, Value::Bytes(b)) => e.2 = text(b),
-        (4, Value::Bytes(b)) => e.3 = text(b),
+        (1, Value::Fixed64(b)) => e.t = f64::from_le_bytes(b),
+        (2, Value::Bytes(b)) => e.source = text(b),
+        (3, Value::Bytes(b)) => e.event = text(b),
+        (4, Value::Bytes(b)) => e.detail = text(b),
+        (5, Value::Bytes(b)) => e.data = text(b),
         _ => {}
     })?;
     Ok(e)
@@ -395,11 +425,22 @@ mod tests {
         assert_eq!(v, [4.0, 5.0]);
 
         let mut buf = Vec::new();
-        encode_event(&mut buf, 1.5, "world", "caught", "at 0.2 m");
+        encode_event(&mut buf, 1.5, "world", "caught", "at 0.2 m", "");
+        let e = decode_event(&buf).unwrap();
         assert_eq!(
-            decode_event(&buf),
-            Ok((1.5, "world".into(), "caught".into(), "at 0.2 m".into()))
+            (e.t, &*e.source, &*e.event, &*e.detail, &*e.data),
+            (1.5, "world", "caught", "at 0.2 m", "")
         );
+        buf.clear();
+        encode_event(
+            &mut buf,
+            2.0,
+            "world",
+            "lost",
+            "x=0.1",
+            "{\"world\":\"plane\"}",
+        );
+        assert_eq!(decode_event(&buf).unwrap().data, "{\"world\":\"plane\"}");
         assert!(decode_field(&[0x0a, 0x05, 1], &mut v).is_err(), "truncated");
     }
 }

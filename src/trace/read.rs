@@ -124,6 +124,9 @@ struct JsonEvent {
     event: String,
     #[serde(default)]
     detail: String,
+    /// The typed form of a world event (absent in traces before it was recorded).
+    #[serde(default)]
+    data: Option<serde_json::Value>,
 }
 
 /// How a channel's messages are read.
@@ -449,14 +452,20 @@ impl Decoder {
                 };
                 match *slot {
                     Slot::Events { protobuf: true } => {
-                        let (t, source, name, detail) = proto::decode_event(&data)
+                        let e = proto::decode_event(&data)
                             .map_err(|e| format!("bad event message: {e}"))?;
+                        // A typed form that does not parse (a later version's,
+                        // or damaged) leaves the event its text.
+                        let world = (!e.data.is_empty())
+                            .then(|| serde_json::from_str(&e.data).ok())
+                            .flatten();
                         trace.events.push(super::Event {
-                            t,
-                            source,
-                            name,
+                            t: e.t,
+                            source: e.source,
+                            name: e.event,
                             at: None,
-                            detail,
+                            detail: e.detail,
+                            world,
                         });
                     }
                     Slot::Events { protobuf: false } => {
@@ -468,6 +477,7 @@ impl Decoder {
                             name: e.event,
                             at: None,
                             detail: e.detail,
+                            world: e.data.and_then(|v| serde_json::from_value(v).ok()),
                         });
                     }
                     Slot::Scalars { first, count } => {

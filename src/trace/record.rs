@@ -426,10 +426,22 @@ impl Recorder {
         name: &str,
         detail: &str,
     ) -> Result<(), TraceError> {
+        self.event_with_data(t, source, name, detail, "")
+    }
+
+    /// Record an event with its typed form `data` (JSON; empty for none).
+    fn event_with_data(
+        &mut self,
+        t: f64,
+        source: &str,
+        name: &str,
+        detail: &str,
+        data: &str,
+    ) -> Result<(), TraceError> {
         let batch = self.out.batch();
         let buf = batch.bytes();
         if self.pb_events {
-            proto::encode_event(buf, t, source, name, detail);
+            proto::encode_event(buf, t, source, name, detail, data);
         } else {
             buf.extend_from_slice(b"{\"t\":");
             push_num(buf, t);
@@ -439,6 +451,10 @@ impl Recorder {
             let _ = serde_json::to_writer(&mut *buf, name);
             buf.extend_from_slice(b",\"detail\":");
             let _ = serde_json::to_writer(&mut *buf, detail);
+            if !data.is_empty() {
+                buf.extend_from_slice(b",\"data\":");
+                buf.extend_from_slice(data.as_bytes());
+            }
             buf.push(b'}');
         }
         let lt = log_time(t);
@@ -464,7 +480,8 @@ impl Recorder {
 
     /// Record one of the world's events (`source` = `world`).
     pub fn world_event(&mut self, e: &crate::world::WorldEvent) -> Result<(), TraceError> {
-        self.event(e.t, "world", &e.name, &e.detail)
+        let data = serde_json::to_string(&e.kind).unwrap_or_default();
+        self.event_with_data(e.t, "world", e.name(), &e.detail(), &data)
     }
 
     /// Finish the current chunk and push everything recorded so far to the file

@@ -11,6 +11,7 @@
 //! writes `NaN`; the runtime's stale-sensor policy decides what happens next (hold
 //! the last value for a bounded number of steps, then stop with an error).
 
+pub mod event;
 pub mod files;
 pub mod null;
 pub mod registry;
@@ -18,35 +19,10 @@ pub mod registry;
 use std::fmt;
 
 pub use crate::plan::PortDecl;
+pub use event::{EventKind, WorldEvent};
 
 pub mod catching;
 pub mod plane;
-
-/// Something that happened in a world (ball launched, caught, reflected, ...), for
-/// the trace's events channel.
-#[derive(Debug, Clone, PartialEq)]
-pub struct WorldEvent {
-    /// World time of the event, s.
-    pub t: f64,
-    /// Short event name: `launched`, `caught`, `missed`, `reflected`, `deviated`,
-    /// `hit`, `lost`, ...
-    pub name: String,
-    /// Free-form detail (positions, speeds), human readable.
-    pub detail: String,
-}
-
-impl WorldEvent {
-    /// The number after `key=` in the detail (details are written as
-    /// space-separated `key=value` words where machines read them, e.g. the plane's
-    /// `hit`: `x=0.0123 ... deviation_mm=4.20 b_tim=0.0310`).
-    pub fn value(&self, key: &str) -> Option<f64> {
-        self.detail.split_whitespace().find_map(|w| {
-            w.strip_prefix(key)
-                .and_then(|r| r.strip_prefix('='))
-                .and_then(|v| v.parse().ok())
-        })
-    }
-}
 
 /// A world failed in a way the run cannot continue from.
 #[derive(Debug, Clone, PartialEq)]

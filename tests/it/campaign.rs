@@ -18,8 +18,9 @@ use dfc::runtime::Simulation;
 use dfc::runtime::bind::bind;
 use dfc::runtime::driver::{Observer, run_lockstep};
 use dfc::thesis::scripted_hitter::play;
+use dfc::world::event::PlaneEvent;
 use dfc::world::plane::{PlaneConfig, PlaneWorld, open};
-use dfc::world::{World, WorldEvent};
+use dfc::world::{EventKind, World, WorldEvent};
 
 use crate::common::{compile, dfc, repo, scratch};
 
@@ -483,18 +484,16 @@ fn hit_events_carry_the_racket_the_deviation_and_b_tim() {
     let p = play(&mut w, 0.02, 3.5, true).unwrap();
     let hits: Vec<&WorldEvent> = p.hits().collect();
     assert_eq!(hits.len(), 1, "{:?}", p.events);
-    let h = hits[0];
-    let v = |k: &str| h.value(k).unwrap_or_else(|| panic!("{k} in {}", h.detail));
-    let (x, rx, ry, phi) = (v("x"), v("racket_x"), v("racket_y"), v("racket_phi_deg"));
-    let dev = v("deviation_mm");
+    let h = hits[0].hit().unwrap();
+    let dev = h.deviation_mm;
     // The deviation is the ball's offset from the racket centre along the face.
-    let t = phi.to_radians();
-    let along = (x - rx) * -t.sin() + (v("y") - ry) * t.cos();
-    assert!((dev - along * 1000.0).abs() < 0.2, "{}", h.detail);
+    let t = h.racket_phi_deg.to_radians();
+    let along = (h.x - h.racket_x) * -t.sin() + (h.y - h.racket_y) * t.cos();
+    assert!((dev - along * 1000.0).abs() < 1e-9, "{h:?}");
     assert!(dev.abs() < 55.0, "within the racket: {dev} mm");
-    let b = v("b_tim");
+    let b = h.b_tim.expect("a prediction before the hit");
     assert!((0.0..0.1).contains(&b), "b_tim at the hit {b}");
-    assert!(v("vy_in") < 0.0 && v("vy_out") > 0.0);
+    assert!(h.v_in[1] < 0.0 && h.v_out[1] > 0.0);
     assert_eq!(w.duration(), Some(3.5));
 }
 
@@ -513,7 +512,7 @@ fn a_ball_lost_in_a_safety_margin_is_reinjected() {
         w.advance(0.02).unwrap();
         w.drain_events(&mut ev);
     }
-    let names: Vec<&str> = ev.iter().map(|e| e.name.as_str()).collect();
+    let names: Vec<&str> = ev.iter().map(|e| e.name()).collect();
     assert_eq!(
         &names[..4],
         ["launched", "reinjected", "launched", "reinjected"],
@@ -521,7 +520,9 @@ fn a_ball_lost_in_a_safety_margin_is_reinjected() {
     );
     assert!(!names.contains(&"lost"));
     assert!(w.reinjections() >= 2);
-    let x = ev[1].value("x_cross").unwrap();
+    let EventKind::Plane(PlaneEvent::Reinjected { x_cross: x, .. }) = ev[1].kind else {
+        panic!("a re-injection: {:?}", ev[1]);
+    };
     assert!(x > 0.38, "{x}");
     // The same ball lost in the hitting region is a loss, and without
     // re-injection a margin loss is one too.
@@ -533,7 +534,7 @@ fn a_ball_lost_in_a_safety_margin_is_reinjected() {
         w.advance(0.02).unwrap();
         w.drain_events(&mut ev);
     }
-    assert!(ev.iter().any(|e| e.name == "lost"), "{ev:?}");
+    assert!(ev.iter().any(|e| e.name() == "lost"), "{ev:?}");
 }
 
 #[test]
@@ -544,7 +545,11 @@ fn plane_scenarios_tell_their_story_with_the_scripted_hitter() {
             .duration()
             .unwrap_or_else(|| panic!("{name}: no duration"));
         let p = play(&mut w, 0.02, d, false).unwrap();
-        let ev: Vec<(f64, String)> = p.events.iter().map(|e| (e.t, e.name.clone())).collect();
+        let ev: Vec<(f64, String)> = p
+            .events
+            .iter()
+            .map(|e| (e.t, e.name().to_owned()))
+            .collect();
         eprintln!("{name} ({d} s): {ev:?}");
         ev
     };
@@ -608,15 +613,15 @@ fn free_flight_agrees_with_rapier_stepping() {
             rapier_only[0]
         );
         assert!(counts[1] > 20 * counts[0], "{counts:?}");
-        let hit = |e: &[WorldEvent]| e.iter().find(|e| e.name == "hit").cloned().unwrap();
+        let hit = |e: &[WorldEvent]| e.iter().find(|e| e.hit().is_some()).cloned().unwrap();
         let (a, b) = (hit(&fast), hit(&exact));
-        let dx = (a.value("x").unwrap() - b.value("x").unwrap()).abs();
+        let dx = (a.hit().unwrap().x - b.hit().unwrap().x).abs();
         eprintln!(
             "{incl}°: first hit {:.4} s vs {:.4} s, x differs by {dx:.4} m",
             a.t, b.t
         );
         assert!((a.t - b.t).abs() < 0.004 && dx < 0.001, "{a:?} vs {b:?}");
-        let n = |e: &[WorldEvent]| e.iter().filter(|e| e.name == "hit").count() as i64;
+        let n = |e: &[WorldEvent]| e.iter().filter(|e| e.hit().is_some()).count() as i64;
         assert!(
             (n(&fast) - n(&exact)).abs() <= 1,
             "{} vs {} hits",

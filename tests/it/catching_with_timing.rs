@@ -107,7 +107,7 @@ fn run_with(name: &str, len: f64) -> Outcome {
     w.drain_events(&mut ev);
     w.sense(&mut sv);
     Outcome {
-        events: ev.into_iter().map(|e| (e.t, e.name)).collect(),
+        events: ev.into_iter().map(|e| (e.t, e.name().to_owned())).collect(),
         cmd,
         final_arm_x: sv[3],
     }

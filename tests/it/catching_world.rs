@@ -71,7 +71,7 @@ fn run(world: &mut CatchingWorld, control: impl Fn(&[f64]) -> f64) -> Run {
     }
     let mut ev = Vec::new();
     world.drain_events(&mut ev);
-    events.extend(ev.into_iter().map(|e| (e.t, e.name)));
+    events.extend(ev.into_iter().map(|e| (e.t, e.name().to_owned())));
     Run { samples, events }
 }
 
@@ -288,13 +288,13 @@ fn unreachable_commands_are_clamped_and_reported_once() {
     assert!(near(s[3], hi, 1e-9), "arm.x = {}", s[3]);
     let mut ev = Vec::new();
     w.drain_events(&mut ev);
-    assert_eq!(ev.iter().filter(|e| e.name == "unreachable").count(), 1);
+    assert_eq!(ev.iter().filter(|e| e.name() == "unreachable").count(), 1);
     // Back in reach, then out again: a second report.
     w.act(&[0.4]);
     w.act(&[-5.0]);
     ev.clear();
     w.drain_events(&mut ev);
-    assert_eq!(ev.iter().filter(|e| e.name == "unreachable").count(), 1);
+    assert_eq!(ev.iter().filter(|e| e.name() == "unreachable").count(), 1);
     assert!(w.advance(f64::NAN).is_err());
     assert!(w.advance(0.0).is_err());
 }
@@ -324,7 +324,7 @@ fn stream(mut w: CatchingWorld) -> (Vec<Vec<u64>>, Vec<String>) {
     (
         out,
         ev.iter()
-            .map(|e| format!("{} {} {}", e.t, e.name, e.detail))
+            .map(|e| format!("{} {} {}", e.t, e.name(), e.detail()))
             .collect(),
     )
 }

@@ -55,13 +55,9 @@ fn events_and_hits(plan: &Plan, scenario: &str, seed: u64) -> (EventLog, Vec<f64
         .iter()
         .filter(|e| e.source == "world" && e.name == "hit")
         .map(|e| {
-            dfc::world::WorldEvent {
-                t: e.t,
-                name: e.name.clone(),
-                detail: e.detail.clone(),
-            }
-            .value("placed_y")
-            .unwrap_or_else(|| panic!("placed_y in {}", e.detail))
+            let hit = e.world.as_ref().and_then(|k| k.hit());
+            hit.unwrap_or_else(|| panic!("a typed hit in the trace: {e:?}"))
+                .placed_y
         })
         .collect();
     (EventLog::of(&trace), placed)

@@ -47,10 +47,10 @@ fn throw(seed: u64, inclination: f64) -> Vec<Sample> {
         w.advance(DT).unwrap();
         w.drain_events(&mut ev);
         assert!(
-            !ev.iter().any(|e| e.name == "hit"),
+            !ev.iter().any(|e| e.name() == "hit"),
             "the racket must stay clear"
         );
-        if ev.iter().any(|e| e.name == "lost") {
+        if ev.iter().any(|e| e.name() == "lost") {
             break;
         }
     }
@@ -216,10 +216,7 @@ fn scripted_hitter_keeps_the_ball_in_play_at_5_degrees() {
         let hits: Vec<_> = p.hits().collect();
         let last: Vec<f64> = hits[hits.len() - 3..]
             .iter()
-            .map(|e| {
-                let x = e.detail.split_whitespace().next().unwrap();
-                x.trim_start_matches("x=").parse().unwrap()
-            })
+            .map(|e| e.hit().unwrap().x)
             .collect();
         // A rally is chaotic (a sub-step more or less before a hit changes where the
         // next one lands), so the criterion is on the three together: about one late
@@ -252,10 +249,10 @@ fn obstacles_reflect_and_deviate() {
         let first_contact = p
             .events
             .iter()
-            .find(|e| e.name != "launched")
+            .find(|e| e.name() != "launched")
             .unwrap_or_else(|| panic!("{scenario}: no event"));
-        assert_eq!(first_contact.name, event, "{scenario}: {:?}", p.events);
-        assert!(first_contact.detail.starts_with("obstacle 0"));
+        assert_eq!(first_contact.name(), event, "{scenario}: {:?}", p.events);
+        assert!(first_contact.detail().starts_with("obstacle 0"));
     }
 }
 
@@ -274,7 +271,7 @@ fn lost_ball_is_relaunched_and_filters_reset() {
         w.advance(DT).unwrap();
         let before = ev.len();
         w.drain_events(&mut ev);
-        if ev[before..].iter().any(|e| e.name == "lost") {
+        if ev[before..].iter().any(|e| e.name() == "lost") {
             w.sense(&mut s);
             assert_eq!(s[port::TRACKED], -1.0);
             assert!(s[port::BALL_X].is_nan());
@@ -282,7 +279,7 @@ fn lost_ball_is_relaunched_and_filters_reset() {
             saw_lost_untracked = true;
         }
     }
-    let names: Vec<&str> = ev.iter().map(|e| e.name.as_str()).collect();
+    let names: Vec<&str> = ev.iter().map(|e| e.name()).collect();
     let lost = names
         .iter()
         .position(|n| *n == "lost")
@@ -474,7 +471,7 @@ fn physics_rate_accuracy() {
             w.advance(DT).unwrap();
         }
         w.drain_events(&mut ev);
-        let bounces = ev.iter().filter(|e| e.name == "reflected").count();
+        let bounces = ev.iter().filter(|e| e.name() == "reflected").count();
         let (_, vel) = w.ball_truth();
         let kept = vel[0].abs() / 2.0;
         let loss = (1.0 - kept.powf(1.0 / bounces as f64)) * 100.0;

@@ -2,6 +2,7 @@
 //! swung about the wrist by the hand, rolling resistance, and the camera's noise,
 //! latency and dropped frames — each against the number the world file states.
 
+use dfc::world::event::Hit;
 use dfc::world::plane::{PlaneConfig, PlaneWorld, hand, port};
 use dfc::world::{World, WorldEvent};
 use nalgebra::Vector3;
@@ -32,16 +33,15 @@ fn first_hit(
         w.act(&racket(w.time()));
         w.advance(DT).unwrap();
         w.drain_events(&mut ev);
-        if let Some(h) = ev.iter().find(|e| e.name == "hit") {
+        if let Some(h) = ev.iter().find(|e| e.hit().is_some()) {
             return Some(h.clone());
         }
     }
     None
 }
 
-fn val(e: &WorldEvent, key: &str) -> f64 {
-    e.value(key)
-        .unwrap_or_else(|| panic!("{key} in {}", e.detail))
+fn hit(e: &WorldEvent) -> &Hit {
+    e.hit().unwrap_or_else(|| panic!("a hit: {e:?}"))
 }
 
 #[test]
@@ -52,13 +52,13 @@ fn a_still_racket_returns_the_restitution_of_the_normal_speed() {
     // Racket face-up on the hitting line, not moving.
     let still = [0.0, 0.0, std::f64::consts::FRAC_PI_2];
     let h = first_hit(cfg, 0.2, 0.6, |_| still).expect("a hit");
-    let (vin, vout) = (val(&h, "speed_in"), val(&h, "speed_out"));
-    assert!(val(&h, "face_speed").abs() < 1e-9, "{}", h.detail);
+    let (vin, vout) = (hit(&h).speed_in, hit(&h).speed_out);
+    assert!(hit(&h).face_speed.abs() < 1e-9, "{}", h.detail());
     assert!(
         (vout / vin - e).abs() < 0.03,
         "|v_out|/|v_in| = {} for e = {e}: {}",
         vout / vin,
-        h.detail
+        h.detail()
     );
 }
 
@@ -80,29 +80,25 @@ fn a_swinging_racket_sends_the_ball_back_faster() {
         [0.0, -0.05, phi]
     };
     let h = first_hit(cfg.clone(), 0.2, 0.6, swing).expect("a hit");
-    let (vin, vout, face) = (
-        val(&h, "speed_in"),
-        val(&h, "speed_out"),
-        val(&h, "face_speed"),
-    );
+    let (vin, vout, face) = (hit(&h).speed_in, hit(&h).speed_out, hit(&h).face_speed);
     assert!(
         (face - cfg.racket.lever * rate).abs() < 0.05,
         "face speed {face} m/s: {}",
-        h.detail
+        h.detail()
     );
     // Restitution in the racket's frame: v_out,n = −e v_in,n + (1 + e) v_face.
-    let vin_n = -val(&h, "vy_in");
+    let vin_n = -hit(&h).v_in[1];
     let predicted = e * vin_n + (1.0 + e) * face;
-    let vout_n = val(&h, "vy_out");
+    let vout_n = hit(&h).v_out[1];
     assert!(
         (vout_n - predicted).abs() < 0.1 * predicted,
         "v_out,n {vout_n} against {predicted}: {}",
-        h.detail
+        h.detail()
     );
-    assert!(vout > vin, "the swing adds speed: {}", h.detail);
+    assert!(vout > vin, "the swing adds speed: {}", h.detail());
     // And the racket met the ball ahead of where it was placed: the hand's arc.
-    let placed = val(&h, "placed_y");
-    assert!(val(&h, "racket_y") > placed + 0.01, "{}", h.detail);
+    let placed = hit(&h).placed_y;
+    assert!(hit(&h).racket_y > placed + 0.01, "{}", h.detail());
 }
 
 #[test]

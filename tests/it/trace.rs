@@ -62,11 +62,13 @@ fn write(path: &std::path::Path, options: Options, steps: usize) -> Vec<[f64; 8]
         })
         .unwrap();
         if k == 10 {
-            rec.world_event(&dfc::world::WorldEvent {
+            rec.world_event(&dfc::world::WorldEvent::new(
                 t,
-                name: "launched".into(),
-                detail: "v = 3 m/s".into(),
-            })
+                dfc::world::EventKind::Other {
+                    name: "launched".into(),
+                    detail: "v = 3 m/s".into(),
+                },
+            ))
             .unwrap();
         }
         all.push(s);
@@ -456,5 +458,60 @@ fn a_full_disk_is_an_error_that_says_so() {
         };
         assert!(msg.starts_with("/dev/full:"), "{msg}");
         assert!(msg.contains("No space left on device"), "{msg}");
+    }
+}
+
+#[test]
+fn world_events_keep_their_typed_form_in_both_encodings() {
+    use dfc::world::event::{Hit, PlaneEvent};
+    use dfc::world::{EventKind, WorldEvent};
+    let hit = Hit {
+        x: 0.012345678,
+        y: 0.03,
+        racket_x: 0.01,
+        racket_y: 0.002,
+        racket_phi_deg: 88.5,
+        placed_x: 0.011,
+        placed_y: -0.001,
+        deviation_mm: 2.3456789,
+        b_tim: Some(-0.0123),
+        face_speed: 0.21,
+        speed_in: 0.7,
+        speed_out: 0.61,
+        v_in: [0.1, -0.69],
+        v_out: [0.05, 0.6],
+    };
+    let events = [
+        WorldEvent::new(0.5, PlaneEvent::Hit(hit)),
+        WorldEvent::new(
+            0.9,
+            PlaneEvent::Lost {
+                x: 0.1,
+                x_cross: None,
+            },
+        ),
+    ];
+    for encoding in [Encoding::Json, Encoding::Binary] {
+        let p = tmp(&format!("typed-{encoding:?}.mcap"));
+        let mut rec = Recorder::create(
+            &p,
+            &meta(),
+            specs(),
+            Options {
+                encoding,
+                ..Options::default()
+            },
+        )
+        .unwrap();
+        for e in &events {
+            rec.world_event(e).unwrap();
+        }
+        rec.finish().unwrap();
+        let tr = Trace::open(&p).unwrap();
+        let read: Vec<Option<EventKind>> = tr.events.iter().map(|e| e.world.clone()).collect();
+        let want: Vec<Option<EventKind>> = events.iter().map(|e| Some(e.kind.clone())).collect();
+        assert_eq!(read, want, "{encoding:?}: full precision, not the text's");
+        assert_eq!(tr.events[0].detail, events[0].detail(), "{encoding:?}");
+        assert_eq!(tr.events[1].name, "lost");
     }
 }

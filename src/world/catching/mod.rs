@@ -61,6 +61,7 @@ pub use config::{
 };
 pub use kinematics::Kinematics;
 
+use super::event::CatchingEvent;
 use super::{PortDecl, World, WorldError, WorldEvent, files};
 
 /// Sensor indices, in declaration order.
@@ -270,11 +271,8 @@ impl CatchingWorld {
             params,
             scenario,
         };
-        w.event(
-            0.0,
-            "launched",
-            format!("x = {:.3} m, z = {:.3} m", w.bx, w.bz),
-        );
+        let (x, z) = (w.bx, w.bz);
+        w.event(0.0, CatchingEvent::Launched { x, z });
         w.catchable = w.is_catchable();
         Ok(w)
     }
@@ -304,12 +302,8 @@ impl CatchingWorld {
         (self.bx, self.bz)
     }
 
-    fn event(&mut self, t: f64, name: &str, detail: String) {
-        self.events.push(WorldEvent {
-            t,
-            name: name.to_owned(),
-            detail,
-        });
+    fn event(&mut self, t: f64, e: CatchingEvent) {
+        self.events.push(WorldEvent::new(t, e));
     }
 
     /// Time until the ball crosses the basket height going down (`None` if it is
@@ -388,28 +382,22 @@ impl CatchingWorld {
             self.bvx = 0.0;
             self.bvz = r.speed;
             let t = self.t;
-            self.event(
-                t,
-                "reflected",
-                format!("at z = {:.3} m, {:.2} m/s straight up", self.bz, r.speed),
-            );
+            let z = self.bz;
+            self.event(t, CatchingEvent::Reflected { z, speed: r.speed });
         }
         if let Some(d) = self.scenario.deviate
             && !self.deviated
             && self.t >= d.at - 1e-12
         {
             self.deviated = true;
-            let mut to = f64::NAN;
+            let mut to = None;
             if let Some(tim) = self.time_to_impact().filter(|&t| t > 0.0) {
                 self.bvx += d.shift / tim;
-                to = self.bx + self.bvx * tim;
+                to = Some(self.bx + self.bvx * tim);
             }
             let t = self.t;
-            self.event(
-                t,
-                "deviated",
-                format!("catch point shifted by {:+.3} m to {to:.3} m", d.shift),
-            );
+            let shift = d.shift;
+            self.event(t, CatchingEvent::Deviated { shift, to });
         }
         let (x0, z0) = (self.bx, self.bz);
         self.bx += self.bvx * h;
@@ -431,15 +419,19 @@ impl CatchingWorld {
                 self.bz = z;
                 self.event(
                     tc,
-                    "caught",
-                    format!("ball at x = {xc:.3} m, basket at {ax:.3} m"),
+                    CatchingEvent::Caught {
+                        x: xc,
+                        basket_x: ax,
+                    },
                 );
             } else {
                 self.missed = true;
                 self.event(
                     tc,
-                    "missed",
-                    format!("ball at x = {xc:.3} m, basket at {ax:.3} m"),
+                    CatchingEvent::Missed {
+                        x: xc,
+                        basket_x: ax,
+                    },
                 );
             }
         }
@@ -449,7 +441,8 @@ impl CatchingWorld {
             } else if !self.missed && self.bz > self.params.vision.view_top && self.bvz > 0.0 {
                 self.phase = BallPhase::Gone;
                 let t = self.t + h;
-                self.event(t, "lost", format!("left the view at z = {:.3} m", self.bz));
+                let z = self.bz;
+                self.event(t, CatchingEvent::Lost { z });
             }
         }
     }
@@ -507,11 +500,7 @@ impl World for CatchingWorld {
         let clamped = x != cmd;
         if clamped && !self.clamped {
             let t = self.t;
-            self.event(
-                t,
-                "unreachable",
-                format!("arm.x_cmd = {cmd:.3} m clamped to {x:.3} m (reach [{lo:.3}, {hi:.3}] m)"),
-            );
+            self.event(t, CatchingEvent::Unreachable { cmd, x, lo, hi });
         }
         self.clamped = clamped;
         if let Some(q) = self.kin.ik(x) {
@@ -538,7 +527,7 @@ impl World for CatchingWorld {
             if now && !self.catchable {
                 let t = self.t;
                 let cp = self.prediction().map_or(f64::NAN, |p| p.0);
-                self.event(t, "detected", format!("catchable, catch point {cp:.3} m"));
+                self.event(t, CatchingEvent::Detected { catch_point: cp });
             }
             self.catchable = now;
         }

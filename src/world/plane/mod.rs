@@ -50,6 +50,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
+use crate::world::event::{Border, Hit, PlaneEvent};
 use crate::world::{PortDecl, World, WorldError, WorldEvent};
 
 use camera::Camera;
@@ -424,12 +425,8 @@ impl PlaneWorld {
         }
     }
 
-    fn emit(&mut self, name: &str, detail: String) {
-        self.events.push(WorldEvent {
-            t: self.t,
-            name: name.to_owned(),
-            detail,
-        });
+    fn emit(&mut self, e: PlaneEvent) {
+        self.events.push(WorldEvent::new(self.t, e));
     }
 
     fn launch_at(&mut self, x: f64, y: f64, speed: f64, angle: f64) {
@@ -439,13 +436,12 @@ impl PlaneWorld {
         self.x_cross = None;
         self.last_pred = None;
         self.reset_filters();
-        self.emit(
-            "launched",
-            format!(
-                "x={x:.3} y={y:.3} speed={speed:.3} angle_deg={:.1}",
-                angle.to_degrees()
-            ),
-        );
+        self.emit(PlaneEvent::Launched {
+            x,
+            y,
+            speed,
+            angle_deg: angle.to_degrees(),
+        });
     }
 
     fn launch(&mut self) {
@@ -634,7 +630,7 @@ impl PlaneWorld {
             return;
         }
         self.last_contact = Some((surface, self.t));
-        let at = format!("x={:.3} y={:.3}", p[0], p[1]);
+        let [x, y] = p;
         match surface {
             Surface::Racket => {
                 let n = [self.racket.phi.cos(), self.racket.phi.sin()];
@@ -650,50 +646,57 @@ impl PlaneWorld {
                     } else {
                         self.last_pred.map(|(t, b)| b - (self.t - t))
                     };
-                    let b_tim = b_tim.map_or(String::new(), |b| format!(" b_tim={b:.4}"));
                     // Offset of the ball centre from the racket centre along the
                     // racket face (Table 4.1's ball ↔ racket deviation).
                     let r = self.racket;
                     let along = (p[0] - r.x) * -r.phi.sin() + (p[1] - r.y) * r.phi.cos();
                     let speed = |v: [f64; 2]| (v[0] * v[0] + v[1] * v[1]).sqrt();
-                    self.emit(
-                        "hit",
-                        format!(
-                            "x={:.4} y={:.4} racket_x={:.4} racket_y={:.4} \
-                             racket_phi_deg={:.2} placed_x={:.4} placed_y={:.4} \
-                             deviation_mm={:.2}{b_tim} \
-                             face_speed={:.3} speed_in={:.3} speed_out={:.3} \
-                             vx_in={:.3} vy_in={:.3} vx_out={:.3} vy_out={:.3}",
-                            p[0],
-                            p[1],
-                            r.x,
-                            r.y,
-                            r.phi.to_degrees(),
-                            self.drive.x,
-                            self.drive.y,
-                            along * 1000.0,
-                            self.face_speed(p),
-                            speed(v0),
-                            speed(v1),
-                            v0[0],
-                            v0[1],
-                            v1[0],
-                            v1[1],
-                        ),
-                    );
+                    let hit = Hit {
+                        x: p[0],
+                        y: p[1],
+                        racket_x: r.x,
+                        racket_y: r.y,
+                        racket_phi_deg: r.phi.to_degrees(),
+                        placed_x: self.drive.x,
+                        placed_y: self.drive.y,
+                        deviation_mm: along * 1000.0,
+                        b_tim,
+                        face_speed: self.face_speed(p),
+                        speed_in: speed(v0),
+                        speed_out: speed(v1),
+                        v_in: v0,
+                        v_out: v1,
+                    };
+                    self.emit(PlaneEvent::Hit(hit));
                     self.x_cross = None;
                     self.last_pred = None;
                     self.reset_filters();
                 }
             }
-            Surface::LeftBorder => self.emit("reflected", format!("left border {at}")),
-            Surface::RightBorder => self.emit("reflected", format!("right border {at}")),
-            Surface::TopBorder => self.emit("reflected", format!("top border {at}")),
+            Surface::LeftBorder => self.emit(PlaneEvent::Reflected {
+                surface: Border::Left,
+                x,
+                y,
+            }),
+            Surface::RightBorder => self.emit(PlaneEvent::Reflected {
+                surface: Border::Right,
+                x,
+                y,
+            }),
+            Surface::TopBorder => self.emit(PlaneEvent::Reflected {
+                surface: Border::Top,
+                x,
+                y,
+            }),
             Surface::Obstacle(i, config::ObstacleKind::Reflect) => {
-                self.emit("reflected", format!("obstacle {i} {at}"));
+                self.emit(PlaneEvent::Reflected {
+                    surface: Border::Obstacle(i),
+                    x,
+                    y,
+                });
             }
-            Surface::Obstacle(i, config::ObstacleKind::Deviate) => {
-                self.emit("deviated", format!("obstacle {i} {at}"));
+            Surface::Obstacle(obstacle, config::ObstacleKind::Deviate) => {
+                self.emit(PlaneEvent::Deviated { obstacle, x, y });
             }
         }
     }
@@ -704,17 +707,17 @@ impl PlaneWorld {
         let reinject = match in_margin {
             Some(x) if self.cfg.launch.margin_reinject => {
                 self.reinjections += 1;
-                self.emit(
-                    "reinjected",
-                    format!("x={:.4} x_cross={x:.4} (lost in a safety margin)", p[0]),
-                );
+                self.emit(PlaneEvent::Reinjected {
+                    x: p[0],
+                    x_cross: x,
+                });
                 true
             }
             _ => {
-                let at = self
-                    .x_cross
-                    .map_or(String::new(), |x| format!(" x_cross={x:.4}"));
-                self.emit("lost", format!("x={:.3}{at}", p[0]));
+                self.emit(PlaneEvent::Lost {
+                    x: p[0],
+                    x_cross: self.x_cross,
+                });
                 false
             }
         };

@@ -18,7 +18,7 @@
 //! "channels": [...], "events": [...]}`; each channel holds `name`, `group`,
 //! `unit`, `len`, `min`, `max` (metric range, vectors only), `t` (one line) and
 //! `values` (one line per sample); each event is one line in the format of
-//! `dfc events --json`. Line-per-sample keeps `git diff` of a re-blessed file
+//! `dfc events --json` without a world event's typed `data`. Line-per-sample keeps `git diff` of a re-blessed file
 //! readable.
 
 use std::fmt::Write as _;
@@ -133,7 +133,16 @@ impl Golden {
                 .filter(|c| o.channels.matches(&c.spec.name))
                 .cloned()
                 .collect(),
-            trace.events.clone(),
+            // World events without their typed form: the detail says the same
+            // in words, and the references predate it.
+            trace
+                .events
+                .iter()
+                .map(|e| Event {
+                    world: None,
+                    ..e.clone()
+                })
+                .collect(),
         );
         Golden {
             every,
@@ -248,6 +257,7 @@ impl Golden {
                 name: s(&e["event"]),
                 at: e["at"].as_f64(),
                 detail: s(&e["detail"]),
+                world: None,
             });
         }
         Ok(Golden {
@@ -425,6 +435,7 @@ mod tests {
             name: "caught".into(),
             at: None,
             detail: String::new(),
+            world: None,
         };
         Trace::new(Metadata::default(), vec![n, f, x], vec![ev])
     }
