@@ -12,7 +12,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use crate::plan::Plan;
 use crate::runtime::Simulation;
 use crate::runtime::bind::{Binding, bind};
-use crate::runtime::driver::{NoObserver, Observer};
+use crate::runtime::driver::{LockStep, NoObserver, Observer};
 use crate::thesis::scripted_hitter::ScriptedHitter;
 use crate::world::event::PlaneEvent;
 use crate::world::plane::{PlaneConfig, PlaneWorld};
@@ -175,30 +175,16 @@ impl<'a> Setup<'a> {
         obs: &mut dyn Observer,
     ) -> Result<Flow, String> {
         let mut sim = Simulation::new(plan, out.seed).map_err(|e| e.to_string())?;
-        let mut ws = vec![f64::NAN; world.sensors().len()];
-        let mut ps = vec![f64::NAN; sim.sensors().len()];
-        let mut wm = vec![f64::NAN; world.motors().len()];
-        let mut events = Vec::new();
+        let mut io = LockStep::new(&sim, world);
         for k in 0..self.max_steps() {
             if k % 64 == 0 && stop.load(Ordering::Relaxed) {
                 return Ok(Flow::Interrupted);
             }
-            world.sense(&mut ws);
-            b.map_sensors(&ws, &mut ps);
-            sim.set_sensors(&ps).map_err(|e| e.to_string())?;
-            sim.step().map_err(|e| e.to_string())?;
-            b.map_motors(sim.motors(), &mut wm);
-            world.act(&wm);
-            world
-                .advance(sim.dt())
-                .map_err(|e| format!("world error at t = {} s: {e}", sim.time()))?;
+            let events = io
+                .step(&mut sim, world, b, obs)
+                .map_err(|e| e.to_string())?;
             out.steps += 1;
-            world.drain_events(&mut events);
-            if !events.is_empty() {
-                obs.on_events(&events);
-            }
-            obs.on_step(&sim, &*world);
-            if take_events(&mut events, out) {
+            if take_events(events, out) {
                 return Ok(Flow::Done);
             }
         }
@@ -231,8 +217,9 @@ impl<'a> Setup<'a> {
                 .advance(dt)
                 .map_err(|e| format!("world error at t = {} s: {e}", world.time()))?;
             out.steps += 1;
+            events.clear();
             world.drain_events(&mut events);
-            if take_events(&mut events, out) {
+            if take_events(&events, out) {
                 return Ok(Flow::Done);
             }
         }
@@ -246,10 +233,10 @@ enum Flow {
 }
 
 /// Read a step's world events into `out`; `true` when the sequence is over.
-fn take_events(events: &mut Vec<WorldEvent>, out: &mut Sequence) -> bool {
+fn take_events(events: &[WorldEvent], out: &mut Sequence) -> bool {
     let mut over = false;
-    for e in events.drain(..) {
-        let EventKind::Plane(p) = e.kind else {
+    for e in events {
+        let EventKind::Plane(p) = &e.kind else {
             continue;
         };
         match p {
@@ -267,7 +254,7 @@ fn take_events(events: &mut Vec<WorldEvent>, out: &mut Sequence) -> bool {
                 });
                 out.hits += 1;
             }
-            PlaneEvent::Lost { x_cross, .. } if !over => {
+            &PlaneEvent::Lost { x_cross, .. } if !over => {
                 out.end = if x_cross.is_some() {
                     End::Miss
                 } else {

@@ -120,7 +120,13 @@ pub struct RunFailure {
     pub stopped: Option<Box<str>>,
 }
 
-struct Io {
+/// One lock-step exchange between a simulation and a world, with its buffers:
+/// `sense` → binding → stale-sensor policy → `step` → binding → `act` →
+/// `advance(dt)` → the world's events → the observer. Every driver steps through
+/// it ([`run_lockstep`], [`run_realtime`], the campaign's sequences), so they cannot
+/// drift apart.
+#[derive(Debug)]
+pub struct LockStep {
     world_sensors: Vec<f64>,
     plan_sensors: Vec<f64>,
     world_motors: Vec<f64>,
@@ -128,8 +134,10 @@ struct Io {
     n_events: u64,
 }
 
-impl Io {
-    fn new(sim: &Simulation, world: &dyn World) -> Self {
+impl LockStep {
+    /// Buffers for `sim`'s plan and `world`'s ports (allocated once: a step
+    /// allocates nothing beyond what the world's events need).
+    pub fn new(sim: &Simulation, world: &dyn World) -> Self {
         Self {
             world_sensors: vec![f64::NAN; world.sensors().len()],
             plan_sensors: vec![f64::NAN; sim.sensors().len()],
@@ -137,6 +145,11 @@ impl Io {
             events: Vec::new(),
             n_events: 0,
         }
+    }
+
+    /// World events seen so far.
+    pub fn events_seen(&self) -> u64 {
+        self.n_events
     }
 
     /// Take a replacement the observer offers: the simulation, its binding, and
@@ -154,13 +167,16 @@ impl Io {
         }
     }
 
-    fn one(
+    /// One step; returns the events the world reported during it (already shown
+    /// to `obs`).
+    pub fn step(
         &mut self,
         sim: &mut Simulation,
         world: &mut dyn World,
         b: &Binding,
         obs: &mut dyn Observer,
-    ) -> Result<(), RunError> {
+    ) -> Result<&[WorldEvent], RunError> {
+        self.events.clear();
         world.sense(&mut self.world_sensors);
         b.map_sensors(&self.world_sensors, &mut self.plan_sensors);
         sim.set_sensors(&self.plan_sensors)?;
@@ -175,10 +191,9 @@ impl Io {
         if !self.events.is_empty() {
             self.n_events += self.events.len() as u64;
             obs.on_events(&self.events);
-            self.events.clear();
         }
         obs.on_step(sim, &*world);
-        Ok(())
+        Ok(&self.events)
     }
 }
 
@@ -200,28 +215,28 @@ pub fn run_lockstep(
     steps: u64,
     obs: &mut dyn Observer,
 ) -> Result<RunSummary, RunFailure> {
-    let mut io = Io::new(sim, world);
+    let mut io = LockStep::new(sim, world);
     let mut swapped: Option<Binding> = None;
     let start = Instant::now();
     for k in 0..steps {
         if obs.should_stop() {
             return Err(RunFailure {
                 error: RunError::Interrupted { t: sim.time() },
-                summary: summary(sim, start, k, 0, io.n_events),
+                summary: summary(sim, start, k, 0, io.events_seen()),
                 stopped: world.stop().map(String::into_boxed_str),
             });
         }
         io.replace(sim, &mut swapped, obs);
         let binding = swapped.as_ref().unwrap_or(binding);
-        if let Err(error) = io.one(sim, world, binding, obs) {
+        if let Err(error) = io.step(sim, world, binding, obs) {
             return Err(RunFailure {
                 error,
-                summary: summary(sim, start, k, 0, io.n_events),
+                summary: summary(sim, start, k, 0, io.events_seen()),
                 stopped: world.stop().map(String::into_boxed_str),
             });
         }
     }
-    Ok(summary(sim, start, steps, 0, io.n_events))
+    Ok(summary(sim, start, steps, 0, io.events_seen()))
 }
 
 /// Run `steps` steps paced on the wall clock at the plan's `dt`.
@@ -232,7 +247,7 @@ pub fn run_realtime(
     steps: u64,
     obs: &mut dyn Observer,
 ) -> Result<RunSummary, RunFailure> {
-    let mut io = Io::new(sim, world);
+    let mut io = LockStep::new(sim, world);
     let mut swapped: Option<Binding> = None;
     let period = Duration::from_secs_f64(sim.dt());
     let start = Instant::now();
@@ -242,13 +257,13 @@ pub fn run_realtime(
         if obs.should_stop() {
             return Err(RunFailure {
                 error: RunError::Interrupted { t: sim.time() },
-                summary: summary(sim, start, k, missed, io.n_events),
+                summary: summary(sim, start, k, missed, io.events_seen()),
                 stopped: world.stop().map(String::into_boxed_str),
             });
         }
         io.replace(sim, &mut swapped, obs);
         let binding = swapped.as_ref().unwrap_or(binding);
-        if let Err(error) = io.one(sim, world, binding, obs) {
+        if let Err(error) = io.step(sim, world, binding, obs) {
             // A world that stops on a passed deadline (a robot) missed one more.
             if matches!(&error, RunError::World { error, .. } if error.missed_deadline)
                 || Instant::now() > deadline
@@ -257,7 +272,7 @@ pub fn run_realtime(
             }
             return Err(RunFailure {
                 error,
-                summary: summary(sim, start, k, missed, io.n_events),
+                summary: summary(sim, start, k, missed, io.events_seen()),
                 stopped: world.stop().map(String::into_boxed_str),
             });
         }
@@ -270,7 +285,7 @@ pub fn run_realtime(
             deadline += period;
         }
     }
-    Ok(summary(sim, start, steps, missed, io.n_events))
+    Ok(summary(sim, start, steps, missed, io.events_seen()))
 }
 
 #[cfg(test)]
