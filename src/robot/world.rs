@@ -28,6 +28,7 @@ use super::link::{Link, LinkError, Startup};
 use super::powercube::ModuleId;
 use super::sim::{Fault, SimModules, SimTransport};
 use crate::world::event::RobotEvent;
+use crate::world::plane::physics::RacketPose;
 use crate::world::plane::{PlaneWorld, hand, port};
 use crate::world::registry::WorldArgs;
 use crate::world::{PortDecl, World, WorldError, WorldEvent};
@@ -150,7 +151,7 @@ impl RobotWorld {
     /// initial racket pose, and wrap `plane`. `dt` is the control period, s.
     pub fn start(
         robot: Robot,
-        plane: PlaneWorld,
+        mut plane: PlaneWorld,
         bus: Bus,
         dt: f64,
         realtime: bool,
@@ -201,6 +202,7 @@ impl RobotWorld {
                 ))
             })?;
         link.approach(&target).map_err(fail)?;
+        plane.drive_by_arm();
         let fb = link.feedback();
         let d = |n: &str, u: &str, doc: &str| PortDecl::new(n, u, doc);
         let mut sensors = plane.sensors().to_vec();
@@ -309,33 +311,28 @@ impl World for RobotWorld {
         if self.pending.is_some() || self.failed.is_some() {
             return;
         }
-        let names = ["racket.x_eef", "racket.y_eef", "racket.phi_eef"];
-        for (i, name) in names.iter().enumerate() {
+        for (i, name) in port::MOTOR_NAMES.iter().enumerate() {
             let v = motors.get(i).copied().unwrap_or(f64::NAN);
             if !v.is_finite() {
                 self.pending = Some((None, format!("NaN target on {name} ({v})")));
                 return;
             }
         }
-        // The plane world's own rule: clamp to the hitting region, follow at the
-        // racket's speed and turn-rate limits.
+        // The racket's own rule (the plane's, applied here once: the plane follows
+        // the arm's racket as it comes): clamp to the hitting region, follow at
+        // the racket's speed and turn-rate limits.
         let cfg = self.plane.config();
-        let g = &cfg.plane;
-        let lim = g.width / 2.0 - g.safety_margin;
-        let want = TaskPose {
-            x: motors[port::X_EEF].clamp(-lim, lim),
-            y: motors[port::Y_EEF].clamp(-g.bottom, 0.0),
-            phi: motors[port::PHI_EEF],
+        let cmd = RacketPose {
+            x: self.cmd.x,
+            y: self.cmd.y,
+            phi: self.cmd.phi,
         };
-        let (dx, dy) = (want.x - self.cmd.x, want.y - self.cmd.y);
-        let dist = dx.hypot(dy);
-        let max = cfg.racket.max_speed * self.dt;
-        let f = if dist > max { max / dist } else { 1.0 };
-        let max_turn = cfg.racket.max_turn_rate_deg.to_radians() * self.dt;
+        let want = cfg.clamp_command(motors, cmd);
+        let n = cfg.follow(cmd, want, self.dt);
         let next = TaskPose {
-            x: self.cmd.x + dx * f,
-            y: self.cmd.y + dy * f,
-            phi: self.cmd.phi + (want.phi - self.cmd.phi).clamp(-max_turn, max_turn),
+            x: n.x,
+            y: n.y,
+            phi: n.phi,
         };
         // The arm is slower than that racket: shorten the move until no joint needs
         // more than its velocity limit (the link would halt on it), else hold.

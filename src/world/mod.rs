@@ -21,6 +21,39 @@ use std::fmt;
 pub use crate::plan::PortDecl;
 pub use event::{EventKind, WorldEvent};
 
+/// One table per world for a list of ports (or of truth values): each entry's
+/// index constant, the count, and the declarations in table order are generated
+/// from it, so the index a world writes, the name the architecture binds and their
+/// order cannot disagree (as `diag.rs`'s table does for codes).
+///
+/// ```ignore
+/// port_table! {
+///     /// Sensor ports.
+///     sensors, N_SENSORS, SENSOR_NAMES {
+///         /// Hitting point x, m.
+///         X_HP = "ball.x_hp", "m", "predicted hitting point (4.10)";
+///     }
+/// }
+/// ```
+macro_rules! port_table {
+    ($(#[$m:meta])* $decls:ident, $count:ident, $names:ident {
+        $($(#[$doc:meta])* $idx:ident = $port:literal, $unit:literal, $text:literal;)*
+    }) => {
+        #[allow(non_camel_case_types, clippy::upper_case_acronyms)]
+        #[repr(usize)]
+        enum $decls { $($idx),* }
+        $($(#[$doc])* pub const $idx: usize = $decls::$idx as usize;)*
+        /// How many entries the table has.
+        pub const $count: usize = [$($port),*].len();
+        /// The names, in table order.
+        pub const $names: [&str; $count] = [$($port),*];
+        $(#[$m])*
+        pub fn $decls() -> Vec<$crate::plan::PortDecl> {
+            vec![$($crate::plan::PortDecl::new($port, $unit, $text)),*]
+        }
+    };
+}
+
 pub mod catching;
 pub mod plane;
 

@@ -9,6 +9,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
+use super::physics::RacketPose;
 use crate::world::{WorldError, files};
 
 /// A value that is either fixed or drawn uniformly from `[lo, hi]` at each launch.
@@ -319,6 +320,44 @@ fn parse<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Result<T, W
 }
 
 impl PlaneConfig {
+    /// The racket's command rule, one for the plane's own racket and for the arm
+    /// that drives it (`robot::world`): a non-finite command keeps `old`'s value,
+    /// x is clamped to the hitting region and y to `[−bottom, 0]`.
+    pub fn clamp_command(&self, motors: &[f64], old: RacketPose) -> RacketPose {
+        use super::port;
+        let g = &self.plane;
+        let lim = g.width / 2.0 - g.safety_margin;
+        let get = |i: usize, old: f64| {
+            motors
+                .get(i)
+                .copied()
+                .filter(|v| v.is_finite())
+                .unwrap_or(old)
+        };
+        RacketPose {
+            x: get(port::X_EEF, old.x).clamp(-lim, lim),
+            y: get(port::Y_EEF, old.y).clamp(-g.bottom, 0.0),
+            phi: get(port::PHI_EEF, old.phi),
+        }
+    }
+
+    /// `from` moved toward `goal` for `dt` seconds: the centre at most at
+    /// `racket.max_speed`, φ at most at `racket.max_turn_rate_deg` (the racket's
+    /// follow rule, one for both drivers).
+    pub fn follow(&self, from: RacketPose, goal: RacketPose, dt: f64) -> RacketPose {
+        let r = &self.racket;
+        let (dx, dy) = (goal.x - from.x, goal.y - from.y);
+        let d = dx.hypot(dy);
+        let max = r.max_speed * dt;
+        let f = if d > max { max / d } else { 1.0 };
+        let max_phi = r.max_turn_rate_deg.to_radians() * dt;
+        RacketPose {
+            x: from.x + dx * f,
+            y: from.y + dy * f,
+            phi: from.phi + (goal.phi - from.phi).clamp(-max_phi, max_phi),
+        }
+    }
+
     /// Parse a world file's text (`origin` names it in errors) and check it.
     pub fn from_toml(origin: &Path, text: &str) -> Result<Self, WorldError> {
         let cfg: PlaneConfig = parse(origin, text)?;

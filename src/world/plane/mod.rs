@@ -59,42 +59,98 @@ use kalman::AxisFilter;
 use physics::{Physics, RacketPose, Surface};
 use predict::{HitGeometry, Prediction};
 
-/// Indices of the sensor and motor ports.
+/// The sensor and motor ports: indices, names, units and docs, each written once.
 pub mod port {
-    /// Hitting point x, m.
-    pub const X_HP: usize = 0;
-    /// Reachability ±1.
-    pub const B_REACHABLE: usize = 1;
-    /// Time-to-impact, s.
-    pub const B_TIM: usize = 2;
-    /// Ball x estimate, m.
-    pub const BALL_X: usize = 3;
-    /// Ball y estimate, m.
-    pub const BALL_Y: usize = 4;
-    /// Ball vx estimate, m/s.
-    pub const BALL_VX: usize = 5;
-    /// Ball vy estimate, m/s.
-    pub const BALL_VY: usize = 6;
-    /// Ball tracked ±1.
-    pub const TRACKED: usize = 7;
-    /// Racket x, m.
-    pub const RACKET_X: usize = 8;
-    /// Racket y, m.
-    pub const RACKET_Y: usize = 9;
-    /// Racket normal azimuth, rad.
-    pub const RACKET_PHI: usize = 10;
-    /// Desired racket orientation, rad.
-    pub const PHI_DES: usize = 11;
-    /// Swing time threshold, s.
-    pub const T_THR: usize = 12;
-    /// Number of sensor ports.
-    pub const N_SENSORS: usize = 13;
-    /// Motor: racket x, m.
-    pub const X_EEF: usize = 0;
-    /// Motor: racket y, m.
-    pub const Y_EEF: usize = 1;
-    /// Motor: racket normal azimuth, rad.
-    pub const PHI_EEF: usize = 2;
+    port_table! {
+        /// The sensor ports' declarations, in index order.
+        sensors, N_SENSORS, SENSOR_NAMES {
+            /// Hitting point x, m.
+            X_HP = "ball.x_hp", "m",
+                "predicted hitting point along the hitting line (4.10); 0 when none";
+            /// Reachability ±1.
+            B_REACHABLE = "ball.b_reachable", "1",
+                "+1 when x_hp is inside the hitting region, else -1 (4.11)";
+            /// Time-to-impact, s.
+            B_TIM = "ball.b_tim", "s",
+                "time-to-impact at the hitting line (4.12); -1 when none";
+            /// Ball x estimate, m.
+            BALL_X = "ball.x", "m",
+                "Kalman estimate of the ball x (plane frame); NaN when not tracked";
+            /// Ball y estimate, m.
+            BALL_Y = "ball.y", "m",
+                "Kalman estimate of the ball y (plane frame); NaN when not tracked";
+            /// Ball vx estimate, m/s.
+            BALL_VX = "ball.vx", "m/s",
+                "Kalman estimate of the ball x velocity; NaN when not tracked";
+            /// Ball vy estimate, m/s.
+            BALL_VY = "ball.vy", "m/s",
+                "Kalman estimate of the ball y velocity; NaN when not tracked";
+            /// Ball tracked ±1.
+            TRACKED = "ball.tracked", "1", "+1 while the filters track the ball, else -1";
+            /// Racket x, m.
+            RACKET_X = "racket.x", "m", "racket centre x (plane frame)";
+            /// Racket y, m.
+            RACKET_Y = "racket.y", "m", "racket centre y (plane frame)";
+            /// Racket normal azimuth, rad.
+            RACKET_PHI = "racket.phi", "rad",
+                "azimuth of the racket normal (pi/2: facing up the slope)";
+            /// Desired racket orientation, rad.
+            PHI_DES = "stroke.phi_des", "rad",
+                "racket orientation sending the ball to the aim point (4.20), clamped to the swing range [phi_init - zeta, phi_init]; phi_init when none";
+            /// Swing time threshold, s.
+            T_THR = "stroke.t_thr", "s",
+                "swing time from phi_init to phi_des (4.24), the hit threshold";
+        }
+    }
+    port_table! {
+        /// The motor ports' declarations, in index order.
+        motors, N_MOTORS, MOTOR_NAMES {
+            /// Motor: racket x, m.
+            X_EEF = "racket.x_eef", "m", "commanded racket centre x";
+            /// Motor: racket y, m.
+            Y_EEF = "racket.y_eef", "m", "commanded racket centre y";
+            /// Motor: racket normal azimuth, rad.
+            PHI_EEF = "racket.phi_eef", "rad", "commanded azimuth of the racket normal";
+        }
+    }
+    /// Ground truth and diagnostics recorded beside the ports ([`World::truth`](crate::world::World::truth)).
+    pub mod truth {
+        port_table! {
+            /// The truth values' declarations, in index order.
+            decls, N, NAMES {
+                /// Ball centre x, m.
+                BALL_X = "truth.ball.x", "m", "ball centre x (plane frame)";
+                /// Ball centre y, m.
+                BALL_Y = "truth.ball.y", "m", "ball centre y (plane frame)";
+                /// Ball velocity x, m/s.
+                BALL_VX = "truth.ball.vx", "m/s", "ball velocity x";
+                /// Ball velocity y, m/s.
+                BALL_VY = "truth.ball.vy", "m/s", "ball velocity y";
+                /// Where the ball crosses the hitting line in free flight, m.
+                X_CROSS = "truth.ball.x_cross", "m",
+                    "where the ball would cross the hitting line in free flight";
+                /// When it does, s from now.
+                T_CROSS = "truth.ball.t_cross", "s", "time until that crossing";
+                /// Last camera measurement x, m.
+                X_MEAS = "vision.x_meas", "m", "the last camera measurement, x";
+                /// Last camera measurement y, m.
+                Y_MEAS = "vision.y_meas", "m", "the last camera measurement, y";
+                /// Time of the last measurement, s.
+                T_MEAS = "vision.t_meas", "s", "world time of the last measurement";
+                /// Hits so far.
+                HITS = "truth.hits", "1", "hits so far";
+                /// Racket centre x, m.
+                RACKET_X = "truth.racket.x", "m", "racket centre x";
+                /// Racket centre y, m.
+                RACKET_Y = "truth.racket.y", "m", "racket centre y";
+                /// Racket normal azimuth, rad.
+                RACKET_PHI = "truth.racket.phi", "rad", "racket normal azimuth";
+                /// The racket centre's speed along its normal, m/s.
+                RACKET_NORMAL_SPEED = "truth.racket.normal_speed", "m/s",
+                    "the racket centre's velocity along the face normal";
+            }
+        }
+    }
 }
 
 /// Open the plane world from the shipped world file and an optional scenario (a
@@ -152,6 +208,9 @@ pub struct PlaneWorld {
     /// φ_init, and φ).
     drive: RacketPose,
     cmd: RacketPose,
+    /// An arm drives the racket ([`PlaneWorld::drive_by_arm`]): commands are the
+    /// arm's racket, followed as they come, the limits applied by the arm.
+    arm_driven: bool,
     /// The command is ramped from `ramp_from` (the followed pose when it came) over
     /// the sub-steps `ramp.0..ramp.1` of the `advance` that follows it: the arm's
     /// servo interpolates each plan step's set-point over the control period, as
@@ -225,76 +284,7 @@ impl PlaneWorld {
         };
         let mut noise_rng = ChaCha8Rng::seed_from_u64(seed);
         noise_rng.set_stream(1);
-        let d = |n: &str, u: &str, doc: &str| PortDecl::new(n, u, doc);
-        let sensors = vec![
-            d(
-                "ball.x_hp",
-                "m",
-                "predicted hitting point along the hitting line (4.10); 0 when none",
-            ),
-            d(
-                "ball.b_reachable",
-                "1",
-                "+1 when x_hp is inside the hitting region, else -1 (4.11)",
-            ),
-            d(
-                "ball.b_tim",
-                "s",
-                "time-to-impact at the hitting line (4.12); -1 when none",
-            ),
-            d(
-                "ball.x",
-                "m",
-                "Kalman estimate of the ball x (plane frame); NaN when not tracked",
-            ),
-            d(
-                "ball.y",
-                "m",
-                "Kalman estimate of the ball y (plane frame); NaN when not tracked",
-            ),
-            d(
-                "ball.vx",
-                "m/s",
-                "Kalman estimate of the ball x velocity; NaN when not tracked",
-            ),
-            d(
-                "ball.vy",
-                "m/s",
-                "Kalman estimate of the ball y velocity; NaN when not tracked",
-            ),
-            d(
-                "ball.tracked",
-                "1",
-                "+1 while the filters track the ball, else -1",
-            ),
-            d("racket.x", "m", "racket centre x (plane frame)"),
-            d("racket.y", "m", "racket centre y (plane frame)"),
-            d(
-                "racket.phi",
-                "rad",
-                "azimuth of the racket normal (pi/2: facing up the slope)",
-            ),
-            d(
-                "stroke.phi_des",
-                "rad",
-                "racket orientation sending the ball to the aim point (4.20), clamped to the swing range [phi_init - zeta, phi_init]; phi_init when none",
-            ),
-            d(
-                "stroke.t_thr",
-                "s",
-                "swing time from phi_init to phi_des (4.24), the hit threshold",
-            ),
-        ];
-        let motors = vec![
-            d("racket.x_eef", "m", "commanded racket centre x"),
-            d("racket.y_eef", "m", "commanded racket centre y"),
-            d(
-                "racket.phi_eef",
-                "rad",
-                "commanded azimuth of the racket normal",
-            ),
-        ];
-        debug_assert_eq!(sensors.len(), port::N_SENSORS);
+        let (sensors, motors) = (port::sensors(), port::motors());
         Ok(Self {
             physics: Physics::new(&cfg, a_y, h),
             camera,
@@ -319,6 +309,7 @@ impl PlaneWorld {
             racket_vel: ([0.0; 2], 0.0),
             drive: racket,
             cmd: racket,
+            arm_driven: false,
             ramp_from: racket,
             ramp: (0, 0),
             phi_init: cfg.stroke.phi_init_deg.to_radians(),
@@ -383,6 +374,15 @@ impl PlaneWorld {
         } else {
             ([f64::NAN; 2], [f64::NAN; 2])
         }
+    }
+
+    /// From now on an arm drives the racket (`robot::world`): each command is the
+    /// arm's racket (placed at φ_init, as the motor ports say) and is followed as it
+    /// comes, ramped over the sub-steps; the arm applies the racket's command and
+    /// follow rule ([`PlaneConfig::clamp_command`], [`PlaneConfig::follow`]) to what
+    /// it is asked, once.
+    pub fn drive_by_arm(&mut self) {
+        self.arm_driven = true;
     }
 
     /// The current racket pose.
@@ -482,15 +482,13 @@ impl PlaneWorld {
             y: from.y + f * (to.y - from.y),
             phi: from.phi + f * (to.phi - from.phi),
         };
-        let (dx, dy) = (goal.x - self.drive.x, goal.y - self.drive.y);
-        let d = (dx * dx + dy * dy).sqrt();
-        let max = r.max_speed * self.h;
-        let f = if d > max { max / d } else { 1.0 };
-        self.drive.x += dx * f;
-        self.drive.y += dy * f;
-        let dphi = goal.phi - self.drive.phi;
-        let max_phi = r.max_turn_rate_deg.to_radians() * self.h;
-        self.drive.phi += dphi.clamp(-max_phi, max_phi);
+        // An arm that drives the racket has applied the limits to its command
+        // already (`robot::world`), and its racket is where the arm's is.
+        self.drive = if self.arm_driven {
+            goal
+        } else {
+            self.cfg.follow(self.drive, goal, self.h)
+        };
         let before = self.racket;
         let [x, y] = hand::racket_centre(
             [self.drive.x, self.drive.y],
@@ -769,40 +767,34 @@ impl World for PlaneWorld {
         };
         let t_thr = stroke::swing_time(phi_des, phi_init, zeta, s.t_hit_prime);
         let [bx, by, bvx, bvy] = est.unwrap_or([f64::NAN; 4]);
-        let vals = [
-            pred.x_hp,
-            pred.b_reachable,
-            pred.b_tim,
-            bx,
-            by,
-            bvx,
-            bvy,
-            if est.is_some() { 1.0 } else { -1.0 },
-            self.racket.x,
-            self.racket.y,
-            self.racket.phi,
-            phi_des,
-            t_thr,
-        ];
-        for (o, v) in out.iter_mut().zip(vals) {
+        let mut v = [f64::NAN; port::N_SENSORS];
+        v[port::X_HP] = pred.x_hp;
+        v[port::B_REACHABLE] = pred.b_reachable;
+        v[port::B_TIM] = pred.b_tim;
+        v[port::BALL_X] = bx;
+        v[port::BALL_Y] = by;
+        v[port::BALL_VX] = bvx;
+        v[port::BALL_VY] = bvy;
+        v[port::TRACKED] = if est.is_some() { 1.0 } else { -1.0 };
+        v[port::RACKET_X] = self.racket.x;
+        v[port::RACKET_Y] = self.racket.y;
+        v[port::RACKET_PHI] = self.racket.phi;
+        v[port::PHI_DES] = phi_des;
+        v[port::T_THR] = t_thr;
+        for (o, v) in out.iter_mut().zip(v) {
             *o = v;
         }
     }
 
     fn act(&mut self, motors: &[f64]) {
-        let g = &self.cfg.plane;
-        let lim = g.width / 2.0 - g.safety_margin;
-        let get = |i: usize, old: f64| {
-            motors
-                .get(i)
-                .copied()
-                .filter(|v| v.is_finite())
-                .unwrap_or(old)
-        };
-        self.cmd = RacketPose {
-            x: get(port::X_EEF, self.cmd.x).clamp(-lim, lim),
-            y: get(port::Y_EEF, self.cmd.y).clamp(-g.bottom, 0.0),
-            phi: get(port::PHI_EEF, self.cmd.phi),
+        self.cmd = if self.arm_driven {
+            RacketPose {
+                x: motors[port::X_EEF],
+                y: motors[port::Y_EEF],
+                phi: motors[port::PHI_EEF],
+            }
+        } else {
+            self.cfg.clamp_command(motors, self.cmd)
         };
     }
 
@@ -835,44 +827,28 @@ impl World for PlaneWorld {
     }
 
     fn truth_names(&self) -> Vec<&'static str> {
-        vec![
-            "truth.ball.x",
-            "truth.ball.y",
-            "truth.ball.vx",
-            "truth.ball.vy",
-            "truth.ball.x_cross",
-            "truth.ball.t_cross",
-            "vision.x_meas",
-            "vision.y_meas",
-            "vision.t_meas",
-            "truth.hits",
-            "truth.racket.x",
-            "truth.racket.y",
-            "truth.racket.phi",
-            "truth.racket.normal_speed",
-        ]
+        port::truth::NAMES.to_vec()
     }
 
     fn truth(&self, out: &mut [f64]) {
         let (p, v) = self.ball_truth();
         let crossing = predict::time_to_impact(p[1], v[1], -self.a_y, self.cfg.ball.radius);
         let x_cross = crossing.map_or(f64::NAN, |t| p[0] + v[0] * t);
-        out.copy_from_slice(&[
-            p[0],
-            p[1],
-            v[0],
-            v[1],
-            x_cross,
-            crossing.unwrap_or(f64::NAN),
-            self.last_meas[0],
-            self.last_meas[1],
-            self.last_meas_t,
-            self.hits as f64,
-            self.racket.x,
-            self.racket.y,
-            self.racket.phi,
-            // The centre's velocity along the face normal: what drives the ball.
-            self.normal_speed_at([self.racket.x, self.racket.y]),
-        ]);
+        use port::truth as k;
+        out[k::BALL_X] = p[0];
+        out[k::BALL_Y] = p[1];
+        out[k::BALL_VX] = v[0];
+        out[k::BALL_VY] = v[1];
+        out[k::X_CROSS] = x_cross;
+        out[k::T_CROSS] = crossing.unwrap_or(f64::NAN);
+        out[k::X_MEAS] = self.last_meas[0];
+        out[k::Y_MEAS] = self.last_meas[1];
+        out[k::T_MEAS] = self.last_meas_t;
+        out[k::HITS] = self.hits as f64;
+        out[k::RACKET_X] = self.racket.x;
+        out[k::RACKET_Y] = self.racket.y;
+        out[k::RACKET_PHI] = self.racket.phi;
+        // The centre's velocity along the face normal: what drives the ball.
+        out[k::RACKET_NORMAL_SPEED] = self.normal_speed_at([self.racket.x, self.racket.y]);
     }
 }
