@@ -10,8 +10,9 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::plan::Plan;
+use crate::plan::PlanError;
 use crate::runtime::Simulation;
-use crate::runtime::bind::{Binding, bind};
+use crate::runtime::bind::{BindError, Binding, bind};
 use crate::runtime::driver::{LockStep, NoObserver, Observer};
 use crate::thesis::scripted_hitter::ScriptedHitter;
 use crate::world::event::PlaneEvent;
@@ -69,6 +70,23 @@ pub fn campaign_world(
     Ok(cfg)
 }
 
+/// Why a campaign cannot start; each carries the error underneath as its source.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    /// The time cap is not a positive number.
+    #[error("--max-seconds must be a positive number of seconds, got {0}")]
+    MaxSeconds(f64),
+    /// The world file or scenario was refused.
+    #[error("{0}")]
+    World(#[from] WorldError),
+    /// The architecture's ports do not fit the plane world's.
+    #[error("{0}")]
+    Bind(#[from] BindError),
+    /// The plan cannot be simulated.
+    #[error("{0}")]
+    Plan(#[from] PlanError),
+}
+
 impl<'a> Setup<'a> {
     /// Check the pieces once (world, binding, plan) so that a bad setup is one
     /// error, not a failed sequence each.
@@ -77,17 +95,15 @@ impl<'a> Setup<'a> {
         controller: Controller<'a>,
         max_seconds: f64,
         seed: u64,
-    ) -> Result<Setup<'a>, String> {
+    ) -> Result<Setup<'a>, SetupError> {
         if !(max_seconds.is_finite() && max_seconds > 0.0) {
-            return Err(format!(
-                "--max-seconds must be a positive number of seconds, got {max_seconds}"
-            ));
+            return Err(SetupError::MaxSeconds(max_seconds));
         }
-        let w = PlaneWorld::new(world.clone(), seed).map_err(|e| e.to_string())?;
+        let w = PlaneWorld::new(world.clone(), seed)?;
         let binding = match controller {
             Controller::Plan(plan) => {
-                let b = bind(plan, &w).map_err(|e| e.to_string())?;
-                Simulation::new(plan, seed).map_err(|e| e.to_string())?;
+                let b = bind(plan, &w)?;
+                Simulation::new(plan, seed)?;
                 Some(b)
             }
             Controller::Scripted => None,

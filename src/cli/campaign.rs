@@ -169,7 +169,7 @@ fn run_campaign(a: &RunCampaignArgs) -> Result<ExitCode, String> {
         a.inclination,
     )
     .map_err(|e| e.to_string())?;
-    let setup = Setup::new(world, controller, a.max_seconds, a.seed)?;
+    let setup = Setup::new(world, controller, a.max_seconds, a.seed).map_err(|e| e.to_string())?;
     let stop = Arc::new(AtomicBool::new(false));
     if let (Some(i), Some(trace)) = (a.replay, &a.trace) {
         return replay(&setup, i, trace, &stop);

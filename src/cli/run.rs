@@ -24,17 +24,19 @@ use std::time::{Duration, Instant};
 
 use crate::live::{EVENT_SOURCE, LiveOptions, Session};
 use crate::plan::Plan;
+use crate::plan::PlanError;
 use crate::runtime::Simulation;
-use crate::runtime::bind::bind;
+use crate::runtime::bind::{BindError, Binding, bind};
 use crate::runtime::driver::{
     Observer, Replacement, RunError, RunSummary, run_lockstep, run_realtime,
 };
-use crate::trace::{Compression, Encoding, Options, RunRecorder};
-use crate::world::World;
+use crate::trace::{Compression, Encoding, Options, RunRecorder, TraceError};
 use crate::world::registry;
+use crate::world::{World, WorldError};
 
 /// Arguments of `dfc run`.
 #[derive(Debug, Clone, clap::Args)]
+#[command(group(clap::ArgGroup::new("live_or_watch").args(["live", "watch"]).multiple(true)))]
 pub struct RunArgs {
     /// Architecture file (TOML).
     pub file: PathBuf,
@@ -65,17 +67,17 @@ pub struct RunArgs {
     /// Trace message encoding: `binary` (alias `protobuf`: compact, f32 values,
     /// schema in the file; the cheap one to record), or `json` (f64 values, text);
     /// Foxglove and the official MCAP readers decode both.
-    #[arg(long, value_name = "E", default_value = "binary")]
-    pub encoding: String,
-    /// Chunk compression: `none`, `lz4` or `zstd` (default: none for the compact
-    /// encoding, whose noisy samples hardly shrink; zstd for JSON).
-    #[arg(long, value_name = "C")]
-    pub compression: Option<String>,
+    #[arg(long, value_name = "E", value_enum, default_value_t = EncodingArg::Binary)]
+    pub encoding: EncodingArg,
+    /// Chunk compression (default: none for the compact encoding, whose noisy
+    /// samples hardly shrink; zstd for JSON).
+    #[arg(long, value_name = "C", value_enum)]
+    pub compression: Option<CompressionArg>,
     /// Record every k-th step.
     #[arg(long, value_name = "K", default_value_t = 1)]
     pub every: u32,
     /// Also draw the trace (default layout) to this PNG or SVG; needs --out.
-    #[arg(long, value_name = "PATH")]
+    #[arg(long, value_name = "PATH", requires = "out")]
     pub plot: Option<PathBuf>,
     /// Pace steps on the wall clock at the plan's dt and count missed deadlines.
     #[arg(long)]
@@ -87,7 +89,12 @@ pub struct RunArgs {
     pub live: Option<String>,
     /// Pace a live or watched run at X simulated seconds per wall-clock second
     /// (without --realtime's deadline accounting) [default with --watch: 1].
-    #[arg(long, value_name = "X")]
+    #[arg(
+        long,
+        value_name = "X",
+        requires = "live_or_watch",
+        conflicts_with = "realtime"
+    )]
     pub live_rate: Option<f64>,
     /// Let browser pages from this origin connect to --live besides Foxglove's
     /// own (e.g. http://localhost:3000; repeatable).
@@ -103,6 +110,46 @@ pub struct RunArgs {
     /// Drive the world's racket through a robot arm (`--robot cora --can sim`).
     #[command(flatten)]
     pub robot: crate::robot::world::RobotArgs,
+}
+
+/// `--encoding`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum EncodingArg {
+    /// Compact: f32 values in protobuf messages, the schema in the file.
+    #[value(alias = "protobuf")]
+    Binary,
+    /// f64 values as JSON text.
+    Json,
+}
+
+/// `--compression`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CompressionArg {
+    /// Chunks as they are.
+    None,
+    /// LZ4 frames: cheap.
+    Lz4,
+    /// zstd: smaller, dearer.
+    Zstd,
+}
+
+impl From<EncodingArg> for Encoding {
+    fn from(e: EncodingArg) -> Self {
+        match e {
+            EncodingArg::Binary => Encoding::Binary,
+            EncodingArg::Json => Encoding::Json,
+        }
+    }
+}
+
+impl From<CompressionArg> for Compression {
+    fn from(c: CompressionArg) -> Self {
+        match c {
+            CompressionArg::None => Compression::Uncompressed,
+            CompressionArg::Lz4 => Compression::Lz4,
+            CompressionArg::Zstd => Compression::Zstd,
+        }
+    }
 }
 
 impl RunArgs {
@@ -133,14 +180,54 @@ fn live_addr(s: &str) -> Result<String, String> {
 }
 
 /// How `dfc run` failed.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug)]
 enum Fail {
-    /// Usage, I/O or compile error (exit 2).
-    Setup(String),
+    /// The run could not start (exit 2).
+    Setup(SetupError),
     /// The run stopped (exit 1), after doing `summary`.
-    Run(String, RunSummary),
+    Run(RunError, RunSummary),
     /// A signal stopped the run (exit 128 + signal), after doing `summary`.
     Interrupted(i32, RunSummary),
+}
+
+/// Why a run could not start: each kind keeps the error underneath as its source.
+#[derive(Debug, thiserror::Error)]
+enum SetupError {
+    /// The command line asks for something the run cannot do.
+    #[error("{0}")]
+    Usage(String),
+    /// The world (or robot) did not open.
+    #[error("{0}")]
+    World(#[from] WorldError),
+    /// The architecture's ports do not fit the world's.
+    #[error("{0}")]
+    Bind(#[from] BindError),
+    /// The plan cannot be simulated.
+    #[error("{0}")]
+    Plan(#[from] PlanError),
+    /// The trace file could not be created.
+    #[error("{0}")]
+    Trace(#[from] TraceError),
+    /// The live session did not start.
+    #[error("{0}")]
+    Live(String),
+}
+
+impl From<SetupError> for Fail {
+    fn from(e: SetupError) -> Self {
+        Fail::Setup(e)
+    }
+}
+
+/// A run whose world, binding, simulation and observers are open, ready to drive.
+struct OpenRun {
+    world: Box<dyn World>,
+    binding: Binding,
+    sim: Simulation,
+    steps: u64,
+    progress: Progress,
+    recorder: Option<RunRecorder>,
+    live: Option<Session>,
 }
 
 /// The signal that asked the run to stop (0: none yet), set by the handlers
@@ -246,62 +333,39 @@ fn plural(n: u64) -> &'static str {
 const DEFAULT_DURATION: f64 = 10.0;
 
 fn run_plan(plan: &Plan, args: &RunArgs, interrupt: &Interrupt) -> Result<RunSummary, Fail> {
+    let run = open_run(plan, args)?;
+    drive(run, args, interrupt)
+}
+
+/// Open the world, bind it, build the simulation, the trace recorder and the live
+/// session: everything that can fail before the first step.
+fn open_run(plan: &Plan, args: &RunArgs) -> Result<OpenRun, SetupError> {
     if let Some(d) = args.duration
         && !(d.is_finite() && d > 0.0)
     {
-        return Err(Fail::Setup(format!(
+        return Err(SetupError::Usage(format!(
             "--duration must be a positive number of seconds, got {d}"
         )));
     }
-    let encoding = match args.encoding.as_str() {
-        "json" => Encoding::Json,
-        "binary" | "protobuf" => Encoding::Binary,
-        other => {
-            return Err(Fail::Setup(format!(
-                "--encoding must be json or binary (protobuf), not {other}"
-            )));
-        }
-    };
-    let compression = match args.compression.as_deref() {
-        None => None,
-        Some("none") => Some(Compression::Uncompressed),
-        Some("lz4") => Some(Compression::Lz4),
-        Some("zstd") => Some(Compression::Zstd),
-        Some(other) => {
-            return Err(Fail::Setup(format!(
-                "--compression must be none, lz4 or zstd, not {other}"
-            )));
-        }
-    };
-    if args.plot.is_some() && args.out.is_none() {
-        return Err(Fail::Setup("--plot draws the trace: give --out too".into()));
-    }
-    if args.live_rate.is_some() && args.live.is_none() && !args.watch {
-        return Err(Fail::Setup(
-            "--live-rate paces a live run: give --live or --watch too".into(),
-        ));
-    }
-    if args.live_rate.is_some() && args.realtime {
-        return Err(Fail::Setup(
-            "--live-rate and --realtime both pace the run: choose one".into(),
-        ));
-    }
+    // --plot needs --out, --live-rate needs --live or --watch and excludes
+    // --realtime: clap refuses those combinations before we get here.
+    let encoding = Encoding::from(args.encoding);
+    let compression = args.compression.map(Compression::from);
     let scenario = scenario_path(args)?;
     let world_args = registry::WorldArgs {
         scenario: scenario.as_deref(),
         file: args.world_file.as_deref(),
         seed: args.seed(),
     };
-    let mut world = match args
+    let world = match args
         .robot
         .open(&args.world, &world_args, plan.dt, args.realtime)
     {
         None => registry::open(&args.world, &world_args, plan),
         Some(w) => w,
-    }
-    .map_err(|e| Fail::Setup(e.to_string()))?;
-    let binding = bind(plan, world.as_ref()).map_err(|e| Fail::Setup(e.to_string()))?;
-    let mut sim = Simulation::new(plan, args.seed()).map_err(|e| Fail::Setup(e.to_string()))?;
+    }?;
+    let binding = bind(plan, world.as_ref())?;
+    let sim = Simulation::new(plan, args.seed())?;
     let duration = args
         .duration
         .or_else(|| world.duration())
@@ -310,8 +374,8 @@ fn run_plan(plan: &Plan, args: &RunArgs, interrupt: &Interrupt) -> Result<RunSum
         eprintln!("{note}");
     }
     let steps = (duration / plan.dt).round().max(1.0) as u64;
-    let mut progress = Progress::new(steps, plan.dt);
-    let mut recorder = match &args.out {
+    let progress = Progress::new(steps, plan.dt);
+    let recorder = match &args.out {
         Some(out) => {
             let options = Options {
                 select: args.record.clone(),
@@ -321,14 +385,18 @@ fn run_plan(plan: &Plan, args: &RunArgs, interrupt: &Interrupt) -> Result<RunSum
                 ..Options::default()
             };
             let scenario = args.scenario.clone().unwrap_or_default();
-            Some(
-                RunRecorder::create(out, plan, world.as_ref(), &scenario, args.seed(), options)
-                    .map_err(|e| Fail::Setup(e.to_string()))?,
-            )
+            Some(RunRecorder::create(
+                out,
+                plan,
+                world.as_ref(),
+                &scenario,
+                args.seed(),
+                options,
+            )?)
         }
         None => None,
     };
-    let mut live = if args.live.is_some() || args.watch {
+    let live = if args.live.is_some() || args.watch {
         // A watched run that went as fast as it can would be over before the
         // first edit: it goes at real time unless told otherwise.
         let paced = args.watch && args.live_rate.is_none() && !args.realtime;
@@ -342,7 +410,8 @@ fn run_plan(plan: &Plan, args: &RunArgs, interrupt: &Interrupt) -> Result<RunSum
                 read_only: args.live_read_only,
             },
         };
-        let s = Session::start(&args.file, plan, world.as_ref(), &options).map_err(Fail::Setup)?;
+        let s =
+            Session::start(&args.file, plan, world.as_ref(), &options).map_err(SetupError::Live)?;
         if let Some(url) = s.url() {
             eprintln!("live: serving on {url} (Foxglove: Open connection → Foxglove WebSocket)");
         }
@@ -358,6 +427,29 @@ fn run_plan(plan: &Plan, args: &RunArgs, interrupt: &Interrupt) -> Result<RunSum
     } else {
         None
     };
+    Ok(OpenRun {
+        world,
+        binding,
+        sim,
+        steps,
+        progress,
+        recorder,
+        live,
+    })
+}
+
+/// Drive an open run to its end (or its stop), then finish the trace and say what
+/// happened.
+fn drive(run: OpenRun, args: &RunArgs, interrupt: &Interrupt) -> Result<RunSummary, Fail> {
+    let OpenRun {
+        mut world,
+        binding,
+        mut sim,
+        steps,
+        mut progress,
+        mut recorder,
+        mut live,
+    } = run;
     let r = {
         let mut obs = Tee {
             progress: &mut progress,
@@ -393,14 +485,14 @@ fn run_plan(plan: &Plan, args: &RunArgs, interrupt: &Interrupt) -> Result<RunSum
         RunError::Interrupted { .. } => Fail::Interrupted(interrupt.signal(), f.summary),
         // A world that watches the signal itself (a robot) may notice it first.
         _ if interrupt.signal() != 0 => Fail::Interrupted(interrupt.signal(), f.summary),
-        e => Fail::Run(e.to_string(), f.summary),
+        e => Fail::Run(e, f.summary),
     })
 }
 
 /// The scenario to open: a name is also looked for beside the architecture file
 /// (`dir/arch/NAME.toml`, then `dir/NAME.toml`) before the world's own; a name
 /// found nowhere gets "did you mean".
-fn scenario_path(args: &RunArgs) -> Result<Option<String>, Fail> {
+fn scenario_path(args: &RunArgs) -> Result<Option<String>, SetupError> {
     let Some(s) = args.scenario.as_deref() else {
         return Ok(None);
     };
@@ -455,7 +547,7 @@ fn scenario_path(args: &RunArgs) -> Result<Option<String>, Fail> {
     } else {
         format!("; known scenarios: {}", known.join(", "))
     };
-    Err(Fail::Setup(format!(
+    Err(SetupError::Usage(format!(
         "unknown {} scenario '{s}' (none of that name beside the architecture either: {looked}){guess}{listed} (or give the path of a scenario file)",
         args.world
     )))
@@ -687,7 +779,7 @@ mod tests {
             seed: Some(3),
             out: None,
             record: Vec::new(),
-            encoding: "json".into(),
+            encoding: EncodingArg::Json,
             compression: None,
             every: 1,
             plot: None,
@@ -768,13 +860,13 @@ mod tests {
     #[test]
     fn exit_kinds() {
         assert!(
-            matches!(run_plan(&plan(), &args("nowhere", None), &Interrupt::default()), Err(Fail::Setup(m)) if m.contains("known worlds: null"))
+            matches!(run_plan(&plan(), &args("nowhere", None), &Interrupt::default()), Err(Fail::Setup(SetupError::World(e))) if e.to_string().contains("known worlds: null") && e.kind() == crate::world::WorldErrorKind::Unknown)
         );
         let mut a = args("null", None);
         a.duration = Some(-1.0);
         assert!(matches!(
             run_plan(&plan(), &a, &Interrupt::default()),
-            Err(Fail::Setup(_))
+            Err(Fail::Setup(SetupError::Usage(_)))
         ));
         let dir = std::env::temp_dir().join(format!("dfc-run-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).expect("tmp");
@@ -789,7 +881,9 @@ mod tests {
             &args("null", Some(sc.display().to_string())),
             &Interrupt::default(),
         ) {
-            Err(Fail::Run(m, s)) => {
+            Err(Fail::Run(e, s)) => {
+                let m = e.to_string();
+                assert!(matches!(e, RunError::Step(_)), "{e:?}");
                 assert!(m.contains("sensor `s`"), "{m}");
                 assert!(s.steps >= 50 && s.steps < 60, "{}", s.steps);
             }
@@ -820,7 +914,7 @@ mod tests {
         );
         a.scenario = Some("tuoch".into());
         match scenario_path(&a) {
-            Err(Fail::Setup(m)) => assert!(m.contains("did you mean 'touch'?"), "{m}"),
+            Err(SetupError::Usage(m)) => assert!(m.contains("did you mean 'touch'?"), "{m}"),
             other => panic!("{other:?}"),
         }
         // A shipped name still is the world's.

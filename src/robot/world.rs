@@ -160,7 +160,7 @@ impl RobotWorld {
         let robot = if robot.inclination_given {
             let a = robot.kinematics.plane.inclination;
             if (a - alpha).abs() > 1e-9 {
-                return Err(WorldError::new(format!(
+                return Err(WorldError::config(format!(
                     "{} puts the plane at {:.2}° but the plane world is inclined {:.2}°: make them agree (or leave [plane] inclination_deg out)",
                     robot.path,
                     a.to_degrees(),
@@ -179,9 +179,9 @@ impl RobotWorld {
         } = bus;
         let mut link = Link::new(transport, clock.clone(), robot.clone(), dt);
         if let Err(e) = link.watch_signals() {
-            return Err(WorldError::new(e));
+            return Err(WorldError::link(e));
         }
-        let fail = |e: LinkError| WorldError::new(format!("cora start-up: {e}"));
+        let fail = |e: LinkError| WorldError::link(format!("cora start-up: {e}")).with_source(e);
         let startup = link.startup().map_err(fail)?;
         let r = plane.racket();
         let cmd = TaskPose {
@@ -194,7 +194,7 @@ impl RobotWorld {
             .ik(cmd, Some(&startup.positions))
             .map_err(|e| {
                 link.halt_all();
-                WorldError::new(format!(
+                WorldError::link(format!(
                     "cora start-up: the plane's initial racket pose ({:.3}, {:.3}) m, {:.1}°: {e}; halted every module (0x100 [02])",
                     cmd.x,
                     cmd.y,
@@ -282,7 +282,7 @@ impl RobotWorld {
             },
         ));
         self.failed = Some(msg.clone());
-        WorldError::new(msg)
+        WorldError::link(msg).with_source(e)
     }
 }
 
@@ -380,7 +380,7 @@ impl World for RobotWorld {
 
     fn advance(&mut self, dt: f64) -> Result<(), WorldError> {
         if let Some(f) = &self.failed {
-            return Err(WorldError::new(f.clone()));
+            return Err(WorldError::link(f.clone()));
         }
         if let Some((m, cause)) = self.pending.take() {
             let e = self.link.fault(m, cause);
@@ -486,9 +486,9 @@ pub fn open(
     world: &WorldArgs<'_>,
     dt: f64,
 ) -> Result<RobotWorld, WorldError> {
-    let robot = Robot::open(robot).map_err(|d| WorldError::new(format!("robot file:\n{d}")))?;
+    let robot = Robot::open(robot).map_err(|d| WorldError::config(format!("robot file:\n{d}")))?;
     let plane = crate::world::plane::open_with(world.file, world.scenario, world.seed)?;
-    let bus = connect(&robot, connection).map_err(WorldError::new)?;
+    let bus = connect(&robot, connection).map_err(WorldError::link)?;
     RobotWorld::start(robot, plane, bus, dt, connection.realtime)
 }
 
@@ -519,13 +519,13 @@ impl RobotArgs {
         let robot = self.robot.as_deref()?;
         Some((|| {
             if world != "plane" {
-                return Err(WorldError::new(format!(
+                return Err(WorldError::usage(format!(
                     "--robot drives the plane world's racket: use --world plane, not {world}"
                 )));
             }
-            let can = CanSpec::parse(&self.can).map_err(WorldError::new)?;
+            let can = CanSpec::parse(&self.can).map_err(WorldError::usage)?;
             let faults = match &self.faults {
-                Some(f) => super::sim::parse_faults(f).map_err(WorldError::new)?,
+                Some(f) => super::sim::parse_faults(f).map_err(WorldError::usage)?,
                 None => Vec::new(),
             };
             let c = Connection {

@@ -96,6 +96,7 @@ pub enum RunError {
     #[error("world error at t = {t} s: {error}")]
     World {
         /// The world's error.
+        #[source]
         error: WorldError,
         /// Simulated time, s.
         t: f64,
@@ -265,7 +266,7 @@ pub fn run_realtime(
         let binding = swapped.as_ref().unwrap_or(binding);
         if let Err(error) = io.step(sim, world, binding, obs) {
             // A world that stops on a passed deadline (a robot) missed one more.
-            if matches!(&error, RunError::World { error, .. } if error.missed_deadline)
+            if matches!(&error, RunError::World { error, .. } if error.missed_deadline())
                 || Instant::now() > deadline
             {
                 missed += 1;
@@ -313,7 +314,7 @@ mod tests {
         fn advance(&mut self, _: f64) -> Result<(), WorldError> {
             self.0 += 1;
             if self.0 == 3 {
-                return Err(WorldError::new("missed deadline: 60 ms between periods").deadline());
+                return Err(WorldError::link("missed deadline: 60 ms between periods").deadline());
             }
             Ok(())
         }

@@ -113,7 +113,7 @@ fn read(path: &Path) -> Result<String, WorldError> {
         crate::files::MAX_TEXT_BYTES,
         "world and scenario files",
     )
-    .map_err(|e| WorldError::new(e.to_string()))
+    .map_err(|e| WorldError::config(e.to_string()).with_source(e))
 }
 
 fn stem(path: &Path) -> String {
@@ -171,7 +171,7 @@ impl Shipped {
                 text: (*text).to_owned(),
                 name: (*n).to_owned(),
             }),
-            None => Err(WorldError::new(format!(
+            None => Err(WorldError::unknown(format!(
                 "unknown {} scenario '{s}'; known scenarios: {} (or give the path of a scenario file)",
                 self.world,
                 self.scenario_names().join(", ")

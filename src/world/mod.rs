@@ -17,6 +17,7 @@ pub mod null;
 pub mod registry;
 
 use std::fmt;
+use std::sync::Arc;
 
 pub use crate::plan::PortDecl;
 pub use event::{EventKind, WorldEvent};
@@ -57,15 +58,34 @@ macro_rules! port_table {
 pub mod catching;
 pub mod plane;
 
-/// A world failed in a way the run cannot continue from.
-#[derive(Debug, Clone, PartialEq)]
+/// A world failed in a way the run cannot continue from: what kind of failure, a
+/// sentence saying what went wrong, and the error underneath when there is one
+/// ([`std::error::Error::source`]: an I/O error, a TOML error, the robot link's).
+#[derive(Debug, Clone)]
 pub struct WorldError {
-    /// What went wrong, in a sentence.
-    pub message: String,
-    /// The world stopped because a real-time deadline passed (a robot's control
-    /// period overran): the driver counts the step as a missed deadline, so the
-    /// run's summary agrees with the error.
-    pub missed_deadline: bool,
+    kind: WorldErrorKind,
+    message: String,
+    source: Option<Arc<dyn std::error::Error + Send + Sync>>,
+}
+
+/// What kind of failure a [`WorldError`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum WorldErrorKind {
+    /// A world, robot or scenario file that cannot be read, does not parse, or
+    /// holds values the world refuses.
+    Config,
+    /// A world or scenario that does not exist.
+    Unknown,
+    /// The world was used wrongly: a time step it cannot take, a command line
+    /// combination it does not support.
+    Usage,
+    /// The robot link failed (start-up, a module fault, a frame never answered).
+    Link,
+    /// A real-time deadline passed (a robot's control period overran): the driver
+    /// counts the step as a missed deadline, so the run's summary agrees with the
+    /// error.
+    Deadline,
 }
 
 impl fmt::Display for WorldError {
@@ -74,22 +94,71 @@ impl fmt::Display for WorldError {
     }
 }
 
-impl std::error::Error for WorldError {}
+impl std::error::Error for WorldError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.source
+            .as_deref()
+            .map(|e| e as &(dyn std::error::Error + 'static))
+    }
+}
+
+/// Errors are equal when their kinds and messages are (sources are not compared).
+impl PartialEq for WorldError {
+    fn eq(&self, other: &Self) -> bool {
+        self.kind == other.kind && self.message == other.message
+    }
+}
 
 impl WorldError {
-    /// An error with a message.
-    pub fn new(message: impl Into<String>) -> Self {
+    /// An error of `kind` saying `message`.
+    pub fn new(kind: WorldErrorKind, message: impl Into<String>) -> Self {
         Self {
+            kind,
             message: message.into(),
-            missed_deadline: false,
+            source: None,
+        }
+    }
+    /// A bad world, robot or scenario file ([`WorldErrorKind::Config`]).
+    pub fn config(message: impl Into<String>) -> Self {
+        Self::new(WorldErrorKind::Config, message)
+    }
+    /// A world or scenario that does not exist ([`WorldErrorKind::Unknown`]).
+    pub fn unknown(message: impl Into<String>) -> Self {
+        Self::new(WorldErrorKind::Unknown, message)
+    }
+    /// The world used wrongly ([`WorldErrorKind::Usage`]).
+    pub fn usage(message: impl Into<String>) -> Self {
+        Self::new(WorldErrorKind::Usage, message)
+    }
+    /// The robot link failed ([`WorldErrorKind::Link`]).
+    pub fn link(message: impl Into<String>) -> Self {
+        Self::new(WorldErrorKind::Link, message)
+    }
+    /// The same error with `source` as the error underneath it.
+    pub fn with_source(self, source: impl std::error::Error + Send + Sync + 'static) -> Self {
+        Self {
+            source: Some(Arc::new(source)),
+            ..self
         }
     }
     /// The same error, marked as a missed real-time deadline.
     pub fn deadline(self) -> Self {
         Self {
-            missed_deadline: true,
+            kind: WorldErrorKind::Deadline,
             ..self
         }
+    }
+    /// What kind of failure this is.
+    pub fn kind(&self) -> WorldErrorKind {
+        self.kind
+    }
+    /// The sentence, without the source's.
+    pub fn message(&self) -> &str {
+        &self.message
+    }
+    /// A real-time deadline passed ([`WorldErrorKind::Deadline`]).
+    pub fn missed_deadline(&self) -> bool {
+        self.kind == WorldErrorKind::Deadline
     }
 }
 
@@ -147,7 +216,7 @@ pub trait World {
 pub fn ports_of(name: &str) -> Result<(String, Vec<PortDecl>, Vec<PortDecl>), WorldError> {
     if name == "null" {
         // The null world provides whatever the architecture declares.
-        return Err(WorldError::new(
+        return Err(WorldError::usage(
             "the null world offers exactly the ports an architecture declares; there is nothing to check",
         ));
     }

@@ -107,7 +107,7 @@ impl NullWorld {
     pub fn with_scenario(plan: &Plan, text: &str, origin: &str) -> Result<Self, WorldError> {
         let mut w = Self::new(plan);
         let fail = |problems: Vec<String>| {
-            WorldError::new(format!(
+            WorldError::config(format!(
                 "scenario {origin} (the null world's scenario format: `duration = SECONDS` and one table per sensor with `points = [[t, value], ...]`, see docs/worlds.md):\n  {}",
                 problems.join("\n  ")
             ))

@@ -67,7 +67,7 @@ fn open_catching(a: &WorldArgs<'_>, _plan: &Plan) -> Result<Box<dyn World>, Worl
 
 fn open_null(a: &WorldArgs<'_>, plan: &Plan) -> Result<Box<dyn World>, WorldError> {
     if a.file.is_some() {
-        return Err(WorldError::new(
+        return Err(WorldError::usage(
             "the null world has no world file: its sensors are the architecture's",
         ));
     }
@@ -79,7 +79,7 @@ fn open_null(a: &WorldArgs<'_>, plan: &Plan) -> Result<Box<dyn World>, WorldErro
                 crate::files::MAX_TEXT_BYTES,
                 "scenario files",
             )
-            .map_err(|e| WorldError::new(format!("scenario: {e}")))?;
+            .map_err(|e| WorldError::config(format!("scenario: {e}")).with_source(e))?;
             NullWorld::with_scenario(plan, &text, path)?
         }
     }))
@@ -94,7 +94,7 @@ pub fn known_names() -> String {
 pub fn open(name: &str, args: &WorldArgs<'_>, plan: &Plan) -> Result<Box<dyn World>, WorldError> {
     match WORLDS.iter().find(|w| w.name == name) {
         Some(w) => (w.open)(args, plan),
-        None => Err(WorldError::new(format!(
+        None => Err(WorldError::unknown(format!(
             "unknown world `{name}` (known worlds: {})",
             known_names()
         ))),

@@ -643,8 +643,8 @@ fn bad_scenario_durations_and_restitutions_are_named() {
         let p = dir.join("s.toml");
         std::fs::write(&p, text).unwrap();
         let e = PlaneConfig::load(None, p.to_str()).expect_err(text);
-        assert!(e.message.contains(key), "{text}: {}", e.message);
-        assert!(e.message.contains("s.toml"), "{text}: {}", e.message);
+        assert!(e.message().contains(key), "{text}: {}", e.message());
+        assert!(e.message().contains("s.toml"), "{text}: {}", e.message());
     }
 }
 

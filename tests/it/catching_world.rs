@@ -337,7 +337,10 @@ fn deterministic_for_a_seed() {
 
 #[test]
 fn bad_input_is_an_error_not_a_panic() {
-    let e = catching::open(Some("nope"), 0).unwrap_err().message;
+    let e = catching::open(Some("nope"), 0)
+        .unwrap_err()
+        .message()
+        .to_owned();
     assert!(
         e.contains("unknown catching scenario 'nope'")
             && e.contains("deviate, reactivate, reflect, success"),
@@ -348,7 +351,8 @@ fn bad_input_is_an_error_not_a_panic() {
     let scen = std::fs::read_to_string(dir.join("catching/success.toml")).unwrap();
     let e = catching::from_toml("[world\ng = 1", &scen, "x", 0)
         .unwrap_err()
-        .message;
+        .message()
+        .to_owned();
     assert!(e.starts_with("world parameters:"), "{e}");
     let e = catching::from_toml(
         &world,
@@ -357,7 +361,8 @@ fn bad_input_is_an_error_not_a_panic() {
         0,
     )
     .unwrap_err()
-    .message;
+    .message()
+    .to_owned();
     assert!(e.contains("scenario 'odd'") && e.contains("speed"), "{e}");
     let e = catching::from_toml(
         &world.replace("base_x = 0.25", "base_x = 3.0"),
@@ -366,14 +371,43 @@ fn bad_input_is_an_error_not_a_panic() {
         0,
     )
     .unwrap_err()
-    .message;
+    .message()
+    .to_owned();
     assert!(e.contains("out of reach"), "{e}");
     let e = catching::from_toml(&world.replace("g = 9.81", "g = nan"), &scen, "s", 0)
         .unwrap_err()
-        .message;
+        .message()
+        .to_owned();
     assert!(e.contains("finite"), "{e}");
     // A scenario given as a path works too.
     let path = dir.join("catching/reflect.toml");
     let w = catching::open(Some(path.to_str().unwrap()), 0).unwrap();
     assert_eq!(w.scenario().name, "reflect");
+}
+
+#[test]
+fn world_errors_say_their_kind_and_keep_their_cause() {
+    use dfc::world::WorldErrorKind;
+    use std::error::Error as _;
+    let e = catching::open(Some("nope"), 0).unwrap_err();
+    assert_eq!(e.kind(), WorldErrorKind::Unknown, "{e}");
+    assert!(e.source().is_none());
+    let scen = std::fs::read_to_string(repo("worlds").join("catching/success.toml")).unwrap();
+    let e = catching::from_toml("[world\ng = 1", &scen, "x", 0).unwrap_err();
+    assert_eq!(e.kind(), WorldErrorKind::Config, "{e}");
+    let cause = e.source().expect("the TOML error underneath");
+    assert!(cause.is::<toml::de::Error>(), "{cause:?}");
+    let missing = std::path::Path::new("/nonexistent/world.toml");
+    let e = dfc::world::plane::open_with(Some(missing), None, 1)
+        .err()
+        .unwrap();
+    assert_eq!(e.kind(), WorldErrorKind::Config, "{e}");
+    let cause = e.source().expect("the file error underneath");
+    let file = cause
+        .downcast_ref::<dfc::files::FileError>()
+        .expect("a FileError");
+    assert!(file.source().is_some_and(|io| io.is::<std::io::Error>()));
+    let mut w = dfc::world::plane::open(None, 1).unwrap();
+    let e = dfc::world::World::advance(&mut w, -1.0).unwrap_err();
+    assert_eq!(e.kind(), WorldErrorKind::Usage, "{e}");
 }

@@ -455,7 +455,7 @@ fn a_missed_deadline_in_real_time_halts() {
     w.act(&[0.0, -0.08, 1.6]);
     let e = w.advance(DT).unwrap_err();
     assert!(
-        e.missed_deadline,
+        e.missed_deadline(),
         "the driver counts it in the summary: {e}"
     );
     let e = e.to_string();

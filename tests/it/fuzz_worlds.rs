@@ -147,7 +147,7 @@ proptest! {
         let text = if use_raw { raw } else { lines.join("\n") };
         match NullWorld::with_scenario(&plan, &text, "fuzz.toml") {
             Ok(mut w) => exercise(&mut w, 80, 0.05)?,
-            Err(e) => prop_assert!(e.message.starts_with("scenario fuzz.toml"), "{e}"),
+            Err(e) => prop_assert!(e.message().starts_with("scenario fuzz.toml"), "{e}"),
         }
     }
 

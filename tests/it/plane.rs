@@ -365,9 +365,9 @@ fn bad_world_files_give_clear_errors() {
             .and_then(|cfg| PlaneWorld::new(cfg, 1).map(|_| ()));
         let err = res.expect_err(&format!("{to} accepted"));
         assert!(
-            err.message.contains(expect),
+            err.message().contains(expect),
             "{to}: message {:?} should mention {expect}",
-            err.message
+            err.message()
         );
     }
 }
@@ -400,15 +400,19 @@ fn bad_scenarios_give_clear_errors() {
         let err =
             PlaneConfig::load(None, p.to_str()).expect_err(&format!("scenario {text:?} accepted"));
         assert!(
-            err.message.contains(expect) && err.message.contains(&format!("bad{i}.toml")),
+            err.message().contains(expect) && err.message().contains(&format!("bad{i}.toml")),
             "{text:?}: {:?} should name the file and mention {expect}",
-            err.message
+            err.message()
         );
     }
     let err = open(Some("no_such_scenario"), 1)
         .err()
         .expect("missing file accepted");
-    assert!(err.message.contains("no_such_scenario"), "{}", err.message);
+    assert!(
+        err.message().contains("no_such_scenario"),
+        "{}",
+        err.message()
+    );
 }
 
 #[test]

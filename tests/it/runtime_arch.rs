@@ -44,7 +44,7 @@ fn dfc_run_exit_codes() {
         seed: None,
         out: None,
         record: Vec::new(),
-        encoding: "json".into(),
+        encoding: dfc::cli::run::EncodingArg::Json,
         compression: None,
         every: 1,
         plot: None,

@@ -118,13 +118,15 @@ pub fn from_toml(
     scenario_name: &str,
     seed: u64,
 ) -> Result<CatchingWorld, WorldError> {
-    let params: WorldParams = toml::from_str(world_src)
-        .map_err(|e| WorldError::new(format!("world parameters: {}", files::toml_message(&e))))?;
+    let params: WorldParams = toml::from_str(world_src).map_err(|e| {
+        WorldError::config(format!("world parameters: {}", files::toml_message(&e))).with_source(e)
+    })?;
     let mut scenario: Scenario = toml::from_str(scenario_src).map_err(|e| {
-        WorldError::new(format!(
+        WorldError::config(format!(
             "scenario '{scenario_name}': {}",
             files::toml_message(&e)
         ))
+        .with_source(e)
     })?;
     scenario.name = scenario_name.to_owned();
     CatchingWorld::new(params, scenario, seed)

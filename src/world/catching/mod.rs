@@ -122,15 +122,16 @@ pub fn open_with(
 ) -> Result<CatchingWorld, WorldError> {
     let world = files::CATCHING.world(world_file)?;
     let scen = files::CATCHING.scenario(scenario.unwrap_or("success"), world_file)?;
-    from_toml(&world.text, &scen.text, &scen.name, seed)
-        .map_err(|e| WorldError::new(format!("{} / {}: {}", world.origin, scen.origin, e.message)))
+    from_toml(&world.text, &scen.text, &scen.name, seed).map_err(|e| {
+        WorldError::config(format!("{} / {}: {}", world.origin, scen.origin, e.message))
+    })
 }
 
 fn check(ok: bool, what: &str) -> Result<(), WorldError> {
     if ok {
         Ok(())
     } else {
-        Err(WorldError::new(what.to_owned()))
+        Err(WorldError::config(what.to_owned()))
     }
 }
 
@@ -216,7 +217,7 @@ impl CatchingWorld {
         };
         let q = kin.ik(p.arm.base_x).ok_or_else(|| {
             let (lo, hi) = kin.reach();
-            WorldError::new(format!(
+            WorldError::config(format!(
                 "arm.base_x = {} m is out of reach (reachable: [{lo:.3}, {hi:.3}] m)",
                 p.arm.base_x
             ))
@@ -510,13 +511,13 @@ impl World for CatchingWorld {
 
     fn advance(&mut self, dt: f64) -> Result<(), WorldError> {
         if !dt.is_finite() || dt <= 0.0 {
-            return Err(WorldError::new(format!(
+            return Err(WorldError::usage(format!(
                 "catching world: time step must be positive and finite, got {dt}"
             )));
         }
         let n = (dt / self.params.world.substep).ceil().max(1.0);
         if n > 1e7 {
-            return Err(WorldError::new(format!(
+            return Err(WorldError::usage(format!(
                 "catching world: time step {dt} s needs {n} sub-steps"
             )));
         }

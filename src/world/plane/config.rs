@@ -315,8 +315,10 @@ pub struct ScenarioFile {
 
 fn parse<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Result<T, WorldError> {
     // The message names keys and lines, not the Rust types behind them.
-    toml::from_str(text)
-        .map_err(|e| WorldError::new(format!("{}: {}", path.display(), files::toml_message(&e))))
+    toml::from_str(text).map_err(|e| {
+        WorldError::config(format!("{}: {}", path.display(), files::toml_message(&e)))
+            .with_source(e)
+    })
 }
 
 impl PlaneConfig {
@@ -401,7 +403,7 @@ impl PlaneConfig {
     /// Check every value; the first violation is returned, naming `origin` and the key.
     pub fn validate(&self, origin: &Path) -> Result<(), WorldError> {
         let o = origin.display();
-        let bad = |key: &str, why: &str| Err(WorldError::new(format!("{o}: `{key}` {why}")));
+        let bad = |key: &str, why: &str| Err(WorldError::config(format!("{o}: `{key}` {why}")));
         let pos = |key: &str, v: f64| -> Result<(), WorldError> {
             if v.is_finite() && v > 0.0 {
                 Ok(())

@@ -261,14 +261,15 @@ impl PlaneWorld {
                 .project(Vector3::new(x, y, cfg.ball.radius))
                 .is_some_and(|(u, v)| camera.in_image(u, v));
             if !seen {
-                return Err(WorldError::new(format!(
+                return Err(WorldError::config(format!(
                     "the camera does not see the plane corner ({x}, {y}) m: check \
                      [camera] position/tilt_deg/focal_px against [plane]"
                 )));
             }
         }
-        let pixel_noise = Normal::new(0.0, cfg.camera.pixel_noise_px)
-            .map_err(|e| WorldError::new(format!("camera.pixel_noise_px: {e}")))?;
+        let pixel_noise = Normal::new(0.0, cfg.camera.pixel_noise_px).map_err(|e| {
+            WorldError::config(format!("camera.pixel_noise_px: {e}")).with_source(e)
+        })?;
         let k = &cfg.kalman;
         let racket = RacketPose {
             x: cfg.racket.start_x,
@@ -800,7 +801,7 @@ impl World for PlaneWorld {
 
     fn advance(&mut self, dt: f64) -> Result<(), WorldError> {
         if !(dt.is_finite() && dt > 0.0 && dt <= 10.0) {
-            return Err(WorldError::new(format!(
+            return Err(WorldError::usage(format!(
                 "plane world: advance(dt) needs 0 < dt <= 10 s, got {dt}"
             )));
         }
