@@ -70,6 +70,7 @@ codes! {
     BadConstraint = "bad-constraint", "Constraint sugar with the wrong number of partners.";
     DuplicateName = "duplicate-name", "Two elements of any kind share one full name.";
     UnknownElement = "unknown-element", "A reference to a name that nothing defines.";
+    Internal = "internal", "An inconsistency inside the checker (a bug in dfc, not in the file): please report it with the file.";
     WrongKind = "wrong-kind", "A name of one kind where another is needed (a node where a dimension is expected).";
     NotASignal = "not-a-signal", "A field, dimension or timing system used where a signal is read.";
     BadCouplingEnd = "bad-coupling-end", "A coupling end that is not a node or a field.";

@@ -26,6 +26,17 @@ fn generate() -> String {
         let _ = writeln!(out, "- [`{code}`](#{}) — {}", anchor(*code), code.summary());
     }
     for code in Code::ALL {
+        if *code == Code::Internal {
+            // No file triggers it unless dfc has a bug: no corpus case to show.
+            let _ = writeln!(
+                out,
+                "\n## {}\n\n{} (error)\n\nNo file should trigger it: a file that does has \
+                 found a bug in dfc's checker.\n",
+                code.as_str(),
+                code.summary()
+            );
+            continue;
+        }
         let c = cases
             .iter()
             .find(|c| c.code == code.as_str())

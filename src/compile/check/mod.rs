@@ -132,8 +132,8 @@ pub struct WorldPorts<'a> {
 
 struct Checker<'w> {
     diags: Vec<Diagnostic>,
-    syms: HashMap<String, Sym>,
-    origins: HashMap<String, Origin>,
+    /// Every declared name: what it is and where it was declared.
+    syms: HashMap<String, (Sym, Origin)>,
     world: Option<WorldPorts<'w>>,
     /// Did-you-mean searches done for unknown elements.
     suggested: usize,
@@ -170,7 +170,6 @@ pub(crate) fn check(
     let mut c = Checker {
         diags: Vec::new(),
         syms: HashMap::new(),
-        origins: HashMap::new(),
         world,
         suggested: 0,
         euler: Vec::new(),
@@ -264,7 +263,7 @@ pub(crate) fn check(
     // is a bug of the checker, reported rather than lowered.
     let all = |what: &str| -> Diagnostic {
         Diagnostic::error(
-            Code::UnknownElement,
+            Code::Internal,
             format!("internal error: an unresolved {what} passed the checks"),
         )
         .hint("this is a bug in dfc; please report it with the file")

@@ -74,8 +74,8 @@ impl Want {
 
 impl Checker<'_> {
     fn declare(&mut self, name: &str, sym: Sym, at: &Origin) {
-        if let Some(prev) = self.origins.get(name) {
-            let prev_what = self.syms[name].what();
+        if let Some((prev_sym, prev)) = self.syms.get(name) {
+            let prev_what = prev_sym.what();
             self.diags.push(
                 at.error(
                     Code::DuplicateName,
@@ -91,8 +91,7 @@ impl Checker<'_> {
             );
             return;
         }
-        self.syms.insert(name.to_string(), sym);
-        self.origins.insert(name.to_string(), at.clone());
+        self.syms.insert(name.to_string(), (sym, at.clone()));
     }
 
     pub(super) fn declare_all(&mut self, ir: &Ir) {
@@ -125,7 +124,7 @@ impl Checker<'_> {
         for (i, m) in ir.motors.iter().enumerate() {
             // Motors are written to, never read: a motor may share its name with
             // the sensor that reads the same joint back.
-            if let Some(Sym::Sensor(_)) = self.syms.get(&m.name) {
+            if let Some((Sym::Sensor(_), _)) = self.syms.get(&m.name) {
                 continue;
             }
             self.declare(&m.name, Sym::Motor(MotorId::new(i)), &m.at);
@@ -135,7 +134,7 @@ impl Checker<'_> {
     /// Look `r` up; when it names nothing, report it once, suggesting only names
     /// of the kind `want` (a dimension for `over`, a field for a readout).
     pub(super) fn lookup(&mut self, r: &Ref, want: Want) -> Option<Sym> {
-        if let Some(&s) = self.syms.get(&r.name) {
+        if let Some(&(s, _)) = self.syms.get(&r.name) {
             return Some(s);
         }
         if self.dropped.is_dropped(&r.name) {
@@ -178,7 +177,7 @@ impl Checker<'_> {
         let mut names: Vec<String> = self
             .syms
             .iter()
-            .filter(|(_, s)| want.accepts(**s))
+            .filter(|(_, (s, _))| want.accepts(*s))
             .filter_map(|(k, _)| k.strip_prefix(prefix))
             .map(str::to_string)
             .collect();
