@@ -173,6 +173,13 @@ pub struct Hit {
     /// Ball speed after the hit, m/s.
     #[serde(default)]
     pub speed_out: f64,
+    /// Racket orientation at the hit, °.
+    #[serde(default)]
+    pub racket_phi_deg: f64,
+    /// The forward turn rate at the hit over the swing's peak forward rate (1: the
+    /// hit came at peak speed, Fig. 4.19); 0 when the racket was not swinging.
+    #[serde(default)]
+    pub turn_fraction: f64,
 }
 
 /// One sequence's line.

@@ -267,6 +267,12 @@ fn take_events(events: &[WorldEvent], out: &mut Sequence) -> bool {
                     face_speed: h.face_speed,
                     speed_in: h.speed_in,
                     speed_out: h.speed_out,
+                    racket_phi_deg: h.racket_phi_deg,
+                    turn_fraction: if h.peak_turn_rate_deg > 0.0 {
+                        (-h.turn_rate_deg).max(0.0) / h.peak_turn_rate_deg
+                    } else {
+                        0.0
+                    },
                 });
                 out.hits += 1;
             }

@@ -115,6 +115,14 @@ pub struct Summary {
     /// contact, m/s.
     #[serde(default)]
     pub median_face_speed: Option<f64>,
+    /// Median over the hits of |φ̇| at the hit / the swing's peak |φ̇| (1: at
+    /// peak speed, Fig. 4.19).
+    #[serde(default)]
+    pub median_turn_fraction: Option<f64>,
+    /// Share of the hits made while the racket turned at ≥ 90 % of its swing's
+    /// peak rate, %.
+    #[serde(default)]
+    pub near_peak_pct: Option<f64>,
     /// Mean hit position along the line, m.
     pub mean_hit_x_m: Option<f64>,
     /// Standard deviation of the hit positions, m.
@@ -205,6 +213,22 @@ pub fn summarize<'a>(sequences: impl IntoIterator<Item = &'a Sequence>, expected
                 .map(|h| h.face_speed)
                 .collect(),
         ),
+        median_turn_fraction: median(
+            ok.iter()
+                .flat_map(|s| &s.hit)
+                .map(|h| h.turn_fraction)
+                .collect(),
+        ),
+        near_peak_pct: {
+            let all: Vec<f64> = ok
+                .iter()
+                .flat_map(|s| &s.hit)
+                .map(|h| h.turn_fraction)
+                .collect();
+            (!all.is_empty()).then(|| {
+                100.0 * all.iter().filter(|&&f| f >= 0.9).count() as f64 / all.len() as f64
+            })
+        },
         mean_hit_x_m: mean_x,
         sd_hit_x_m: sd_x,
         simulated_s: seqs.iter().map(|s| s.t_end).sum(),
@@ -239,7 +263,7 @@ impl Summary {
     /// One line: Table 4.1's columns and the mean b_tim, with 95 % intervals.
     pub fn line(&self, inclination_deg: f64) -> String {
         format!(
-            "{inclination_deg}°: success {} %, {} hits/sequence, deviation {} mm, b_tim at hit {} s, median |v_out|/|v_in| {}, median face speed {} m/s",
+            "{inclination_deg}°: success {} %, {} hits/sequence, deviation {} mm, b_tim at hit {} s, median |v_out|/|v_in| {}, median face speed {} m/s, hits near peak turn {} %",
             est(&self.success_rate_pct, 2),
             est(&self.mean_hits, 2),
             est(&self.mean_deviation_mm, 1),
@@ -248,6 +272,8 @@ impl Summary {
                 .map_or("–".to_owned(), |r| format!("{r:.3}")),
             self.median_face_speed
                 .map_or("–".to_owned(), |r| format!("{r:.3}")),
+            self.near_peak_pct
+                .map_or("–".to_owned(), |r| format!("{r:.1}")),
         )
     }
 
@@ -298,6 +324,8 @@ mod tests {
                     face_speed: 0.1 * k as f64,
                     speed_in: 0.5,
                     speed_out: 0.4 + 0.1 * k as f64,
+                    racket_phi_deg: 90.0,
+                    turn_fraction: if k % 2 == 0 { 1.0 } else { 0.5 },
                 })
                 .collect(),
         }
@@ -349,6 +377,9 @@ mod tests {
         // eight is (1.0 + 1.2) / 2.
         assert!((s.median_speed_ratio.unwrap() - 1.1).abs() < 1e-12);
         assert!((s.median_face_speed.unwrap() - 0.15).abs() < 1e-12);
+        // Turn fractions 1, ½, 1 and 1, ½, 1, ½, 1: five of eight at the peak.
+        assert_eq!(s.median_turn_fraction, Some(1.0));
+        assert_eq!(s.near_peak_pct, Some(62.5));
     }
 
     #[test]

@@ -11,6 +11,10 @@ pub enum TimeRule {
     Fixed,
     /// Frequency update, eq. 3.3: `T_hcycle = 2 |r| b_tim / d(t)`.
     Frequency,
+    /// The frequency rule aimed at a point the movement passes rather than its
+    /// end (eq. 4.21: the swing passes φ_des as `b_tim` runs out), kept to that
+    /// aim along the cycle (`runtime::timing::passing_rule`; `rule = "passing"`).
+    Passing,
     /// Coupling to the analytic solution, eqs. 3.4–3.6, at the fixed `half_cycle`.
     Coupling,
 }

@@ -141,6 +141,42 @@ pub fn frequency_rule(r: f64, time_to_impact: f64, distance: f64, arrive: f64) -
     t.is_finite().then_some(t)
 }
 
+/// Eq. 4.21 kept to its aim along the cycle: the half-cycle time that carries the
+/// oscillator from its phase `p` (read off `(x, y)`: `x = x_init + r (1 − cos p)`,
+/// `y = −r sin p`, eqs. 3.4–3.5) to the phase `p*` at which `x` passes `pass`,
+/// just as `b_tim` runs out: `T = π b_tim / (p* − p)`.
+///
+/// (choice) Eq. 4.21, `T = 2 r b_tim / d(t)` with `d(t) = |φ_des − φ|`, is this rule
+/// at the swing's start for φ_des at mid-swing or at its end (`p = 0`,
+/// `p* = π/2` or `π`), and close to it between. Evaluated as written on every step,
+/// it lengthens the half cycle as φ nears φ_des (`d` shrinks with the speed, `2r`
+/// does not), and the swing slows before the hit: over 100 sequences at 5° the
+/// hits came at a median 37 % of their swing's peak turn rate, where Fig. 4.19
+/// shows them at the peak. This form keeps the sinusoid and its speed.
+/// `None` (keep the last frequency) when `b_tim` is not positive and finite, the
+/// radius is zero, or `x` is at or past `pass`.
+pub fn passing_rule(
+    x: f64,
+    y: f64,
+    x_init: f64,
+    r: f64,
+    pass: f64,
+    time_to_impact: f64,
+) -> Option<f64> {
+    if !(time_to_impact.is_finite() && time_to_impact > 0.0 && r.is_finite() && r != 0.0) {
+        return None;
+    }
+    let u = ((pass - x_init) / r).clamp(0.0, 2.0);
+    let p_star = (1.0 - u).acos();
+    let p = (-y / r).atan2(1.0 - (x - x_init) / r);
+    let left = p_star - p;
+    if left.is_nan() || left <= 1e-3 {
+        return None;
+    }
+    let t = std::f64::consts::PI * time_to_impact / left;
+    t.is_finite().then_some(t)
+}
+
 /// Advance one plan step of length `dt` (eqs. 3.1–3.6, 3.8).
 ///
 /// `noise` holds one standard-normal draw for `x` and one for `y`; they are used on
@@ -175,16 +211,21 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
     // ends (its CoS); with the guard the last frequency carries x onto the target,
     // where the guard stops it.
     let due = !p.arrival_guard
-        && p.rule == TimeRule::Frequency
+        && matches!(p.rule, TimeRule::Frequency | TimeRule::Passing)
         && g > 0.0
         && osc
         && inp.time_to_impact.is_finite()
         && inp.time_to_impact <= 0.0;
     let mut t_half = match p.rule {
         TimeRule::Fixed | TimeRule::Coupling => fixed,
-        TimeRule::Frequency => {
+        TimeRule::Frequency | TimeRule::Passing => {
             if g > 0.0 {
-                match frequency_rule(r, inp.time_to_impact, distance, p.arrive) {
+                let rule = if p.rule == TimeRule::Passing {
+                    passing_rule(s.x, s.y, s.x_init, r, inp.rule_target, inp.time_to_impact)
+                } else {
+                    frequency_rule(r, inp.time_to_impact, distance, p.arrive)
+                };
+                match rule {
                     Some(t) => g * t + (1.0 - g) * fixed,
                     // Keep the last modulated value rather than jump to `fixed`.
                     None if s.half_cycle.is_finite() && osc => s.half_cycle,
@@ -321,6 +362,82 @@ mod tests {
         let err = (s.x - des).to_degrees();
         assert!(err.abs() < 0.3, "φ at the hit: {:.2}°", s.x.to_degrees());
         assert!(s.x < last, "the hand must still be swinging at the hit");
+    }
+
+    /// Swing from 95° toward 85° with b_tim counting down from `b0`, aimed to pass
+    /// `des` at the hit: φ and |φ̇| at b_tim = 0, and the swing's peak |φ̇|.
+    fn swing(rule: TimeRule, des_deg: f64, b0: f64) -> (f64, f64, f64) {
+        let p = TimingParams {
+            length_scale: 0.05,
+            rule,
+            arrival_guard: false,
+            ..TimingParams::default()
+        };
+        let (init, target) = (95f64.to_radians(), 85f64.to_radians());
+        let mut s = TimingState::at_rest(init);
+        let dt = 0.02;
+        let mut inp = TimingInputs {
+            rule_gate: 1.0,
+            rule_target: des_deg.to_radians(),
+            ..moving(target, 1.0)
+        };
+        let (mut rate, mut peak) = (0.0f64, 0.0f64);
+        let n = (b0 / dt).round() as usize;
+        for k in 0..n {
+            inp.time_to_impact = b0 - k as f64 * dt;
+            let before = s.x;
+            step(&p, &mut s, &inp, dt, [0.0; 2]);
+            rate = ((s.x - before) / dt).abs();
+            peak = peak.max(rate);
+        }
+        (s.x.to_degrees(), rate, peak)
+    }
+
+    #[test]
+    fn the_passing_rule_hits_at_phi_des_at_the_swings_speed() {
+        // φ_des at mid-swing: eq. 4.21 as written slows the swing before the hit;
+        // the passing form (eq. 4.21 kept to its aim) passes φ_des at the peak.
+        let (phi, rate, peak) = swing(TimeRule::Passing, 90.0, 0.3);
+        assert!((phi - 90.0).abs() < 0.3, "φ at the hit {phi:.2}°");
+        assert!(
+            rate >= 0.97 * peak,
+            "at the peak: {rate:.3} of {peak:.3} rad/s"
+        );
+        let (phi_lit, rate_lit, peak_lit) = swing(TimeRule::Frequency, 90.0, 0.3);
+        assert!((phi_lit - 90.0).abs() < 0.5, "{phi_lit:.2}°");
+        assert!(
+            rate_lit < 0.8 * peak_lit,
+            "eq. 4.21 as written has slowed: {rate_lit:.3} of {peak_lit:.3} rad/s"
+        );
+        // φ_des at 87° (past mid-swing): passed at sin(p*) of the peak speed.
+        let (phi, rate, peak) = swing(TimeRule::Passing, 87.0, 0.3);
+        assert!((phi - 87.0).abs() < 0.3, "φ at the hit {phi:.2}°");
+        let p_star = (1.0f64 - 8.0 / 5.0).acos();
+        assert!(
+            (rate / peak - p_star.sin()).abs() < 0.1,
+            "{:.3}",
+            rate / peak
+        );
+    }
+
+    #[test]
+    fn the_passing_rule_is_eq_4_21_at_the_swings_start() {
+        let (init, r) = (95f64.to_radians(), -5f64.to_radians());
+        for des in [90.0f64, 85.0] {
+            let pass = des.to_radians();
+            let eq_4_21 = frequency_rule(r, 0.3, (pass - init).abs(), 1e-3).unwrap();
+            let ours = passing_rule(init, 0.0, init, r, pass, 0.3).unwrap();
+            assert!((ours - eq_4_21).abs() < 1e-9, "{des}°: {ours} vs {eq_4_21}");
+        }
+        assert_eq!(
+            passing_rule(init, 0.0, init, r, init, 0.3),
+            None,
+            "nothing to pass"
+        );
+        assert_eq!(
+            passing_rule(init, 0.0, init, r, 90f64.to_radians(), 0.0),
+            None
+        );
     }
 
     #[test]

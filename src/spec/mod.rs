@@ -415,6 +415,9 @@ pub enum RuleSpec {
     Frequency,
     /// Coupling to the analytic solution, eqs. 3.4–3.6.
     Coupling,
+    /// Eq. 4.21 kept to its aim: the movement passes `rule_target` as
+    /// `time_to_impact` runs out, at the speed of its sinusoid.
+    Passing,
 }
 
 /// `[timing.NAME]`: the timing dynamics of sec. 3.1–3.2.

@@ -219,6 +219,16 @@ pub struct Hit {
     pub v_in: [f64; 2],
     /// Ball velocity after the contact.
     pub v_out: [f64; 2],
+    /// The racket's turn rate φ̇ at the contact, °/s (negative: turning toward
+    /// φ_init − ζ, the swing's way).
+    #[serde(default)]
+    pub turn_rate_deg: f64,
+    /// The fastest forward turn (−φ̇, toward φ_init − ζ) since the hit or launch
+    /// before, °/s: the swing's peak, so `−turn_rate_deg / peak_turn_rate_deg` is 1
+    /// for a hit at peak speed (Fig. 4.19). Not in the text, which keeps the words
+    /// of earlier versions.
+    #[serde(default)]
+    pub peak_turn_rate_deg: f64,
 }
 
 /// Events of the inclined plane. Positions in Σ_P, m.
@@ -396,6 +406,8 @@ mod tests {
             speed_out: 0.6012,
             v_in: [0.1, -0.7],
             v_out: [0.09, 0.59],
+            turn_rate_deg: -20.0,
+            peak_turn_rate_deg: 25.0,
         }
     }
 

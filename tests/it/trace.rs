@@ -480,6 +480,8 @@ fn world_events_keep_their_typed_form_in_both_encodings() {
         speed_out: 0.61,
         v_in: [0.1, -0.69],
         v_out: [0.05, 0.6],
+        turn_rate_deg: -21.5,
+        peak_turn_rate_deg: 24.0,
     };
     let events = [
         WorldEvent::new(0.5, PlaneEvent::Hit(hit)),

@@ -360,6 +360,7 @@ impl Expander {
             None | Some(spec::RuleSpec::Frequency) => TimeRule::Frequency,
             Some(spec::RuleSpec::Fixed) => TimeRule::Fixed,
             Some(spec::RuleSpec::Coupling) => TimeRule::Coupling,
+            Some(spec::RuleSpec::Passing) => TimeRule::Passing,
         };
         let substeps = self
             .opt_num(cx, s.substeps.as_ref())
@@ -433,7 +434,7 @@ impl Expander {
         else {
             return;
         };
-        if rule == TimeRule::Frequency && tti.is_none() {
+        if matches!(rule, TimeRule::Frequency | TimeRule::Passing) && tti.is_none() {
             self.diags.push(
                 cx.origin(t.name_span.clone())
                     .error(

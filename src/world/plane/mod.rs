@@ -204,6 +204,10 @@ pub struct PlaneWorld {
     /// Velocity of the racket centre (m/s) and turn rate (rad/s) over the last
     /// sub-step.
     racket_vel: ([f64; 2], f64),
+    /// The fastest forward turn of the racket (−φ̇, toward φ_init − ζ, rad/s) since
+    /// the last hit or launch: the swing's peak, against which a hit's turn rate is
+    /// measured (Fig. 4.19). The turn back to φ_init does not count.
+    swing_peak: f64,
     /// The commanded pose as followed under the speed limits (centre as placed at
     /// φ_init, and φ).
     drive: RacketPose,
@@ -308,6 +312,7 @@ impl PlaneWorld {
             in_flight: std::collections::VecDeque::with_capacity(16),
             racket,
             racket_vel: ([0.0; 2], 0.0),
+            swing_peak: 0.0,
             drive: racket,
             cmd: racket,
             arm_driven: false,
@@ -436,6 +441,7 @@ impl PlaneWorld {
         self.ball = BallState::InPlay;
         self.x_cross = None;
         self.last_pred = None;
+        self.swing_peak = 0.0;
         self.reset_filters();
         self.emit(PlaneEvent::Launched {
             x,
@@ -506,6 +512,7 @@ impl PlaneWorld {
             [(x - before.x) / self.h, (y - before.y) / self.h],
             (self.racket.phi - before.phi) / self.h,
         );
+        self.swing_peak = self.swing_peak.max(-self.racket_vel.1);
     }
 
     /// Speed along the racket's normal of its point `q` over the last sub-step: the
@@ -665,10 +672,13 @@ impl PlaneWorld {
                         speed_out: speed(v1),
                         v_in: v0,
                         v_out: v1,
+                        turn_rate_deg: self.racket_vel.1.to_degrees(),
+                        peak_turn_rate_deg: self.swing_peak.to_degrees(),
                     };
                     self.emit(PlaneEvent::Hit(hit));
                     self.x_cross = None;
                     self.last_pred = None;
+                    self.swing_peak = 0.0;
                     self.reset_filters();
                 }
             }
