@@ -8,7 +8,7 @@
 //! reads the resolved table by index, never by name.
 
 use std::ops::Range;
-use std::rc::Rc;
+use std::sync::Arc;
 
 use crate::diag::{Code, Diagnostic, FileId, Label};
 use crate::plan::{TimingParams, TimingReads};
@@ -21,7 +21,7 @@ pub(crate) struct Origin {
     /// Byte span.
     pub span: Range<usize>,
     /// Expansion frames, innermost first.
-    pub trace: Rc<[Label]>,
+    pub trace: Arc<[Label]>,
 }
 
 impl Origin {
@@ -60,7 +60,7 @@ pub(crate) struct Ref {
     pub at: Origin,
     /// The module parameter binding the name came through (`"$dim"` in a module
     /// file: where `dim = "x"` was written), if any.
-    pub via: Option<Rc<Via>>,
+    pub via: Option<Arc<Via>>,
 }
 
 /// Where a name given to a module parameter was written: the diagnostics about

@@ -121,3 +121,15 @@ pub fn check_source(
 pub fn is_io_failure(d: &Diagnostics) -> bool {
     d.items.iter().any(|d| d.code == Code::Io)
 }
+
+#[cfg(test)]
+mod send_tests {
+    /// The IR and the tunable-parameter expansion may cross threads (a tuner's
+    /// workers, a second front end): they share by `Arc`, not `Rc`.
+    #[test]
+    fn the_ir_and_the_tunable_expansion_are_send_and_sync() {
+        fn send_sync<T: Send + Sync>() {}
+        send_sync::<super::ir::Ir>();
+        send_sync::<super::tune::Expanded>();
+    }
+}

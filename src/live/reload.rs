@@ -139,8 +139,8 @@ struct Worker {
 /// Start the worker on the architecture at `cfg.path`; it ends when the run
 /// sets `ends.stop` or drops its ends of the channels.
 pub(crate) fn spawn(cfg: Config, ends: Ends) -> Result<std::thread::JoinHandle<()>, String> {
-    // The expansion holds `Rc`s, so it is made on the worker's own thread; the
-    // first result comes back to say whether the worker could start.
+    // The expansion is made on the worker's own thread, beside the files it
+    // watches; the first result comes back to say whether the worker could start.
     let (ok_tx, ok_rx) = std::sync::mpsc::channel::<Result<(), String>>();
     let handle = std::thread::Builder::new()
         .name("dfc-live".into())

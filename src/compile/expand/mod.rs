@@ -12,7 +12,7 @@
 use std::collections::{HashMap, HashSet};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
-use std::rc::Rc;
+use std::sync::Arc;
 
 use super::ir::*;
 use crate::diag::{Code, Diagnostic, FileId, Label, Sources};
@@ -66,7 +66,7 @@ impl Default for Defaults {
 enum Bound {
     Num(f64),
     /// A full name (qualified at the use site), and where it was written.
-    Name(String, Rc<Via>),
+    Name(String, Arc<Via>),
 }
 
 /// One file being expanded under one scope.
@@ -78,7 +78,7 @@ struct Ctx<'a> {
     /// Declared parameters whose binding was already reported as wrong (unbound or
     /// of the wrong kind): their uses stay silent so one mistake is one diagnostic.
     failed: &'a HashSet<String>,
-    trace: Rc<[Label]>,
+    trace: Arc<[Label]>,
     defaults: Defaults,
     depth: usize,
 }
@@ -102,7 +102,7 @@ impl Ctx<'_> {
 
 struct Loaded {
     file: FileId,
-    parsed: Rc<ParsedFile>,
+    parsed: Arc<ParsedFile>,
     diags: Vec<Diagnostic>,
 }
 
@@ -167,7 +167,7 @@ impl Expander {
                 let at = Origin {
                     file,
                     span: a.dt.span(),
-                    trace: Rc::from(Vec::new()),
+                    trace: Arc::from(Vec::new()),
                 };
                 ex.ir.dt = dt;
                 ex.ir.dt_at = Some(at.clone());
@@ -233,7 +233,7 @@ impl Expander {
                     scope: String::new(),
                     env: &HashMap::new(),
                     failed: &open,
-                    trace: Rc::from(Vec::new()),
+                    trace: Arc::from(Vec::new()),
                     defaults: Defaults::default(),
                     depth: 0,
                 };
@@ -257,7 +257,7 @@ impl Expander {
             scope: String::new(),
             env: &env,
             failed: &failed,
-            trace: Rc::from(Vec::new()),
+            trace: Arc::from(Vec::new()),
             defaults: Defaults::default(),
             depth: 0,
         };

@@ -4,7 +4,7 @@
 
 use std::collections::{HashMap, HashSet};
 use std::path::Path;
-use std::rc::Rc;
+use std::sync::Arc;
 
 use super::{Bound, Ctx, Expander, Loaded, MAX_DEPTH, MAX_ELEMENTS, MAX_INSTANCES, read_text};
 use crate::compile::ir::*;
@@ -102,7 +102,7 @@ impl Expander {
         );
         let mut trace: Vec<Label> = vec![frame];
         trace.extend(cx.trace.iter().cloned());
-        let trace: Rc<[Label]> = Rc::from(trace);
+        let trace: Arc<[Label]> = Arc::from(trace);
         for mut d in parse_diags {
             d.trace = trace.to_vec();
             self.diags.push(d);
@@ -301,7 +301,7 @@ impl Expander {
                 }
                 Bound::Name(
                     cx.qualify(n),
-                    Rc::new(Via {
+                    Arc::new(Via {
                         param: key.to_string(),
                         written: n.clone(),
                         scope: cx.scope.clone(),
@@ -351,14 +351,14 @@ impl Expander {
         &mut self,
         path: &Path,
         canon: &Path,
-    ) -> Result<(FileId, Rc<ParsedFile>, Vec<Diagnostic>), String> {
+    ) -> Result<(FileId, Arc<ParsedFile>, Vec<Diagnostic>), String> {
         if let Some(l) = self.cache.get(canon) {
             return Ok((l.file, l.parsed.clone(), l.diags.clone()));
         }
         let text = read_text(path)?;
         let file = self.sources.add(path.display().to_string(), text);
         let (parsed, diags) = spec::parse_file(file, self.sources.text(file));
-        let parsed = Rc::new(parsed);
+        let parsed = Arc::new(parsed);
         self.cache.insert(
             canon.to_path_buf(),
             Loaded {
