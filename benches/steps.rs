@@ -60,6 +60,7 @@ fn main() {
     let filter: Option<String> = std::env::args().skip(1).find(|a| !a.starts_with('-'));
     let mut list: Vec<(String, Plan)> = common::workloads();
     list.extend(common::single_fields());
+    list.extend(common::multi_axis());
     list.push(("catching/sim".to_owned(), common::catching()));
     println!(
         "{:<34} {:>8} {:>14} {:>14}",

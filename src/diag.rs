@@ -89,7 +89,8 @@ codes! {
     WeakInhibition = "weak-inhibition", "An inhibitory coupling too weak to switch its target off (the inequality of sec. 2.2.2).";
     NeverActive = "never-active", "A node or field that no input can ever bring above threshold.";
     CosWithoutIntention = "cos-without-intention", "A condition-of-satisfaction node or field that can reach threshold while its own intention node is off.";
-    DimensionMismatch = "dimension-mismatch", "A field-to-field coupling between dimensions of different units, or that do not overlap.";
+    DimensionMismatch = "dimension-mismatch", "A field-to-field coupling between dimensions of different units, or that do not overlap; a projection whose fields share no axis, or whose target axis could be read from two source axes.";
+    BadAxis = "bad-axis", "A field over no dimension or more than three, or one twice; a per-axis value naming an axis the field does not span or missing one it needs; a readout of a field of several axes without its axis.";
     UnitMismatch = "unit-mismatch", "A signal read in a unit other than the one its reader needs: a sensor in cm as the centre of a Gaussian over a dimension in m, a motor in rad fed from m, select cases or timing inputs of different units.";
     UnknownUnit = "unknown-unit", "A unit string dfc does not know (\"meters\" for \"m\").";
     AlgebraicLoop = "algebraic-loop", "Selects that read each other in a cycle.";

@@ -57,6 +57,25 @@ pub fn single_fields() -> Vec<(String, Plan)> {
     v
 }
 
+/// Fields over two and three axes (issue 26): F2 of ../shared/bench-dff (100 ×
+/// 100) with the runtime's choice of method per axis and with FFT forced, and
+/// a 40 × 40 × 20 field.
+pub fn multi_axis() -> Vec<(String, Plan)> {
+    let f2 = compile("benches/workloads/f2_100x100.toml");
+    let mut fft = f2.clone();
+    if let Some(k) = fft.fields[0].kernel.as_mut() {
+        k.method = Some(ConvMethod::Fft);
+    }
+    vec![
+        ("field2d/f2_100x100".to_owned(), f2),
+        ("field2d/f2_100x100/Fft".to_owned(), fft),
+        (
+            "field3d/40x40x20".to_owned(),
+            compile("benches/workloads/f3_40x40x20.toml"),
+        ),
+    ]
+}
+
 /// The catching architecture (`architectures/catching.toml`).
 pub fn catching() -> Plan {
     compile("architectures/catching.toml")

@@ -125,7 +125,7 @@ pub fn run(args: &CheckArgs) -> ExitCode {
 fn print_plan(file: &str, p: &Plan) {
     let c = &p.couplings;
     println!(
-        "{file}: {} nodes, {} fields ({} samples), {} readouts, {} timing systems, {} selects, {} sensors, {} motors; state {} values; {} couplings ({} node→node, {} node→field, {} field→node, {} field→field); dt = {} s",
+        "{file}: {} nodes, {} fields ({} samples), {} readouts, {} timing systems, {} selects, {} sensors, {} motors; state {} values; {} couplings ({} node→node, {} node→field, {} field→node, {} field→field{}); dt = {} s",
         p.nodes.len(),
         p.fields.len(),
         p.field_len,
@@ -140,6 +140,10 @@ fn print_plan(file: &str, p: &Plan) {
         c.node_field.len(),
         c.field_node.len(),
         c.field_field.len(),
+        match c.projections.len() {
+            0 => String::new(),
+            n => format!(", {n} projections"),
+        },
         p.dt
     );
     let noisy = noisy(p);
@@ -211,6 +215,7 @@ fn plan_json(p: &Plan) -> serde_json::Value {
             "node_field": c.node_field.len(),
             "field_node": c.field_node.len(),
             "field_field": c.field_field.len(),
+            "projections": c.projections.len(),
         },
         "dt": p.dt,
         "noise": noisy(p).iter().map(|(kind, name, q, sd)| serde_json::json!({

@@ -128,8 +128,8 @@ pub(crate) fn build(c: &Checked) -> Graph {
         match &i.kind {
             InputKind::Constant(_) => vec![],
             InputKind::Boost { signal, .. } => vec![*signal],
-            InputKind::Gauss { center, gain, .. } => {
-                std::iter::once(*center).chain(*gain).collect()
+            InputKind::Gauss { centers, gain, .. } => {
+                centers.iter().flatten().copied().chain(*gain).collect()
             }
             InputKind::Near { a, b, .. } => vec![*a, *b],
             InputKind::Window {

@@ -151,14 +151,14 @@ pub(crate) enum InputKind {
         /// Optional sigmoid (β, x0).
         sigmoid: Option<(f64, f64)>,
     },
-    /// Gaussian (fields).
+    /// Gaussian (fields): per field axis a centre, or none (a ridge along it).
     Gauss {
-        /// Centre.
-        center: SigId,
+        /// Centre per axis, in the field's axis order.
+        centers: Vec<Option<SigId>>,
         /// Amplitude.
         amplitude: f64,
-        /// Width.
-        width: Width,
+        /// Width per axis (meaningful where there is a centre).
+        widths: Vec<Width>,
         /// Optional gain.
         gain: Option<SigId>,
     },
@@ -228,8 +228,8 @@ pub(crate) struct KernelIr {
     pub c_exc: f64,
     /// c_inh.
     pub c_inh: f64,
-    /// Width.
-    pub width: Width,
+    /// Width per field axis (separable kernel).
+    pub widths: Vec<Width>,
     /// Truncation.
     pub truncate: Truncate,
     /// Normalise the local part.
@@ -245,14 +245,16 @@ pub(crate) struct FieldIr {
     pub name: String,
     /// Where its name was written.
     pub at: Origin,
-    /// Dimension.
-    pub over: Ref,
+    /// Dimensions, one per axis (1 to `plan::MAX_AXES`).
+    pub over: Vec<Ref>,
+    /// The axes as written in `over` (the keys of per-axis tables).
+    pub axis_names: Vec<String>,
     /// Dynamics.
     pub dynp: DynIr,
     /// Kernel.
     pub kernel: Option<KernelIr>,
-    /// Circular boundary.
-    pub circular: bool,
+    /// Circular boundary, per axis.
+    pub circular: Vec<bool>,
     /// Inputs.
     pub inputs: Vec<InputIr>,
     /// Initial activation.
@@ -309,6 +311,9 @@ pub(crate) struct CoupleIr {
     pub silences: bool,
     /// What it is, for messages ("precondition 'up.prec'").
     pub role: String,
+    /// How a projection reduces the source axes its target lacks, and where
+    /// it was written.
+    pub contract: Option<(crate::plan::Contract, Origin)>,
 }
 
 /// A readout.
@@ -320,6 +325,8 @@ pub(crate) struct ReadoutIr {
     pub at: Origin,
     /// Field read.
     pub field: Ref,
+    /// The axis read, as written.
+    pub axis: Option<(String, Origin)>,
     /// τ.
     pub tau: f64,
     /// Initial value.

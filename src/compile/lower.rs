@@ -82,25 +82,29 @@ pub(crate) fn lower(c: &Checked, sources: Vec<SourceFile>) -> Plan {
     let mut field_inputs = Vec::new();
     let mut offset = 0;
     for (i, f) in ir.fields.iter().enumerate() {
-        let dim = dims[c.field_dims[i].index()].clone();
-        let kernel = f.kernel.as_ref().map(|k| kernel(k, &dim, f.circular));
+        let axes: Vec<DimPlan> = c.field_dims[i]
+            .iter()
+            .map(|d| dims[d.index()].clone())
+            .collect();
+        let kernel = f.kernel.as_ref().map(|k| kernel(k, &axes, &f.circular));
         for inp in &f.inputs {
-            if let Some(p) = lower_input(&sig, inp, Some((&dim, f.circular))) {
+            if let Some(p) = lower_input(&sig, inp, Some((&axes, &f.circular))) {
                 field_inputs.push(TargetedInput {
                     target: FieldId::new(i),
                     input: p,
                 });
             }
         }
+        let len: usize = axes.iter().map(|d| d.samples).product();
         fields.push(FieldPlan {
             name: f.name.clone(),
             offset,
             dyn_: dyn_of(&f.dynp, &f.inputs),
             kernel,
             u0: f.init.unwrap_or(f.dynp.h),
-            dim: dim.clone(),
+            axes,
         });
-        offset += dim.samples;
+        offset += len;
     }
 
     for (k, cp) in ir.couples.iter().enumerate() {
@@ -123,14 +127,40 @@ pub(crate) fn lower(c: &Checked, sources: Vec<SourceFile>) -> Plan {
                 weight: w,
             }),
             (End::Field(f), End::Field(t)) => {
-                let (src, dst) = (&fields[f.index()].dim, &fields[t.index()].dim);
-                let resample = (src != dst).then(|| resample(src, dst));
-                couplings.field_field.push(FieldCoupling {
-                    from: f,
-                    to: t,
-                    weight: w,
-                    resample,
-                });
+                let (sa, ta) = (&fields[f.index()].axes, &fields[t.index()].axes);
+                if let ([src], [dst]) = (sa.as_slice(), ta.as_slice()) {
+                    let resample = (src != dst).then(|| resample(src, dst));
+                    couplings.field_field.push(FieldCoupling {
+                        from: f,
+                        to: t,
+                        weight: w,
+                        resample,
+                    });
+                } else {
+                    // Checked: every field→field coupling has its axis map.
+                    let map = c.projections[k].as_ref().expect("checked axis map");
+                    let axes = map
+                        .axes
+                        .iter()
+                        .zip(ta)
+                        .map(|(s, dst)| {
+                            s.map(|s| {
+                                let src = &sa[s];
+                                ProjectedAxis {
+                                    source: s,
+                                    resample: (src != dst).then(|| resample(src, dst)),
+                                }
+                            })
+                        })
+                        .collect();
+                    couplings.projections.push(Projection {
+                        from: f,
+                        to: t,
+                        weight: w,
+                        axes,
+                        contract: cp.contract.as_ref().map_or(Contract::Sum, |c| c.0),
+                    });
+                }
             }
         }
     }
@@ -140,10 +170,12 @@ pub(crate) fn lower(c: &Checked, sources: Vec<SourceFile>) -> Plan {
         .iter()
         .enumerate()
         .map(|(i, r)| {
-            let dim = &fields[c.readout_fields[i].index()].dim;
+            let axis = c.readout_axes[i];
+            let dim = &fields[c.readout_fields[i].index()].axes[axis];
             ReadoutPlan {
                 name: r.name.clone(),
                 field: c.readout_fields[i],
+                axis,
                 tau: r.tau,
                 init: r.init.unwrap_or(0.5 * (dim.min + dim.max)),
             }
@@ -217,10 +249,12 @@ fn width_in_samples(w: Width, dim: &DimPlan) -> f64 {
     }
 }
 
+/// Lower an input of a node (`axes` `None`) or of a field over `axes` with
+/// their circular flags.
 fn lower_input(
     sig: &impl Fn(SigId) -> Signal,
     i: &InputIr,
-    dim: Option<(&DimPlan, bool)>,
+    axes: Option<(&[DimPlan], &[bool])>,
 ) -> Option<InputPlan> {
     Some(match &i.kind {
         InputKind::Constant(_) => return None,
@@ -234,18 +268,35 @@ fn lower_input(
             sigmoid: sigmoid.map(|(beta, x0)| Sigmoid { beta, x0 }),
         },
         InputKind::Gauss {
-            center,
+            centers,
             amplitude,
-            width,
+            widths,
             gain,
         } => {
-            let (dim, circular) = dim?;
-            InputPlan::Gauss {
-                center: sig(*center),
-                amplitude: *amplitude,
-                sigma: width_in_samples(*width, dim),
-                circular,
-                gain: gain.map(sig),
+            let (dims, circular) = axes?;
+            match (dims, centers.as_slice()) {
+                ([dim], [Some(center)]) => InputPlan::Gauss {
+                    center: sig(*center),
+                    amplitude: *amplitude,
+                    sigma: width_in_samples(widths[0], dim),
+                    circular: circular[0],
+                    gain: gain.map(sig),
+                },
+                _ => {
+                    let mut axes = [None; MAX_AXES];
+                    for (a, c) in centers.iter().enumerate() {
+                        axes[a] = c.map(|c| GaussAxis {
+                            center: sig(c),
+                            sigma: width_in_samples(widths[a], &dims[a]),
+                            circular: circular[a],
+                        });
+                    }
+                    InputPlan::GaussAxes {
+                        axes,
+                        amplitude: *amplitude,
+                        gain: gain.map(sig),
+                    }
+                }
             }
         }
         InputKind::Near {
@@ -273,9 +324,34 @@ fn lower_input(
     })
 }
 
-/// Sample eq. 2.8's local part at integer offsets, truncate, optionally normalise.
-fn kernel(k: &KernelIr, dim: &DimPlan, circular: bool) -> KernelPlan {
-    let sigma = width_in_samples(k.width, dim);
+/// Sample eq. 2.8's local part at integer offsets along each axis, truncate,
+/// optionally normalise: the first axis's taps carry `c_exc`, every further
+/// axis's are a unit Gaussian (summing to 1 when normalised), so the separable
+/// product is `c_exc Π_a exp(−d_a²/2σ_a²)` (normalised as a whole).
+fn kernel(k: &KernelIr, axes: &[DimPlan], circular: &[bool]) -> KernelPlan {
+    let axes = axes
+        .iter()
+        .enumerate()
+        .map(|(a, dim)| {
+            let c_exc = if a == 0 { k.c_exc } else { 1.0 };
+            axis_kernel(k, k.widths[a], c_exc, dim, circular[a])
+        })
+        .collect();
+    KernelPlan {
+        axes,
+        global: k.c_inh,
+        method: None,
+    }
+}
+
+fn axis_kernel(
+    k: &KernelIr,
+    width: Width,
+    c_exc: f64,
+    dim: &DimPlan,
+    circular: bool,
+) -> AxisKernel {
+    let sigma = width_in_samples(width, dim);
     let half = match k.truncate {
         Truncate::Widths(t) => (t * sigma).ceil(),
         Truncate::Samples(h) => h.round(),
@@ -297,22 +373,20 @@ fn kernel(k: &KernelIr, dim: &DimPlan, circular: bool) -> KernelPlan {
         .collect();
     let scale = if k.normalize {
         let sum: f64 = taps.iter().sum();
-        k.c_exc / sum
+        c_exc / sum
     } else {
-        k.c_exc
+        c_exc
     };
     for t in &mut taps {
         *t *= scale;
     }
-    KernelPlan {
+    AxisKernel {
         taps,
-        global: k.c_inh,
         boundary: if circular {
             Boundary::Circular
         } else {
             Boundary::Zero
         },
-        method: None,
     }
 }
 

@@ -88,9 +88,17 @@ fn inputs(
                 weight,
             ),
             InputKind::Gauss {
-                center, amplitude, ..
+                centers, amplitude, ..
             } => (
-                format!("{prefix}.gauss@{}", sig[center.index()]),
+                format!(
+                    "{prefix}.gauss@{}",
+                    centers
+                        .iter()
+                        .flatten()
+                        .map(|c| sig[c.index()].as_str())
+                        .collect::<Vec<_>>()
+                        .join(",")
+                ),
                 Some("amplitude"),
                 amplitude,
             ),

@@ -72,12 +72,24 @@ impl PlanBuilder {
         dyn_: Dynamics,
         kernel: Option<KernelPlan>,
     ) -> FieldId {
+        self.field_over(name, vec![dim], dyn_, kernel)
+    }
+
+    /// A field over `axes` (row-major, the last axis fastest), laid out after the
+    /// fields before it, starting at its resting level.
+    pub fn field_over(
+        &mut self,
+        name: &str,
+        axes: Vec<DimPlan>,
+        dyn_: Dynamics,
+        kernel: Option<KernelPlan>,
+    ) -> FieldId {
         let offset = self.plan.field_len;
-        self.plan.field_len += dim.samples;
+        self.plan.field_len += axes.iter().map(|d| d.samples).product::<usize>();
         self.plan.fields.push(FieldPlan {
             name: name.to_owned(),
             offset,
-            dim,
+            axes,
             dyn_,
             kernel,
             u0: dyn_.bias,
@@ -108,9 +120,22 @@ impl PlanBuilder {
 
     /// A peak readout of `field` (eq. 3.10).
     pub fn readout(&mut self, name: &str, field: FieldId, tau: f64, init: f64) -> ReadoutId {
+        self.readout_along(name, field, 0, tau, init)
+    }
+
+    /// A peak readout of `field` along its axis `axis` (eq. 3.10 per axis).
+    pub fn readout_along(
+        &mut self,
+        name: &str,
+        field: FieldId,
+        axis: usize,
+        tau: f64,
+        init: f64,
+    ) -> ReadoutId {
         self.plan.readouts.push(ReadoutPlan {
             name: name.to_owned(),
             field,
+            axis,
             tau,
             init,
         });
@@ -184,6 +209,25 @@ impl PlanBuilder {
             to,
             weight,
             resample,
+        });
+        self
+    }
+
+    /// A projection between fields of different axes (see [`Projection`]).
+    pub fn projection(
+        &mut self,
+        from: FieldId,
+        to: FieldId,
+        weight: f64,
+        axes: Vec<Option<ProjectedAxis>>,
+        contract: Contract,
+    ) -> &mut Self {
+        self.plan.couplings.projections.push(Projection {
+            from,
+            to,
+            weight,
+            axes,
+            contract,
         });
         self
     }

@@ -106,36 +106,97 @@ pub enum ConvMethod {
     Fft,
 }
 
-/// A precomputed lateral kernel `w(d) = c_exc exp(−d²/2σ²) − c_inh` (eq. 2.8).
+/// The most axes a field may have.
+pub const MAX_AXES: usize = 3;
+
+/// The local part of a kernel along one axis, sampled at `d = −half..=half`
+/// samples (`taps.len() == 2 half + 1`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct AxisKernel {
+    /// The taps.
+    pub taps: Vec<f64>,
+    /// End handling along this axis.
+    pub boundary: Boundary,
+}
+
+/// A precomputed lateral kernel, eq. 2.8 made separable over the field's axes:
+/// `w(d_1, …, d_k) = Π_a w_a(d_a) − c_inh`, with the first axis's taps carrying
+/// `c_exc` (`c_exc exp(−d²/2σ²)`, normalised or not) and every further axis's a
+/// unit Gaussian `exp(−d_a²/2σ_a²)` (normalised to sum 1 when the first is).
 #[derive(Debug, Clone, PartialEq)]
 pub struct KernelPlan {
-    /// Local part sampled at `d = −half..=half` samples (`taps.len() == 2 half + 1`).
-    pub taps: Vec<f64>,
-    /// Global inhibition `c_inh`, applied as `−c_inh Σ f`.
+    /// One local kernel per field axis, in the field's axis order.
+    pub axes: Vec<AxisKernel>,
+    /// Global inhibition `c_inh`, applied as `−c_inh Σ f` over the whole field.
     pub global: f64,
-    /// End handling.
-    pub boundary: Boundary,
     /// Direct or FFT, when the plan insists; `None` (what the compiler writes)
-    /// lets the runtime choose by its measured crossover when it builds the
-    /// simulation.
+    /// lets the runtime choose per axis by its measured crossover when it builds
+    /// the simulation.
     pub method: Option<ConvMethod>,
 }
 
-/// One dynamic neural field over a sampled metric dimension (eq. 2.6).
+impl KernelPlan {
+    /// A 1-D kernel.
+    pub fn one(
+        taps: Vec<f64>,
+        global: f64,
+        boundary: Boundary,
+        method: Option<ConvMethod>,
+    ) -> Self {
+        Self {
+            axes: vec![AxisKernel { taps, boundary }],
+            global,
+            method,
+        }
+    }
+    /// Sum of the local part over every offset (`Π_a Σ_d w_a(d)`).
+    pub fn local_sum(&self) -> f64 {
+        self.axes
+            .iter()
+            .map(|a| a.taps.iter().sum::<f64>())
+            .product()
+    }
+    /// Sum of the squared local part (`Π_a Σ_d w_a(d)²`).
+    pub fn local_sq_sum(&self) -> f64 {
+        self.axes
+            .iter()
+            .map(|a| a.taps.iter().map(|t| t * t).sum::<f64>())
+            .product()
+    }
+}
+
+/// One dynamic neural field over one to [`MAX_AXES`] sampled metric dimensions
+/// (eq. 2.6). Its samples are laid out row-major: the last axis varies fastest,
+/// sample `(i_1, …, i_k)` at `offset + ((i_1 n_2 + i_2) n_3 + i_3)…`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct FieldPlan {
     /// Full name.
     pub name: String,
     /// Offset of sample 0 in the runtime's field state vector.
     pub offset: usize,
-    /// The dimension it spans.
-    pub dim: DimPlan,
+    /// The dimensions it spans, in order.
+    pub axes: Vec<DimPlan>,
     /// Dynamics.
     pub dyn_: Dynamics,
     /// Lateral interaction, if any.
     pub kernel: Option<KernelPlan>,
     /// Initial activation (defaults to the resting level).
     pub u0: f64,
+}
+
+impl FieldPlan {
+    /// Number of samples: the product of the axes' sample counts.
+    pub fn len(&self) -> usize {
+        self.axes.iter().map(|d| d.samples).product()
+    }
+    /// Whether the field has no samples (never, in a valid plan).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// The sample counts of the axes.
+    pub fn shape(&self) -> Vec<usize> {
+        self.axes.iter().map(|d| d.samples).collect()
+    }
 }
 
 /// A sampled metric dimension.
@@ -164,6 +225,17 @@ impl DimPlan {
     }
 }
 
+/// The centre and width of a Gaussian input along one axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GaussAxis {
+    /// Centre, metric (the axis's unit).
+    pub center: Signal,
+    /// Width in samples of the axis.
+    pub sigma: f64,
+    /// Wrap round the axis's ends.
+    pub circular: bool,
+}
+
 /// An input whose value comes from a signal.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum InputPlan {
@@ -187,6 +259,17 @@ pub enum InputPlan {
         sigma: f64,
         /// Wrap round the ends (circular fields).
         circular: bool,
+        /// Amplitude multiplier from a signal (1 when absent).
+        gain: Option<Signal>,
+    },
+    /// (fields over several axes) `amplitude · Π_a exp(−(x_a − c_a)²/2σ_a²)`
+    /// over the axes that have a centre (eqs. 3.7, 3.9 per axis); an axis
+    /// without one is constant along it, so the input is a ridge.
+    GaussAxes {
+        /// Per field axis, in the field's axis order: the centre, or `None`.
+        axes: [Option<GaussAxis>; MAX_AXES],
+        /// Amplitude.
+        amplitude: f64,
         /// Amplitude multiplier from a signal (1 when absent).
         gain: Option<Signal>,
     },
@@ -222,9 +305,16 @@ pub enum InputPlan {
 impl InputPlan {
     /// Every signal the input reads.
     pub fn signals(&self) -> impl Iterator<Item = Signal> {
+        let mut more = [None; MAX_AXES];
         let (a, b, c) = match *self {
             InputPlan::Boost { signal, .. } => (signal, None, None),
             InputPlan::Gauss { center, gain, .. } => (center, gain, None),
+            InputPlan::GaussAxes { axes, gain, .. } => {
+                for (m, a) in more.iter_mut().zip(axes) {
+                    *m = a.map(|a| a.center);
+                }
+                (Signal::Const(0.0), gain, None)
+            }
             InputPlan::Near { a, b, .. } => (a, Some(b), None),
             InputPlan::Window {
                 signal,
@@ -233,7 +323,15 @@ impl InputPlan {
                 ..
             } => (signal, Some(above), Some(below)),
         };
-        std::iter::once(a).chain(b).chain(c)
+        let first = match self {
+            InputPlan::GaussAxes { .. } => None,
+            _ => Some(a),
+        };
+        first
+            .into_iter()
+            .chain(more.into_iter().flatten())
+            .chain(b)
+            .chain(c)
     }
 
     /// Value of a `Window` input for the signal and its bounds.
@@ -291,6 +389,45 @@ pub struct FieldCoupling {
     pub resample: Option<Vec<Option<(usize, f64)>>>,
 }
 
+/// How a projection reduces the source axes the target lacks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Contract {
+    /// `Σ` over the contracted axes (the default).
+    #[default]
+    Sum,
+    /// `max` over the contracted axes.
+    Max,
+}
+
+/// One target axis of a projection: the source axis it reads.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProjectedAxis {
+    /// The source field's axis (position in its `axes`).
+    pub source: usize,
+    /// `None` when both axes share sampling; otherwise per target sample as in
+    /// [`FieldCoupling::resample`].
+    pub resample: Option<Vec<Option<(usize, f64)>>>,
+}
+
+/// A coupling between fields of different axes (a projection):
+/// `to(y) += weight · (E ∘ R ∘ C) f(from)`, where `C` contracts (sum or max) the
+/// source axes no target axis reads, `R` resamples the shared axes (linear
+/// interpolation, separably per axis) and `E` expands along the target axes the
+/// source lacks (constant along them: a ridge).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Projection {
+    /// Source field.
+    pub from: FieldId,
+    /// Target field.
+    pub to: FieldId,
+    /// Weight.
+    pub weight: f64,
+    /// Per target axis, in its order: the source axis read, or `None` (expanded).
+    pub axes: Vec<Option<ProjectedAxis>>,
+    /// How the unread source axes are reduced.
+    pub contract: Contract,
+}
+
 /// All couplings, one table per pair of end types.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Couplings {
@@ -300,18 +437,23 @@ pub struct Couplings {
     pub node_field: Vec<Coupling<NodeId, FieldId>>,
     /// field → node: `weight · Σ_x f(u_from(x))` (peak detector).
     pub field_node: Vec<Coupling<FieldId, NodeId>>,
-    /// field → field along a shared dimension.
+    /// field → field along a shared dimension (1-D fields).
     pub field_field: Vec<FieldCoupling>,
+    /// field → field between fields of several or different axes.
+    pub projections: Vec<Projection>,
 }
 
 /// Peak-position readout of a field as an attractor (eq. 3.10):
-/// `τ ẋ = −(Σ f) x + Σ x_i f_i`.
+/// `τ ẋ = −(Σ f) x + Σ x_i f_i`, with `x_i` the position of sample `i` along the
+/// chosen axis and both sums over every sample of the field.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReadoutPlan {
     /// Full name.
     pub name: String,
     /// Field read.
     pub field: FieldId,
+    /// The axis whose position is read (position in the field's `axes`).
+    pub axis: usize,
     /// Time scale, s (1 s in the thesis, where eq. 3.10 has none).
     pub tau: f64,
     /// Initial value, metric.
@@ -415,7 +557,11 @@ impl Plan {
     /// Number of couplings of all kinds.
     pub fn coupling_count(&self) -> usize {
         let c = &self.couplings;
-        c.node_node.len() + c.node_field.len() + c.field_node.len() + c.field_field.len()
+        c.node_node.len()
+            + c.node_field.len()
+            + c.field_node.len()
+            + c.field_field.len()
+            + c.projections.len()
     }
 
     /// A stable 64-bit FNV-1a hash of all source texts (modules included).

@@ -126,17 +126,17 @@ pub fn ignitions(plan: &Plan, duration: f64) -> Vec<Ignition> {
     for f in &plan.fields {
         let d = &f.dyn_;
         let Some(k) = &f.kernel else { continue };
-        let sum: f64 = k.taps.iter().sum();
-        let sq: f64 = k.taps.iter().map(|t| t * t).sum();
+        let sum = k.local_sum();
+        let sq = k.local_sq_sum();
         if d.noise <= 0.0 || sum <= 0.0 || sq <= 0.0 {
             continue;
         }
-        let w = (sum * sum / sq).clamp(1.0, f.dim.samples as f64);
+        let w = (sum * sum / sq).clamp(1.0, f.len() as f64);
         // A bump of w samples excites itself by the local taps and inhibits
         // itself by the global term over its w samples.
         let c = sum - k.global * w;
         let sd = stationary_sd(d.noise, d.tau, dt) / w.sqrt();
-        let places = f.dim.samples as f64 / w;
+        let places = f.len() as f64 / w;
         if c <= 0.0 {
             continue;
         }

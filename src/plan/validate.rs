@@ -42,28 +42,57 @@ impl Plan {
         if !(dt.is_finite() && *dt > 0.0) {
             return err(format!("dt must be positive, got {dt}"));
         }
+        // Fields are laid out back to back in order: each starts where the one
+        // before it ends, and the last ends at `field_len`.
+        let mut end = 0;
         for (i, f) in fields.iter().enumerate() {
             let FieldPlan {
                 name,
                 offset,
-                dim,
+                axes,
                 dyn_: _,
                 kernel,
                 u0: _,
             } = f;
-            if dim.samples < 2 || offset + dim.samples > *field_len {
+            if axes.is_empty() || axes.len() > MAX_AXES {
                 return err(format!(
-                    "field `{name}` spans samples {offset}..{} of a state of {field_len}",
-                    offset + dim.samples
+                    "field `{name}` has {} axes (1 to {MAX_AXES})",
+                    axes.len()
                 ));
             }
-            if let Some(k) = kernel
-                && k.taps.len() % 2 != 1
-            {
+            if let Some(d) = axes.iter().find(|d| d.samples < 2) {
                 return err(format!(
-                    "field {i} `{name}` has an even number of kernel taps"
+                    "field `{name}`: axis `{}` has {} samples (at least 2)",
+                    d.name, d.samples
                 ));
             }
+            let len = f.len();
+            if *offset != end || offset + len > *field_len {
+                return err(format!(
+                    "field `{name}` spans samples {offset}..{} of a state of {field_len}; fields lie back to back, so it must start at {end}",
+                    offset + len
+                ));
+            }
+            end = offset + len;
+            if let Some(k) = kernel {
+                if k.axes.len() != axes.len() {
+                    return err(format!(
+                        "field {i} `{name}` has {} axes but its kernel {}",
+                        axes.len(),
+                        k.axes.len()
+                    ));
+                }
+                if k.axes.iter().any(|a| a.taps.len() % 2 != 1) {
+                    return err(format!(
+                        "field {i} `{name}` has an even number of kernel taps"
+                    ));
+                }
+            }
+        }
+        if end != *field_len {
+            return err(format!(
+                "the fields span {end} samples but field_len is {field_len}"
+            ));
         }
         let taus = nodes
             .iter()
@@ -80,6 +109,7 @@ impl Plan {
             node_field,
             field_node,
             field_field,
+            projections,
         } = couplings;
         let node = |i: NodeId, what: &str| self.check_node(i, what);
         let field = |i: FieldId, what: &str| self.check_field(i, what);
@@ -98,10 +128,13 @@ impl Plan {
         for (k, c) in field_field.iter().enumerate() {
             self.check_field_coupling(k, c)?;
         }
+        for (k, p) in projections.iter().enumerate() {
+            self.check_projection(k, p)?;
+        }
         let limit = selects.len();
         for ti in node_inputs {
             node(ti.target, "node input")?;
-            if let InputPlan::Gauss { .. } = ti.input {
+            if let InputPlan::Gauss { .. } | InputPlan::GaussAxes { .. } = ti.input {
                 return err(format!(
                     "node `{}` has a Gaussian input (fields only)",
                     nodes[ti.target.index()].name
@@ -113,6 +146,26 @@ impl Plan {
         }
         for ti in field_inputs {
             field(ti.target, "field input")?;
+            let f = &fields[ti.target.index()];
+            match ti.input {
+                InputPlan::Gauss { .. } if f.axes.len() != 1 => {
+                    return err(format!(
+                        "field `{}` has {} axes; a one-axis Gaussian input needs one (use GaussAxes)",
+                        f.name,
+                        f.axes.len()
+                    ));
+                }
+                InputPlan::GaussAxes { axes, .. }
+                    if axes.iter().skip(f.axes.len()).any(Option::is_some) =>
+                {
+                    return err(format!(
+                        "a Gaussian input to `{}` has a centre on an axis beyond its {}",
+                        f.name,
+                        f.axes.len()
+                    ));
+                }
+                _ => {}
+            }
             for s in ti.input.signals() {
                 self.check_signal(s, limit, "field input")?;
             }
@@ -136,6 +189,16 @@ impl Plan {
         }
         for r in readouts {
             field(r.field, &format!("readout `{}`", r.name))?;
+            let f = &fields[r.field.index()];
+            if r.axis >= f.axes.len() {
+                return err(format!(
+                    "readout `{}` reads axis {} of `{}`, which has {}",
+                    r.name,
+                    r.axis,
+                    f.name,
+                    f.axes.len()
+                ));
+            }
         }
         Ok(())
     }
@@ -199,27 +262,84 @@ impl Plan {
         self.check_field(*from, "field→field coupling")?;
         self.check_field(*to, "field→field coupling")?;
         let (src, dst) = (&self.fields[from.index()], &self.fields[to.index()]);
-        let (n_src, n_dst) = (src.dim.samples, dst.dim.samples);
-        match resample {
-            None if n_src != n_dst => err(format!(
-                "field→field coupling `{}` → `{}` has no resampling but {n_src} ≠ {n_dst} samples",
-                src.name, dst.name
-            )),
-            None => Ok(()),
-            Some(tab) if tab.len() != n_dst => err(format!(
-                "field→field coupling {k}: resample table has {} entries for {n_dst} samples",
-                tab.len()
-            )),
-            Some(tab) => {
-                for &(i0, frac) in tab.iter().flatten() {
-                    if !(i0 < n_src && (i0 + 1 < n_src || frac == 0.0)) {
-                        return err(format!(
-                            "field→field coupling {k}: resample index {i0} (frac {frac}) outside {n_src} samples"
-                        ));
-                    }
-                }
-                Ok(())
+        if src.axes.len() != 1 || dst.axes.len() != 1 {
+            return err(format!(
+                "field→field coupling `{}` → `{}` joins fields of {} and {} axes (a projection)",
+                src.name,
+                dst.name,
+                src.axes.len(),
+                dst.axes.len()
+            ));
+        }
+        let (n_src, n_dst) = (src.axes[0].samples, dst.axes[0].samples);
+        check_table(k, resample.as_ref(), n_src, n_dst, &src.name, &dst.name)
+    }
+
+    fn check_projection(&self, k: usize, p: &Projection) -> Result<(), PlanError> {
+        let Projection {
+            from,
+            to,
+            weight: _,
+            axes,
+            contract: _,
+        } = p;
+        self.check_field(*from, "projection")?;
+        self.check_field(*to, "projection")?;
+        let (src, dst) = (&self.fields[from.index()], &self.fields[to.index()]);
+        if axes.len() != dst.axes.len() {
+            return err(format!(
+                "projection {k}: {} axis maps for `{}`'s {} axes",
+                axes.len(),
+                dst.name,
+                dst.axes.len()
+            ));
+        }
+        let mut seen = [false; MAX_AXES];
+        for (t, a) in axes.iter().enumerate() {
+            let Some(a) = a else { continue };
+            if a.source >= src.axes.len() || seen[a.source] {
+                return err(format!(
+                    "projection {k}: target axis {t} reads source axis {} of `{}` ({} axes, each read once)",
+                    a.source,
+                    src.name,
+                    src.axes.len()
+                ));
             }
+            seen[a.source] = true;
+            let (n_src, n_dst) = (src.axes[a.source].samples, dst.axes[t].samples);
+            check_table(k, a.resample.as_ref(), n_src, n_dst, &src.name, &dst.name)?;
+        }
+        Ok(())
+    }
+}
+
+/// A resampling table of `n_dst` entries reading `n_src` samples.
+fn check_table(
+    k: usize,
+    resample: Option<&Vec<Option<(usize, f64)>>>,
+    n_src: usize,
+    n_dst: usize,
+    src: &str,
+    dst: &str,
+) -> Result<(), PlanError> {
+    match resample {
+        None if n_src != n_dst => err(format!(
+            "field→field coupling `{src}` → `{dst}` has no resampling but {n_src} ≠ {n_dst} samples"
+        )),
+        None => Ok(()),
+        Some(tab) if tab.len() != n_dst => err(format!(
+            "field→field coupling {k}: resample table has {} entries for {n_dst} samples",
+            tab.len()
+        )),
+        Some(tab) => {
+            for &(i0, frac) in tab.iter().flatten() {
+                if !(i0 < n_src && (i0 + 1 < n_src || frac == 0.0)) {
+                    return err(format!(
+                        "field→field coupling {k}: resample index {i0} (frac {frac}) outside {n_src} samples"
+                    ));
+                }
+            }
+            Ok(())
         }
     }
 }

@@ -276,6 +276,176 @@ impl Conv {
     }
 }
 
+/// How one axis of a separable convolution is computed.
+#[derive(Clone)]
+enum AxisImp {
+    /// Every line along the axis gathered, convolved by a 1-D [`Conv`] (direct
+    /// or FFT) and scattered back; for the last axis the lines are contiguous
+    /// and nothing is gathered.
+    Lines { conv: Conv, line: Vec<f64> },
+    /// Direct sum over whole slabs: `out[o, i, ·] = Σ_d w(d) · f[o, i − d, ·]`,
+    /// the slabs contiguous (the axes after this one), so the innermost loop is
+    /// a vectorised multiply-add over `inner` samples.
+    Slabs {
+        taps: Vec<f64>,
+        half: usize,
+        circular: bool,
+    },
+}
+
+/// A separable lateral convolution over a field of 2–3 axes (row-major, the
+/// last axis fastest): the sum of eq. 2.6 with the kernel `Π_a w_a(d_a)` is the
+/// 1-D convolution along each axis in turn. Each axis picks direct or FFT by
+/// [`choose_method`] on its own length and taps (unless the plan insists); the
+/// direct method runs over slabs on every axis but the last, lines on the last.
+/// Every buffer is allocated here.
+#[derive(Clone)]
+pub(super) struct ConvNd {
+    shape: Vec<usize>,
+    axes: Vec<AxisImp>,
+    a: Vec<f64>,
+    b: Vec<f64>,
+}
+
+impl std::fmt::Debug for ConvNd {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let m: Vec<&str> = self
+            .axes
+            .iter()
+            .map(|a| match a {
+                AxisImp::Lines { conv, .. } => match conv.imp {
+                    Imp::Direct { .. } => "lines/direct",
+                    Imp::Fft { .. } => "lines/fft",
+                },
+                AxisImp::Slabs { .. } => "slabs/direct",
+            })
+            .collect();
+        write!(f, "ConvNd({m:?}, shape = {:?})", self.shape)
+    }
+}
+
+impl ConvNd {
+    /// Build the convolution over `shape`, one `(taps, boundary)` per axis.
+    pub(super) fn new(
+        shape: &[usize],
+        kernels: &[(&[f64], Boundary)],
+        method: Option<ConvMethod>,
+    ) -> Self {
+        let last = shape.len() - 1;
+        let axes = shape
+            .iter()
+            .zip(kernels)
+            .enumerate()
+            .map(|(a, (&n, &(taps, boundary)))| {
+                let m = method.unwrap_or_else(|| choose_method(n, taps.len()));
+                if a == last || m == ConvMethod::Fft {
+                    AxisImp::Lines {
+                        conv: Conv::new(taps, n, boundary, m),
+                        line: vec![0.0; n],
+                    }
+                } else {
+                    // The same taps the 1-D direct method keeps (see `Conv::new`):
+                    // a circular kernel wider than the axis folded round it.
+                    let c = Conv::new(taps, n, boundary, ConvMethod::Direct);
+                    let Imp::Direct { rtaps, half, .. } = c.imp else {
+                        unreachable!("direct")
+                    };
+                    AxisImp::Slabs {
+                        taps: rtaps.into_iter().rev().collect(),
+                        half,
+                        circular: boundary == Boundary::Circular,
+                    }
+                }
+            })
+            .collect();
+        let len = shape.iter().product();
+        Self {
+            shape: shape.to_vec(),
+            axes,
+            a: vec![0.0; len],
+            b: vec![0.0; len],
+        }
+    }
+
+    /// The method of each axis (slabs are direct).
+    #[cfg(test)]
+    pub(super) fn methods(&self) -> Vec<ConvMethod> {
+        self.axes
+            .iter()
+            .map(|a| match a {
+                AxisImp::Lines { conv, .. } => conv.method(),
+                AxisImp::Slabs { .. } => ConvMethod::Direct,
+            })
+            .collect()
+    }
+
+    /// Convolve `f` (the field's samples); the result lives in a buffer of the
+    /// convolution.
+    #[inline(always)]
+    pub(super) fn apply(&mut self, f: &[f64]) -> &[f64] {
+        let len = self.a.len();
+        self.a.copy_from_slice(&f[..len]);
+        for (ax, imp) in self.axes.iter_mut().enumerate() {
+            let n = self.shape[ax];
+            let inner: usize = self.shape[ax + 1..].iter().product();
+            let outer = len / (n * inner);
+            let (src, dst) = (&self.a, &mut self.b);
+            match imp {
+                AxisImp::Lines { conv, line } if inner == 1 => {
+                    for (s, d) in src.chunks_exact(n).zip(dst.chunks_exact_mut(n)) {
+                        d.copy_from_slice(conv.apply(s));
+                    }
+                    let _ = line;
+                }
+                AxisImp::Lines { conv, line } => {
+                    for o in 0..outer {
+                        let base = o * n * inner;
+                        for j in 0..inner {
+                            for (i, l) in line.iter_mut().enumerate() {
+                                *l = src[base + i * inner + j];
+                            }
+                            for (i, &v) in conv.apply(line).iter().enumerate() {
+                                dst[base + i * inner + j] = v;
+                            }
+                        }
+                    }
+                }
+                AxisImp::Slabs {
+                    taps,
+                    half,
+                    circular,
+                } => {
+                    let h = *half as isize;
+                    let ni = n as isize;
+                    for o in 0..outer {
+                        let base = o * n * inner;
+                        for i in 0..n {
+                            let out = &mut dst[base + i * inner..base + (i + 1) * inner];
+                            out.fill(0.0);
+                            for (k, &w) in taps.iter().enumerate() {
+                                // out[i] += w(d) f[i − d], d = k − half.
+                                let mut j = i as isize - (k as isize - h);
+                                if *circular {
+                                    j = j.rem_euclid(ni);
+                                } else if !(0..ni).contains(&j) {
+                                    continue;
+                                }
+                                let j = j as usize;
+                                let slab = &src[base + j * inner..base + (j + 1) * inner];
+                                for (x, &y) in out.iter_mut().zip(slab) {
+                                    *x = w.mul_add(y, *x);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            std::mem::swap(&mut self.a, &mut self.b);
+        }
+        &self.a
+    }
+}
+
 /// `out[i] = Σ_k rtaps[k] · ext[i + k]` for all `i < out.len()` (a multiple of
 /// [`BLOCK`]); `ext.len() == out.len() + rtaps.len() − 1`.
 #[inline(always)]
@@ -468,6 +638,102 @@ mod tests {
         // An asymmetric kernel is not folded.
         let c = Conv::new(&taps(15), 100, Boundary::Circular, ConvMethod::Direct);
         assert!(matches!(&c.imp, Imp::Direct { folded: None, .. }));
+    }
+
+    /// The separable sum over a 2-D or 3-D field, evaluated naively.
+    fn reference_nd(shape: &[usize], kernels: &[(Vec<f64>, Boundary)], f: &[f64]) -> Vec<f64> {
+        let len: usize = shape.iter().product();
+        let coords = |mut s: usize| {
+            let mut c = vec![0isize; shape.len()];
+            for a in (0..shape.len()).rev() {
+                c[a] = (s % shape[a]) as isize;
+                s /= shape[a];
+            }
+            c
+        };
+        let mut out = vec![0.0; len];
+        for (o, out) in out.iter_mut().enumerate() {
+            let co = coords(o);
+            for (s, &fs) in f.iter().enumerate() {
+                let cs = coords(s);
+                let mut w = 1.0;
+                for a in 0..shape.len() {
+                    let (taps, b) = &kernels[a];
+                    let half = (taps.len() / 2) as isize;
+                    let n = shape[a] as isize;
+                    let mut d = co[a] - cs[a];
+                    let mut wa = 0.0;
+                    match b {
+                        Boundary::Zero => {
+                            if d.abs() <= half {
+                                wa = taps[(d + half) as usize];
+                            }
+                        }
+                        Boundary::Circular => {
+                            // Every offset ≡ d (mod n) within the taps.
+                            d = d.rem_euclid(n);
+                            let mut e = d - n * ((half + n) / n + 1);
+                            while e <= half {
+                                if e >= -half {
+                                    wa += taps[(e + half) as usize];
+                                }
+                                e += n;
+                            }
+                        }
+                    }
+                    w *= wa;
+                }
+                *out += w * fs;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn separable_convolution_matches_the_sum_in_2d_and_3d() {
+        type Case = (Vec<usize>, Vec<(usize, Boundary)>);
+        let cases: Vec<Case> = vec![
+            (
+                vec![7, 9],
+                vec![(2, Boundary::Zero), (3, Boundary::Circular)],
+            ),
+            (
+                vec![12, 5],
+                vec![(4, Boundary::Circular), (6, Boundary::Zero)],
+            ),
+            (vec![20, 16], vec![(9, Boundary::Zero), (8, Boundary::Zero)]),
+            (
+                vec![4, 5, 6],
+                vec![
+                    (1, Boundary::Zero),
+                    (2, Boundary::Circular),
+                    (3, Boundary::Zero),
+                ],
+            ),
+        ];
+        for (shape, ks) in cases {
+            let kernels: Vec<(Vec<f64>, Boundary)> =
+                ks.iter().map(|&(h, b)| (taps(h), b)).collect();
+            let len: usize = shape.iter().product();
+            let f = signal(len);
+            let want = reference_nd(&shape, &kernels, &f);
+            let refs: Vec<(&[f64], Boundary)> =
+                kernels.iter().map(|(t, b)| (t.as_slice(), *b)).collect();
+            for method in [None, Some(ConvMethod::Direct), Some(ConvMethod::Fft)] {
+                let mut c = ConvNd::new(&shape, &refs, method);
+                if let Some(m) = method {
+                    assert!(c.methods().iter().all(|&x| x == m));
+                }
+                let got = c.apply(&f).to_vec();
+                assert_eq!(got, c.apply(&f).to_vec(), "buffers reset between calls");
+                for (i, (g, w)) in got.iter().zip(&want).enumerate() {
+                    assert!(
+                        (g - w).abs() < 1e-11,
+                        "{shape:?} {method:?} i={i}: {g} vs {w}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

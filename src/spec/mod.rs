@@ -41,6 +41,27 @@ pub enum Sig {
     Name(String),
 }
 
+/// One value for every axis of a field, or one per axis by the axis's name
+/// (`sigma = 3.0` or `sigma = { x = 3.0, hue = 2.0 }`).
+#[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
+#[serde(untagged)]
+pub enum PerAxis<T> {
+    /// The same for every axis.
+    All(T),
+    /// By axis name (a dimension named in the field's `over`).
+    Each(BTreeMap<String, T>),
+}
+
+/// The dimensions a field spans: one name, or a list of one to three.
+#[derive(Debug, Clone, PartialEq, Deserialize, JsonSchema)]
+#[serde(untagged)]
+pub enum Over {
+    /// One dimension.
+    One(String),
+    /// Several, in order (the last varies fastest in the field's layout).
+    Many(Vec<String>),
+}
+
 /// `[architecture]`: the entry file's header.
 #[derive(Debug, Clone, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -170,9 +191,11 @@ pub struct InputSpec {
     /// A constant input.
     #[schemars(with = "Option<Num>")]
     pub constant: Option<Spanned<Num>>,
-    /// (fields) A Gaussian centred at this signal's value (eqs. 3.7, 3.9).
-    #[schemars(with = "Option<Sig>")]
-    pub gauss: Option<Spanned<Sig>>,
+    /// (fields) A Gaussian centred at this signal's value (eqs. 3.7, 3.9); over
+    /// several axes one centre per axis by name (`{ x = "obj.x", hue = 0.1 }`),
+    /// an axis left out making the input a ridge along it.
+    #[schemars(with = "Option<PerAxis<Sig>>")]
+    pub gauss: Option<Spanned<PerAxis<Sig>>>,
     /// A homogeneous boost from this signal.
     #[schemars(with = "Option<Sig>")]
     pub boost: Option<Spanned<Sig>>,
@@ -198,12 +221,13 @@ pub struct InputSpec {
     /// Gaussian amplitude.
     #[schemars(with = "Option<Num>")]
     pub amplitude: Option<Spanned<Num>>,
-    /// Gaussian width in samples (give `sigma` or `width`).
-    #[schemars(with = "Option<Num>")]
-    pub sigma: Option<Spanned<Num>>,
-    /// Gaussian width in the dimension's unit.
-    #[schemars(with = "Option<Num>")]
-    pub width: Option<Spanned<Num>>,
+    /// Gaussian width in samples (give `sigma` or `width`), per axis by name
+    /// over several axes.
+    #[schemars(with = "Option<PerAxis<Num>>")]
+    pub sigma: Option<Spanned<PerAxis<Num>>>,
+    /// Gaussian width in the dimension's unit, per axis by name over several.
+    #[schemars(with = "Option<PerAxis<Num>>")]
+    pub width: Option<Spanned<PerAxis<Num>>>,
     /// Gaussian amplitude multiplied by this signal.
     #[schemars(with = "Option<Sig>")]
     pub gain: Option<Spanned<Sig>>,
@@ -286,12 +310,13 @@ pub struct KernelSpec {
     /// Global inhibition c_inh (default 0).
     #[schemars(with = "Option<Num>")]
     pub c_inh: Option<Spanned<Num>>,
-    /// Width in samples (give `sigma` or `width`).
-    #[schemars(with = "Option<Num>")]
-    pub sigma: Option<Spanned<Num>>,
-    /// Width in the dimension's unit.
-    #[schemars(with = "Option<Num>")]
-    pub width: Option<Spanned<Num>>,
+    /// Width in samples (give `sigma` or `width`), per axis by name over
+    /// several axes (the kernel is separable: `Π_a exp(−d_a²/2σ_a²)`).
+    #[schemars(with = "Option<PerAxis<Num>>")]
+    pub sigma: Option<Spanned<PerAxis<Num>>>,
+    /// Width in the dimension's unit, per axis by name over several.
+    #[schemars(with = "Option<PerAxis<Num>>")]
+    pub width: Option<Spanned<PerAxis<Num>>>,
     /// Truncate at this many widths (default 5).
     #[schemars(with = "Option<Num>")]
     pub truncate: Option<Spanned<Num>>,
@@ -313,9 +338,9 @@ fn yes() -> bool {
 #[derive(Debug, Clone, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct FieldSpec {
-    /// Dimension it spans.
-    #[schemars(with = "String")]
-    pub over: Spanned<String>,
+    /// Dimension it spans, or a list of one to three (`["x", "hue"]`).
+    #[schemars(with = "Over")]
+    pub over: Spanned<Over>,
     /// Relaxation time τ, s.
     #[schemars(with = "Option<Num>")]
     pub tau: Option<Spanned<Num>>,
@@ -335,10 +360,10 @@ pub struct FieldSpec {
     #[serde(default)]
     #[schemars(with = "Option<KernelSpec>")]
     pub kernel: Option<Spanned<KernelSpec>>,
-    /// End handling (default `zero`).
+    /// End handling (default `zero`), per axis by name over several axes.
     #[serde(default)]
-    #[schemars(with = "Option<BoundarySpec>")]
-    pub boundary: Option<Spanned<BoundarySpec>>,
+    #[schemars(with = "Option<PerAxis<BoundarySpec>>")]
+    pub boundary: Option<Spanned<PerAxis<BoundarySpec>>>,
     /// Inputs.
     #[serde(default)]
     #[schemars(with = "Vec<InputSpec>")]
@@ -372,9 +397,24 @@ pub struct CoupleSpec {
     /// excitatory input (the inequality of sec. 2.2.2).
     #[serde(default)]
     pub silences: bool,
+    /// (field→field of different axes) How the source axes the target lacks
+    /// are reduced: `sum` (default) or `max`.
+    #[serde(default)]
+    #[schemars(with = "Option<ContractSpec>")]
+    pub contract: Option<Spanned<ContractSpec>>,
     /// Why it is there.
     #[serde(default)]
     pub doc: Option<String>,
+}
+
+/// How a projection reduces the axes its target lacks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum ContractSpec {
+    /// Sum over them.
+    Sum,
+    /// Maximum over them.
+    Max,
 }
 
 /// The role of a coupling.
@@ -394,6 +434,11 @@ pub struct ReadoutSpec {
     /// Field read.
     #[schemars(with = "String")]
     pub field: Spanned<String>,
+    /// The axis whose peak position is read (a dimension of the field; needed
+    /// when it has several).
+    #[serde(default)]
+    #[schemars(with = "Option<String>")]
+    pub axis: Option<Spanned<String>>,
     /// Time scale, s (default 1).
     #[schemars(with = "Option<Num>")]
     pub tau: Option<Spanned<Num>>,

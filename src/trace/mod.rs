@@ -249,13 +249,23 @@ impl ChannelSpec {
             ));
         }
         for (i, f) in plan.fields.iter().enumerate() {
+            // A field over several axes is one vector of its samples in the
+            // plan's row-major order, indexed by sample.
+            let spec = match f.axes.as_slice() {
+                [d] => ChannelSpec::vector(&f.name, d.samples, d.min, d.max)
+                    .with_axis(&d.name, &d.unit),
+                axes => {
+                    let names: Vec<&str> = axes.iter().map(|d| d.name.as_str()).collect();
+                    ChannelSpec::vector(&f.name, f.len(), 0.0, (f.len() - 1) as f64)
+                        .with_axis(names.join("×"), "sample")
+                }
+            };
             v.push((
-                ChannelSpec::vector(&f.name, f.dim.samples, f.dim.min, f.dim.max)
-                    .with_axis(&f.dim.name, &f.dim.unit),
+                spec,
                 ChannelSource::Field {
                     index: FieldId::new(i),
                     offset: f.offset,
-                    len: f.dim.samples,
+                    len: f.len(),
                 },
             ));
         }
@@ -263,7 +273,8 @@ impl ChannelSpec {
             let unit = plan
                 .fields
                 .get(r.field.index())
-                .map(|f| f.dim.unit.clone())
+                .and_then(|f| f.axes.get(r.axis))
+                .map(|d| d.unit.clone())
                 .unwrap_or_default();
             v.push((
                 ChannelSpec::scalar(&r.name, unit, Group::Element(ElementKind::Readout)),

@@ -55,10 +55,12 @@ fn plan_in_range(p: &Plan) -> Result<(), String> {
     }
     for f in &p.fields {
         dynamics(&f.name, &f.dyn_, f.u0)?;
-        pos(&format!("{}: step", f.name), f.dim.step())?;
+        for d in &f.axes {
+            pos(&format!("{}: step", f.name), d.step())?;
+        }
         if let Some(k) = &f.kernel {
             fin(&format!("{}: c_inh", f.name), k.global)?;
-            for t in &k.taps {
+            for t in k.axes.iter().flat_map(|a| &a.taps) {
                 fin(&format!("{}: kernel tap", f.name), *t)?;
             }
         }
@@ -91,6 +93,20 @@ fn plan_in_range(p: &Plan) -> Result<(), String> {
                     sig("gauss gain", g, false)?;
                 }
             }
+            InputPlan::GaussAxes {
+                axes,
+                amplitude,
+                gain,
+            } => {
+                for a in axes.iter().flatten() {
+                    sig("gauss centre", &a.center, false)?;
+                    pos("gauss sigma (samples)", a.sigma)?;
+                }
+                fin("gauss amplitude", *amplitude)?;
+                if let Some(g) = gain {
+                    sig("gauss gain", g, false)?;
+                }
+            }
             InputPlan::Near {
                 a,
                 b,
@@ -119,7 +135,8 @@ fn plan_in_range(p: &Plan) -> Result<(), String> {
     let weights = (c.node_node.iter().map(|w| w.weight))
         .chain(c.node_field.iter().map(|w| w.weight))
         .chain(c.field_node.iter().map(|w| w.weight))
-        .chain(c.field_field.iter().map(|w| w.weight));
+        .chain(c.field_field.iter().map(|w| w.weight))
+        .chain(c.projections.iter().map(|w| w.weight));
     for w in weights {
         fin("coupling weight", w)?;
     }

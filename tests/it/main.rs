@@ -14,6 +14,7 @@ mod catching_world;
 mod cli;
 mod cora;
 mod diagnostics_doc;
+mod fields;
 mod fuzz_compiler;
 mod fuzz_traces;
 mod fuzz_worlds;

@@ -28,17 +28,17 @@ fn kernel(
     boundary: Boundary,
     method: ConvMethod,
 ) -> KernelPlan {
-    KernelPlan {
-        taps: (0..=2 * half)
+    KernelPlan::one(
+        (0..=2 * half)
             .map(|k| {
                 let d = k as f64 - half as f64;
                 c_exc * (-d * d / (2.0 * sigma * sigma)).exp()
             })
             .collect(),
-        global: c_inh,
+        c_inh,
         boundary,
-        method: Some(method),
-    }
+        Some(method),
+    )
 }
 
 fn field(

@@ -5,7 +5,10 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use dfc::Plan;
-use dfc::plan::{Boundary, ConvMethod, DimPlan, Dynamics, InputPlan, KernelPlan, NodeId, Signal};
+use dfc::plan::{
+    AxisKernel, Boundary, Contract, ConvMethod, DimPlan, Dynamics, GaussAxis, InputPlan,
+    KernelPlan, MAX_AXES, NodeId, ProjectedAxis, Signal,
+};
 use dfc::runtime::Simulation;
 
 struct Counting;
@@ -49,14 +52,12 @@ fn allocs() -> u64 {
 
 fn plan() -> Plan {
     let mut p = Plan::builder("alloc", 0.01);
-    let kernel = |method, boundary| KernelPlan {
-        taps: (0..21)
+    let taps = || -> Vec<f64> {
+        (0..21)
             .map(|k| (-(f64::from(k) - 10.0).powi(2) / 8.0).exp())
-            .collect(),
-        global: 0.1,
-        boundary,
-        method: Some(method),
+            .collect()
     };
+    let kernel = |method, boundary| KernelPlan::one(taps(), 0.1, boundary, Some(method));
     let nodes: Vec<NodeId> = (0..10)
         .map(|i| p.node(&format!("n{i}"), Dynamics::new(0.1, -2.0, 4.0, 0.05)))
         .collect();
@@ -97,6 +98,72 @@ fn plan() -> Plan {
         .collect();
     p.field_field(a, b, 1.0, Some(resample));
     p.readout("r", a, 0.1, 0.0);
+    // A 2-D field (separable kernel, slabs and FFT lines), its Gaussian ridge
+    // following a node, projections to and from the 1-D fields, and a readout
+    // along its second axis.
+    let hue = DimPlan::new("hue", 0.0, 1.0, 24, "1");
+    let axes = |method| {
+        vec![
+            AxisKernel {
+                taps: taps(),
+                boundary: Boundary::Zero,
+            },
+            AxisKernel {
+                taps: taps(),
+                boundary: Boundary::Circular,
+            },
+        ]
+        .into_iter()
+        .map(|a| (a, method))
+        .collect::<Vec<_>>()
+    };
+    for (name, method) in [("s", ConvMethod::Direct), ("t", ConvMethod::Fft)] {
+        let k = KernelPlan {
+            axes: axes(method).into_iter().map(|(a, _)| a).collect(),
+            global: 0.05,
+            method: Some(method),
+        };
+        let s = p.field_over(name, vec![dim(), hue.clone()], dyn_, Some(k));
+        let mut g = [None; MAX_AXES];
+        g[0] = Some(GaussAxis {
+            center: Signal::NodeActivation(nodes[4]),
+            sigma: 2.0,
+            circular: false,
+        });
+        p.field_input(
+            s,
+            InputPlan::GaussAxes {
+                axes: g,
+                amplitude: 2.0,
+                gain: None,
+            },
+        );
+        p.projection(
+            a,
+            s,
+            0.5,
+            vec![
+                Some(ProjectedAxis {
+                    source: 0,
+                    resample: None,
+                }),
+                None,
+            ],
+            Contract::Sum,
+        );
+        p.projection(
+            s,
+            b,
+            0.2,
+            vec![Some(ProjectedAxis {
+                source: 0,
+                resample: Some((0..64).map(|i| Some((i / 2, 0.5))).collect()),
+            })],
+            Contract::Max,
+        );
+        p.field_node(s, nodes[5], 0.1);
+        p.readout_along(&format!("{name}.hue"), s, 1, 0.1, 0.5);
+    }
     p.finish()
 }
 

@@ -347,13 +347,13 @@ fn the_catching_plan_gives_one_channel_per_element() {
     let f = &plan.fields[1];
     let (spec, src) = &chans[plan.nodes.len() + 1];
     assert_eq!(spec.name, f.name);
-    assert_eq!(spec.kind.len(), f.dim.samples);
+    assert_eq!(spec.kind.len(), f.len());
     assert_eq!(
         *src,
         dfc::trace::ChannelSource::Field {
             index: dfc::plan::FieldId::new(1),
             offset: f.offset,
-            len: f.dim.samples
+            len: f.len()
         }
     );
     let names: Vec<&str> = chans.iter().map(|(s, _)| s.name.as_str()).collect();

@@ -56,29 +56,68 @@ fn show_near(u: f64) -> String {
     show((u * 100.0).round() / 100.0)
 }
 
-/// The largest sum of a kernel's excitatory taps and of a negative `c_inh`
-/// (excitation by the whole field), as lowering samples the kernel.
-fn kernel_excitation(k: &KernelIr, dim: &DimIr, circular: bool) -> f64 {
-    let step = (dim.max - dim.min) / (dim.samples - 1.0);
-    let sigma = match k.width {
-        Width::Samples(s) => s,
-        Width::Units(u) => u / step,
+/// The samples of a field over `dims` (its axes').
+fn samples_over(ir: &Ir, dims: &[DimId]) -> f64 {
+    dims.iter().map(|d| ir.dims[d.index()].samples).product()
+}
+
+/// The largest a field→field coupling's source term can be at one target
+/// sample per unit weight: 1 between 1-D fields (resampled outputs), and for a
+/// projection the number of source samples a target sample sums — the samples
+/// of the source axes that match no target axis (by dimension or unit), the
+/// axes it contracts; 1 when it contracts by max.
+fn projection_mass(
+    ir: &Ir,
+    dims: &[Option<Vec<DimId>>],
+    s: FieldId,
+    t: FieldId,
+    cp: &CoupleIr,
+) -> f64 {
+    if matches!(cp.contract, Some((crate::plan::Contract::Max, _))) {
+        return 1.0;
+    }
+    let (Some(ds), Some(dt)) = (&dims[s.index()], &dims[t.index()]) else {
+        return 1.0;
     };
-    let n = dim.samples as usize;
-    let half = match k.truncate {
-        Truncate::Widths(t) => (t * sigma).ceil(),
-        Truncate::Samples(h) => h.round(),
-    };
-    let limit = if circular { (n - 1) / 2 } else { n - 1 } as f64;
-    let half = half.clamp(0.0, limit) as usize;
-    let sum: f64 = (0..=2 * half)
-        .map(|i| {
-            let d = i as f64 - half as f64;
-            (-d * d / (2.0 * sigma * sigma)).exp()
+    ds.iter()
+        .filter(|d| {
+            !dt.iter()
+                .any(|e| e == *d || ir.dims[e.index()].unit == ir.dims[d.index()].unit)
         })
-        .sum();
-    let local = if k.normalize { k.c_exc } else { k.c_exc * sum };
-    local.max(0.0) + (-k.c_inh).max(0.0) * dim.samples
+        .map(|d| ir.dims[d.index()].samples)
+        .product()
+}
+
+/// The largest sum of a kernel's excitatory taps and of a negative `c_inh`
+/// (excitation by the whole field), as lowering samples the kernel: over
+/// several axes the separable product of the per-axis sums.
+fn kernel_excitation(k: &KernelIr, ir: &Ir, dims: &[DimId], circular: &[bool]) -> f64 {
+    let mut local = k.c_exc;
+    for (a, d) in dims.iter().enumerate() {
+        let dim = &ir.dims[d.index()];
+        let step = (dim.max - dim.min) / (dim.samples - 1.0);
+        let sigma = match k.widths[a] {
+            Width::Samples(s) => s,
+            Width::Units(u) => u / step,
+        };
+        let n = dim.samples as usize;
+        let half = match k.truncate {
+            Truncate::Widths(t) => (t * sigma).ceil(),
+            Truncate::Samples(h) => h.round(),
+        };
+        let limit = if circular[a] { (n - 1) / 2 } else { n - 1 } as f64;
+        let half = half.clamp(0.0, limit) as usize;
+        let sum: f64 = (0..=2 * half)
+            .map(|i| {
+                let d = i as f64 - half as f64;
+                (-d * d / (2.0 * sigma * sigma)).exp()
+            })
+            .sum();
+        if !k.normalize {
+            local *= sum;
+        }
+    }
+    local.max(0.0) + (-k.c_inh).max(0.0) * samples_over(ir, dims)
 }
 
 impl Checker<'_> {
@@ -87,7 +126,7 @@ impl Checker<'_> {
         &mut self,
         ir: &Ir,
         ends: &[Option<(End, End)>],
-        dims: &[Option<DimId>],
+        dims: &[Option<Vec<DimId>>],
     ) {
         let (node_max, field_max) = input_bounds(ir, ends, dims);
         let mut node_self: Vec<f64> = ir.nodes.iter().map(|n| n.self_exc.max(0.0)).collect();
@@ -147,7 +186,7 @@ impl Checker<'_> {
         }
         for ((f, &m), dim) in ir.fields.iter().zip(&field_max).zip(dims) {
             let c = match (&f.kernel, dim) {
-                (Some(k), Some(d)) => kernel_excitation(k, &ir.dims[d.index()], f.circular),
+                (Some(k), Some(d)) => kernel_excitation(k, ir, d, &f.circular),
                 _ => 0.0,
             };
             let init = f.init.unwrap_or(f.dynp.h);
@@ -186,7 +225,7 @@ impl Checker<'_> {
 pub(super) fn input_bounds(
     ir: &Ir,
     ends: &[Option<(End, End)>],
-    dims: &[Option<DimId>],
+    dims: &[Option<Vec<DimId>>],
 ) -> (Vec<f64>, Vec<f64>) {
     let mut node_max: Vec<f64> = ir.nodes.iter().map(|n| n.dynp.h).collect();
     let mut field_max: Vec<f64> = ir.fields.iter().map(|f| f.dynp.h).collect();
@@ -228,7 +267,9 @@ pub(super) fn input_bounds(
         }
         let mass = |e: End| match e {
             End::Node(_) => 1.0,
-            End::Field(f) => dims[f.index()].map_or(1.0, |d| ir.dims[d.index()].samples),
+            End::Field(f) => dims[f.index()]
+                .as_ref()
+                .map_or(1.0, |d| samples_over(ir, d)),
         };
         let Some((a, b)) = ends[k] else { continue };
         match b {
@@ -238,7 +279,7 @@ pub(super) fn input_bounds(
             End::Field(t) => {
                 field_max[t.index()] += cp.weight
                     * match a {
-                        End::Field(_) => 1.0,
+                        End::Field(s) => projection_mass(ir, dims, s, t, cp),
                         End::Node(_) => mass(a),
                     }
             }
@@ -277,7 +318,7 @@ impl Checker<'_> {
         &mut self,
         ir: &Ir,
         ends: &[Option<(End, End)>],
-        dims: &[Option<DimId>],
+        dims: &[Option<Vec<DimId>>],
         signals: &[Option<Signal>],
     ) {
         let mut pairs: Vec<(NodeId, NodeId)> = Vec::new();
@@ -392,7 +433,7 @@ impl Bounds {
     fn without(
         ir: &Ir,
         ends: &[Option<(End, End)>],
-        dims: &[Option<DimId>],
+        dims: &[Option<Vec<DimId>>],
         signals: &[Option<Signal>],
         tonic: &[bool],
         silent: NodeId,
@@ -402,7 +443,11 @@ impl Bounds {
         node_out[silent.index()] = 0.0;
         let mut node_m = vec![0.0; ir.nodes.len()];
         let mut field_m = vec![0.0; ir.fields.len()];
-        let samples = |f: FieldId| dims[f.index()].map_or(1.0, |d| ir.dims[d.index()].samples);
+        let samples = |f: FieldId| {
+            dims[f.index()]
+                .as_ref()
+                .map_or(1.0, |d| samples_over(ir, d))
+        };
         let node_self: Vec<f64> = ir
             .nodes
             .iter()
@@ -426,7 +471,7 @@ impl Bounds {
             .iter()
             .zip(dims)
             .map(|(f, d)| match (&f.kernel, d) {
-                (Some(k), Some(d)) => kernel_excitation(k, &ir.dims[d.index()], f.circular),
+                (Some(k), Some(d)) => kernel_excitation(k, ir, d, &f.circular),
                 _ => 0.0,
             })
             .collect();
@@ -481,10 +526,9 @@ impl Bounds {
                 let (v, always) = match a {
                     End::Node(s) => (cp.weight * node_out[s.index()], tonic[s.index()]),
                     End::Field(s) => {
-                        let mass = if matches!(b, End::Node(_)) {
-                            samples(s)
-                        } else {
-                            1.0
+                        let mass = match b {
+                            End::Node(_) => samples(s),
+                            End::Field(t) => projection_mass(ir, dims, s, t, cp),
                         };
                         (cp.weight * mass * field_out[s.index()], false)
                     }

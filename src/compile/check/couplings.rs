@@ -6,30 +6,122 @@ use crate::compile::ir::*;
 use crate::diag::{Code, show};
 use crate::plan::FieldId;
 
+/// How a field→field coupling maps its ends' axes.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct AxisMap {
+    /// Per target axis: the source axis it reads, or `None` (expanded: a ridge).
+    pub(crate) axes: Vec<Option<usize>>,
+}
+
 impl Checker<'_> {
-    /// Two fields coupled along their dimensions: the units must agree (then the
-    /// coupling resamples), and the ranges should overlap.
+    /// Two fields coupled along their dimensions. Between 1-D fields the units
+    /// must agree (then the coupling resamples), and the ranges should overlap.
+    /// Between fields of several axes (a projection) each target axis reads the
+    /// source axis of the same dimension, else the one source axis of its unit,
+    /// else none (the input is expanded along it); the source axes no target
+    /// axis reads are contracted. They must share at least one axis.
     pub(super) fn field_pair(
         &mut self,
         ir: &Ir,
-        dims: &[Option<DimId>],
+        dims: &[Option<Vec<DimId>>],
         a: FieldId,
         b: FieldId,
         cp: &CoupleIr,
-    ) {
-        let (Some(da), Some(db)) = (dims[a.index()], dims[b.index()]) else {
-            return;
+    ) -> Option<AxisMap> {
+        let (Some(da), Some(db)) = (&dims[a.index()], &dims[b.index()]) else {
+            return None;
         };
-        if da == db {
-            return;
+        if let ([da], [db]) = (da.as_slice(), db.as_slice()) {
+            let (x, y) = (&ir.dims[da.index()], &ir.dims[db.index()]);
+            if da == db {
+                return Some(AxisMap {
+                    axes: vec![Some(0)],
+                });
+            }
+            if x.unit != y.unit {
+                self.diags.push(
+                    cp.to.at.error(Code::DimensionMismatch, format!("'{}' spans '{}' ({}) but '{}' spans '{}' ({})", cp.from.name, x.name, x.unit, cp.to.name, y.name, y.unit), "different dimensions")
+                        .hint("field→field couplings follow a shared dimension; give both dimensions the same unit to resample, or couple through a node"),
+                );
+                return None;
+            }
+            self.overlap(x, y, cp);
+            return Some(AxisMap {
+                axes: vec![Some(0)],
+            });
         }
-        let (x, y) = (&ir.dims[da.index()], &ir.dims[db.index()]);
-        if x.unit != y.unit {
+        let mut axes: Vec<Option<usize>> =
+            db.iter().map(|t| da.iter().position(|s| s == t)).collect();
+        for (t, dt) in db.iter().enumerate() {
+            if axes[t].is_some() {
+                continue;
+            }
+            let unit = &ir.dims[dt.index()].unit;
+            let free: Vec<usize> = (0..da.len())
+                .filter(|s| !axes.contains(&Some(*s)) && &ir.dims[da[*s].index()].unit == unit)
+                .collect();
+            match free.as_slice() {
+                [] => {}
+                [s] => {
+                    self.overlap(&ir.dims[da[*s].index()], &ir.dims[dt.index()], cp);
+                    axes[t] = Some(*s);
+                }
+                many => {
+                    let names: Vec<&str> = many
+                        .iter()
+                        .map(|&s| ir.dims[da[s].index()].name.as_str())
+                        .collect();
+                    self.diags.push(
+                        cp.to
+                            .at
+                            .error(
+                                Code::DimensionMismatch,
+                                format!(
+                                    "the axis '{}' ({unit}) of '{}' could read any of the axes {} of '{}'",
+                                    ir.dims[dt.index()].name,
+                                    cp.to.name,
+                                    names.join(", "),
+                                    cp.from.name
+                                ),
+                                "ambiguous axis",
+                            )
+                            .hint("a projection reads the axis of the same dimension; span the same dimension in both fields"),
+                    );
+                    return None;
+                }
+            }
+        }
+        if axes.iter().all(Option::is_none) {
+            let names = |d: &[DimId]| {
+                d.iter()
+                    .map(|d| ir.dims[d.index()].name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
             self.diags.push(
-                cp.to.at.error(Code::DimensionMismatch, format!("'{}' spans '{}' ({}) but '{}' spans '{}' ({})", cp.from.name, x.name, x.unit, cp.to.name, y.name, y.unit), "different dimensions")
-                    .hint("field→field couplings follow a shared dimension; give both dimensions the same unit to resample, or couple through a node"),
+                cp.to
+                    .at
+                    .error(
+                        Code::DimensionMismatch,
+                        format!(
+                            "'{}' spans {} and '{}' spans {}: no axis in common",
+                            cp.from.name,
+                            names(da),
+                            cp.to.name,
+                            names(db)
+                        ),
+                        "no shared axis",
+                    )
+                    .hint("a projection follows at least one shared dimension (or one of the same unit); couple through a node for a homogeneous input"),
             );
-        } else if x.max < y.min || y.max < x.min {
+            return None;
+        }
+        Some(AxisMap { axes })
+    }
+
+    /// A warning when two dimensions a coupling resamples between do not overlap.
+    fn overlap(&mut self, x: &DimIr, y: &DimIr, cp: &CoupleIr) {
+        if x.max < y.min || y.max < x.min {
             self.diags.push(
                 cp.to
                     .at
@@ -47,6 +139,20 @@ impl Checker<'_> {
                         "no overlap",
                     )
                     .hint("the coupling would carry nothing"),
+            );
+        }
+    }
+
+    /// `contract` on a coupling that is not between two fields.
+    pub(super) fn contract_only_between_fields(&mut self, cp: &CoupleIr) {
+        if let Some((_, at)) = &cp.contract {
+            self.diags.push(
+                at.error(
+                    Code::BadAxis,
+                    format!("{} is not between two fields: 'contract' has nothing to reduce", describe(cp)),
+                    "contract",
+                )
+                .hint("'contract' says how a field→field projection reduces the source axes its target lacks; a field→node coupling always sums over every sample"),
             );
         }
     }

@@ -102,12 +102,17 @@ pub(crate) struct Checked {
     pub(crate) ir: Ir,
     /// Each entry of [`Ir::signals`], resolved.
     pub(crate) signals: Vec<Signal>,
-    /// The dimension of each field.
-    pub(crate) field_dims: Vec<DimId>,
+    /// The dimensions of each field's axes.
+    pub(crate) field_dims: Vec<Vec<DimId>>,
     /// The ends of each coupling.
     pub(crate) couple_ends: Vec<(End, End)>,
     /// The field each readout reads.
     pub(crate) readout_fields: Vec<FieldId>,
+    /// The axis of its field each readout reads.
+    pub(crate) readout_axes: Vec<usize>,
+    /// How each field→field coupling maps its ends' axes (`None` for the
+    /// others).
+    pub(crate) projections: Vec<Option<couplings::AxisMap>>,
     /// Selects (file-order ids) in evaluation order: each reads only earlier ones.
     pub(crate) select_order: Vec<SelectId>,
 }
@@ -188,7 +193,7 @@ pub(crate) fn check(
     for d in &ir.dims {
         c.dimension(d);
     }
-    let field_dims: Vec<Option<DimId>> = ir.fields.iter().map(|f| c.field_dim(f)).collect();
+    let field_dims: Vec<Option<Vec<DimId>>> = ir.fields.iter().map(|f| c.field_dim(f)).collect();
     c.total_samples(&ir, &field_dims);
 
     // Elements.
@@ -197,7 +202,7 @@ pub(crate) fn check(
         c.dynamics(&n.dynp, dt, &n.at, &n.name);
         c.bias(n.dynp.h, &n.inputs, &n.at, &n.name);
         for i in &n.inputs {
-            c.input(i, None, &ir);
+            c.input(i, &[], &ir);
         }
     }
     for (f, dim) in ir.fields.iter().zip(&field_dims) {
@@ -205,25 +210,42 @@ pub(crate) fn check(
         c.bias(f.dynp.h, &f.inputs, &f.at, &f.name);
         // An unusable dimension is reported once, by `dimension`; widths in its
         // unit are not checked against it.
-        let dim = dim.map(|d| &ir.dims[d.index()]).filter(|d| usable_dim(d));
-        if let (Some(kernel), Some(dim)) = (&f.kernel, dim) {
-            c.kernel(kernel, dim, f.circular);
+        let axes: Vec<Option<&DimIr>> = match dim {
+            Some(d) => d
+                .iter()
+                .map(|d| Some(&ir.dims[d.index()]).filter(|d| usable_dim(d)))
+                .collect(),
+            None => vec![None; f.over.len()],
+        };
+        if let Some(kernel) = &f.kernel {
+            for (a, dim) in axes.iter().enumerate() {
+                if let Some(dim) = dim {
+                    c.kernel(kernel, a, dim, f.circular[a]);
+                }
+            }
         }
         for i in &f.inputs {
-            c.input(i, dim, &ir);
+            c.input(i, &axes, &ir);
         }
     }
     c.euler_elements(dt, ir.dt_at.as_ref());
 
     // Couplings.
     let mut couple_ends = Vec::with_capacity(ir.couples.len());
+    let mut projections = Vec::with_capacity(ir.couples.len());
     for cp in &ir.couples {
         let ends = c.ends(cp);
-        if let Some((End::Field(a), End::Field(b))) = ends {
-            c.field_pair(&ir, &field_dims, a, b, cp);
-        }
+        let map = match ends {
+            Some((End::Field(a), End::Field(b))) => c.field_pair(&ir, &field_dims, a, b, cp),
+            Some(_) => {
+                c.contract_only_between_fields(cp);
+                None
+            }
+            None => None,
+        };
         c.sign(cp);
         couple_ends.push(ends);
+        projections.push(map);
     }
     c.silencing(&ir, &couple_ends);
     // The bound on each element's input is only meaningful once every coupling
@@ -231,21 +253,29 @@ pub(crate) fn check(
     // Numeric errors elsewhere do not make the bound wrong, so its warnings are
     // shown beside them.
     let resolved = couple_ends.iter().all(Option::is_some)
-        && field_dims
-            .iter()
-            .all(|d| d.is_some_and(|d| usable_dim(&ir.dims[d.index()])));
+        && field_dims.iter().all(|d| {
+            d.as_ref()
+                .is_some_and(|d| d.iter().all(|d| usable_dim(&ir.dims[d.index()])))
+        });
     if complete && resolved {
         c.never_active(&ir, &couple_ends, &field_dims);
         c.cos_without_intention(&ir, &couple_ends, &field_dims, &signals);
     }
 
     let readout_fields: Vec<Option<FieldId>> = ir.readouts.iter().map(|r| c.readout(r)).collect();
+    let readout_axes: Vec<Option<usize>> = ir
+        .readouts
+        .iter()
+        .zip(&readout_fields)
+        .map(|(r, f)| c.readout_axis(r, f.map(|f| &ir.fields[f.index()])))
+        .collect();
     c.units(
         &ir,
         &units::Resolved {
             signals: &signals,
             field_dims: &field_dims,
             readout_fields: &readout_fields,
+            readout_axes: &readout_axes,
         },
     );
     for t in &ir.timings {
@@ -274,8 +304,15 @@ pub(crate) fn check(
         field_dims.into_iter().collect::<Option<Vec<_>>>(),
         couple_ends.into_iter().collect::<Option<Vec<_>>>(),
         readout_fields.into_iter().collect::<Option<Vec<_>>>(),
+        readout_axes.into_iter().collect::<Option<Vec<_>>>(),
     );
-    let (Some(signals), Some(field_dims), Some(couple_ends), Some(readout_fields)) = resolved
+    let (
+        Some(signals),
+        Some(field_dims),
+        Some(couple_ends),
+        Some(readout_fields),
+        Some(readout_axes),
+    ) = resolved
     else {
         // After expansion errors a reference to what failed is left unresolved
         // on purpose (it was reported there).
@@ -291,6 +328,8 @@ pub(crate) fn check(
             field_dims,
             couple_ends,
             readout_fields,
+            readout_axes,
+            projections,
             select_order,
         }),
         c.diags,

@@ -255,8 +255,10 @@ impl Checker<'_> {
         }
     }
 
-    pub(super) fn kernel(&mut self, k: &KernelIr, dim: &DimIr, circular: bool) {
-        if k.c_inh < 0.0 {
+    /// The kernel along its field's axis `axis` (over `dim`).
+    pub(super) fn kernel(&mut self, k: &KernelIr, axis: usize, dim: &DimIr, circular: bool) {
+        let width = k.widths[axis];
+        if axis == 0 && k.c_inh < 0.0 {
             self.diags.push(
                 k.at.warning(
                     Code::SignMismatch,
@@ -269,7 +271,7 @@ impl Checker<'_> {
                 .hint("c_inh is subtracted (eq. 2.8); give it as a positive number"),
             );
         }
-        let sigma = match k.width {
+        let sigma = match width {
             Width::Samples(s) => s,
             Width::Units(w) => w / step_of(dim),
         };
@@ -317,7 +319,7 @@ impl Checker<'_> {
                     Code::BadKernel,
                     format!(
                         "kernel width {} ({} samples) is more than half its field: '{}' spans {} in {} samples",
-                        width_as_written(k.width, &dim.unit),
+                        width_as_written(width, &dim.unit),
                         show(sigma),
                         dim.name,
                         show_span(span, &dim.unit),
@@ -370,7 +372,7 @@ impl Checker<'_> {
 
     /// The numbers of an input (its signals are resolved on their own). `dim` is
     /// the field's dimension when it is usable.
-    pub(super) fn input(&mut self, i: &InputIr, dim: Option<&DimIr>, ir: &Ir) {
+    pub(super) fn input(&mut self, i: &InputIr, axes: &[Option<&DimIr>], ir: &Ir) {
         match &i.kind {
             // Its bounds are signals; a window whose bounds never open is legal
             // (a perceptual condition that did not occur).
@@ -387,18 +389,21 @@ impl Checker<'_> {
                 }
             }
             InputKind::Gauss {
-                center,
-                width,
+                centers,
+                widths,
                 amplitude,
                 ..
             } => {
-                // In samples where the dimension is known (as lowering will use it).
-                let w = match (width, dim) {
-                    (Width::Units(u), Some(d)) => *u / step_of(d),
-                    (Width::Samples(s) | Width::Units(s), _) => *s,
-                };
-                if !usable_width(w) {
-                    self.diags.push(
+                for (a, center) in centers.iter().enumerate() {
+                    let Some(center) = center else { continue };
+                    let (width, dim) = (&widths[a], axes.get(a).copied().flatten());
+                    // In samples where the dimension is known (as lowering will use it).
+                    let w = match (width, dim) {
+                        (Width::Units(u), Some(d)) => *u / step_of(d),
+                        (Width::Samples(s) | Width::Units(s), _) => *s,
+                    };
+                    if !usable_width(w) {
+                        self.diags.push(
                         i.at.error(
                             Code::BadInput,
                             format!(
@@ -411,11 +416,11 @@ impl Checker<'_> {
                             "e.g. sigma = 2.0 (samples) or width = 0.02 (in the dimension's unit)",
                         ),
                     );
-                }
-                if let (Some(d), true) = (dim, usable_width(w))
-                    && w > (samples_of(d) - 1) as f64 / 2.0
-                {
-                    self.diags.push(
+                    }
+                    if let (Some(d), true) = (dim, usable_width(w))
+                        && w > (samples_of(d) - 1) as f64 / 2.0
+                    {
+                        self.diags.push(
                         i.at.warning(
                             Code::BadInput,
                             format!(
@@ -430,23 +435,24 @@ impl Checker<'_> {
                         )
                         .hint("'sigma' is in samples, 'width' in the dimension's unit; a Gaussian that wide is a homogeneous boost: write { boost = ... } if that is meant"),
                     );
-                }
-                // A Gaussian of amplitude 0 (a module's unused target input) adds
-                // nothing wherever it is centred.
-                if let (Some(d), SigIr::Lit(c)) = (dim, &ir.signals[center.index()])
-                    && *amplitude != 0.0
-                    && (*c < d.min || *c > d.max)
-                {
-                    self.diags.push(i.at.warning(
-                        Code::OutOfRange,
-                        format!(
-                            "Gaussian centre {} lies outside the dimension [{}, {}]",
-                            show(*c),
-                            show(d.min),
-                            show(d.max)
-                        ),
-                        "this input",
-                    ));
+                    }
+                    // A Gaussian of amplitude 0 (a module's unused target input) adds
+                    // nothing wherever it is centred.
+                    if let (Some(d), SigIr::Lit(c)) = (dim, &ir.signals[center.index()])
+                        && *amplitude != 0.0
+                        && (*c < d.min || *c > d.max)
+                    {
+                        self.diags.push(i.at.warning(
+                            Code::OutOfRange,
+                            format!(
+                                "Gaussian centre {} lies outside the dimension [{}, {}]",
+                                show(*c),
+                                show(d.min),
+                                show(d.max)
+                            ),
+                            "this input",
+                        ));
+                    }
                 }
             }
             InputKind::Near { within, .. } => {
@@ -462,9 +468,11 @@ impl Checker<'_> {
     }
 
     /// The fields' samples in all, against the limit.
-    pub(super) fn total_samples(&mut self, ir: &Ir, field_dims: &[Option<DimId>]) {
+    pub(super) fn total_samples(&mut self, ir: &Ir, field_dims: &[Option<Vec<DimId>>]) {
         let total = field_dims.iter().flatten().fold(0usize, |t, d| {
-            t.saturating_add(samples_of(&ir.dims[d.index()]))
+            t.saturating_add(d.iter().fold(1usize, |p, d| {
+                p.saturating_mul(samples_of(&ir.dims[d.index()]))
+            }))
         });
         if total <= MAX_TOTAL_SAMPLES {
             return;

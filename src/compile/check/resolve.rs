@@ -309,16 +309,42 @@ impl Checker<'_> {
     }
 
     /// The dimension a field spans.
-    pub(super) fn field_dim(&mut self, f: &FieldIr) -> Option<DimId> {
-        match self.lookup(&f.over, Want::Dimension)? {
+    /// The dimensions of a field's axes, when every one resolves to a different
+    /// dimension.
+    pub(super) fn field_dim(&mut self, f: &FieldIr) -> Option<Vec<DimId>> {
+        let dims: Vec<Option<DimId>> = f.over.iter().map(|o| self.axis_dim(o)).collect();
+        let dims: Vec<DimId> = dims.into_iter().collect::<Option<_>>()?;
+        for (i, d) in dims.iter().enumerate() {
+            if dims[..i].contains(d) {
+                self.diags.push(
+                    f.over[i]
+                        .at
+                        .error(
+                            Code::BadAxis,
+                            format!(
+                                "field '{}' spans the dimension '{}' twice",
+                                f.name, f.over[i].name
+                            ),
+                            "an axis repeated",
+                        )
+                        .hint("each axis of a field is a different dimension"),
+                );
+                return None;
+            }
+        }
+        Some(dims)
+    }
+
+    fn axis_dim(&mut self, over: &Ref) -> Option<DimId> {
+        match self.lookup(over, Want::Dimension)? {
             Sym::Dim(i) => Some(i),
             other => {
-                if let Some(via) = &f.over.via
+                if let Some(via) = &over.via
                     && !self.bound_reported.insert((via.at.file, via.at.span.start))
                 {
                     return None;
                 }
-                let mut d = match &f.over.via {
+                let mut d = match &over.via {
                     // Bound at a use site: that is where to fix it.
                     Some(via) => via
                         .at
@@ -333,17 +359,17 @@ impl Checker<'_> {
                             "needs a dimension",
                         )
                         .related(
-                            f.over.at.file,
-                            f.over.at.span.clone(),
+                            over.at.file,
+                            over.at.span.clone(),
                             format!("`${}` is used here as a dimension", via.param),
                         ),
-                    None => f.over.at.error(
+                    None => over.at.error(
                         Code::WrongKind,
-                        format!("'{}' is {}, not a dimension", f.over.name, other.what()),
+                        format!("'{}' is {}, not a dimension", over.name, other.what()),
                         "needs a dimension",
                     ),
                 };
-                let scope = f.over.via.as_ref().map_or(&f.over.scope, |v| &v.scope);
+                let scope = over.via.as_ref().map_or(&over.scope, |v| &v.scope);
                 let dims = self.names_of(&scope_prefix(scope), Want::Dimension);
                 d = if dims.is_empty() || dims.len() > LISTED {
                     d.hint("declare the dimension with [dimension.NAME] range = [..] samples = N")
@@ -357,6 +383,51 @@ impl Checker<'_> {
     }
 
     /// The field a readout reads, and its time scale.
+    /// The axis of its field a readout reads: the only one, or the one named.
+    pub(super) fn readout_axis(&mut self, r: &ReadoutIr, f: Option<&FieldIr>) -> Option<usize> {
+        let f = f?;
+        match &r.axis {
+            None if f.over.len() == 1 => Some(0),
+            None => {
+                self.diags.push(
+                    r.at.error(
+                        Code::BadAxis,
+                        format!(
+                            "readout '{}' reads field '{}', which spans {} axes: say which",
+                            r.name,
+                            f.name,
+                            f.over.len()
+                        ),
+                        "which axis?",
+                    )
+                    .hint(format!(
+                        "add axis = \"{}\" (eq. 3.10 along one axis)",
+                        f.axis_names[0]
+                    )),
+                );
+                None
+            }
+            Some((name, at)) => {
+                let i = f
+                    .axis_names
+                    .iter()
+                    .zip(&f.over)
+                    .position(|(w, o)| w == name || &o.name == name);
+                if i.is_none() {
+                    self.diags.push(
+                        at.error(
+                            Code::BadAxis,
+                            format!("field '{}' does not span '{name}'", f.name),
+                            "not an axis of the field",
+                        )
+                        .hint(format!("its axes: {}", f.axis_names.join(", "))),
+                    );
+                }
+                i
+            }
+        }
+    }
+
     pub(super) fn readout(&mut self, r: &ReadoutIr) -> Option<FieldId> {
         if !(r.tau.is_finite() && r.tau > 0.0) {
             self.diags.push(r.at.error(

@@ -35,9 +35,11 @@ pub(super) struct Resolved<'a> {
     /// Each signal of the arena, resolved where it could be.
     pub(super) signals: &'a [Option<Signal>],
     /// The dimension of each field.
-    pub(super) field_dims: &'a [Option<DimId>],
+    pub(super) field_dims: &'a [Option<Vec<DimId>>],
     /// The field of each readout.
     pub(super) readout_fields: &'a [Option<crate::plan::FieldId>],
+    /// The axis each readout reads.
+    pub(super) readout_axes: &'a [Option<usize>],
 }
 
 /// Units of the elements whose unit follows from what they read.
@@ -82,19 +84,26 @@ impl Checker<'_> {
         };
         let mut found = Vec::new();
         // Gaussian centres and `near` pairs.
-        for (f, dim) in ir.fields.iter().zip(r.field_dims) {
-            let dim = dim.map(|d| &ir.dims[d.index()]);
+        for (f, dims) in ir.fields.iter().zip(r.field_dims) {
             for i in &f.inputs {
                 match &i.kind {
-                    InputKind::Gauss { center, .. } => {
-                        let (Some(d), Some(u)) =
-                            (dim.filter(|d| d.unit_at.is_some()), unit(*center))
-                        else {
-                            continue;
-                        };
-                        if u != d.unit {
-                            let (what, notes) = source(ir, r, *center, &u);
-                            let mut diag = place(*center, &i.at)
+                    InputKind::Gauss { centers, .. } => {
+                        for (a, center) in centers.iter().enumerate() {
+                            let dim = dims
+                                .as_ref()
+                                .and_then(|d| d.get(a))
+                                .map(|d| &ir.dims[d.index()]);
+                            let (Some(center), Some(d)) =
+                                (center, dim.filter(|d| d.unit_at.is_some()))
+                            else {
+                                continue;
+                            };
+                            let Some(u) = unit(*center) else {
+                                continue;
+                            };
+                            if u != d.unit {
+                                let (what, notes) = source(ir, r, *center, &u);
+                                let mut diag = place(*center, &i.at)
                                 .error(
                                     Code::UnitMismatch,
                                     format!(
@@ -105,8 +114,9 @@ impl Checker<'_> {
                                 )
                                 .related(d.at.file, d.unit_at.as_ref().map_or(d.at.span.clone(), |a| a.span.clone()), format!("'{}' is in '{}'", d.name, d.unit))
                                 .hint(format!("centre it on a signal in '{}' (dfc does not convert units), or change the unit of one of them", d.unit));
-                            diag.related.extend(notes);
-                            found.push(diag);
+                                diag.related.extend(notes);
+                                found.push(diag);
+                            }
                         }
                     }
                     InputKind::Near { a, b, .. } => {
@@ -319,7 +329,8 @@ fn unit_of(ir: &Ir, r: &Resolved<'_>, inf: &Inferred, s: SigId) -> Option<String
         Signal::NodeOutput(_) | Signal::NodeActivation(_) => Some("1".into()),
         Signal::Readout(i) => {
             let f = r.readout_fields[i.index()]?;
-            let d = &ir.dims[r.field_dims[f.index()]?.index()];
+            let axis = r.readout_axes[i.index()]?;
+            let d = &ir.dims[r.field_dims[f.index()].as_ref()?.get(axis)?.index()];
             d.unit_at.as_ref().map(|_| d.unit.clone())
         }
         Signal::Timing(_, TimingVar::HalfCycle) => Some(SECONDS.into()),

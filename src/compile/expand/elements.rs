@@ -7,7 +7,7 @@ use super::{Ctx, Expander};
 use crate::compile::ir::*;
 use crate::diag::Code;
 use crate::plan::{TimeRule, TimingParams, TimingReads};
-use crate::spec::{self, Item, Num};
+use crate::spec::{self, Item, Num, PerAxis};
 
 impl Expander {
     fn dynamics(
@@ -29,11 +29,112 @@ impl Expander {
         }
     }
 
+    /// A per-axis value resolved against a field's axes (`axes`, as written in
+    /// its `over`): one entry per axis, `None` where a table leaves an axis out.
+    /// `one` says whether a single value may stand for several axes.
+    pub(super) fn per_axis<T: Clone>(
+        &mut self,
+        at: &Origin,
+        v: &PerAxis<T>,
+        axes: &[String],
+        what: &str,
+        one: bool,
+    ) -> Option<Vec<Option<T>>> {
+        match v {
+            PerAxis::All(t) if one || axes.len() == 1 => Some(vec![Some(t.clone()); axes.len()]),
+            PerAxis::All(_) => {
+                self.diags.push(
+                    at.error(
+                        Code::BadAxis,
+                        format!(
+                            "{what} over {} axes needs a value per axis, by name",
+                            axes.len()
+                        ),
+                        "one value for several axes",
+                    )
+                    .hint(format!(
+                        "write {{ {} }}; leave an axis out for a ridge along it",
+                        axes.iter()
+                            .map(|a| format!("{a} = ..."))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )),
+                );
+                None
+            }
+            PerAxis::Each(map) => {
+                let mut out = vec![None; axes.len()];
+                let mut ok = true;
+                for (k, t) in map {
+                    match axes.iter().position(|a| a == k) {
+                        Some(i) => out[i] = Some(t.clone()),
+                        None => {
+                            ok = false;
+                            self.diags.push(
+                                at.error(
+                                    Code::BadAxis,
+                                    format!(
+                                        "{what} names the axis '{k}', which the field does not span"
+                                    ),
+                                    "not an axis of the field",
+                                )
+                                .hint(format!("the field spans {}", axes.join(", "))),
+                            );
+                        }
+                    }
+                }
+                ok.then_some(out)
+            }
+        }
+    }
+
+    /// Per-axis widths (`sigma` in samples or `width` in the unit), every axis
+    /// in `need` given one.
+    fn widths(
+        &mut self,
+        cx: &Ctx<'_>,
+        at: &Origin,
+        w: (&Spanned<PerAxis<Num>>, bool),
+        axes: &[String],
+        need: &[bool],
+        what: &str,
+    ) -> Option<Vec<Width>> {
+        let (spanned, units) = w;
+        let vals = self.per_axis(at, spanned.get_ref(), axes, what, true)?;
+        let mut out = Vec::with_capacity(axes.len());
+        for (i, v) in vals.into_iter().enumerate() {
+            match v {
+                Some(n) => {
+                    let v = self.num(cx, &Spanned::new(spanned.span(), n))?;
+                    out.push(if units {
+                        Width::Units(v)
+                    } else {
+                        Width::Samples(v)
+                    });
+                }
+                None if need[i] => {
+                    self.diags.push(
+                        at.error(
+                            Code::BadAxis,
+                            format!("{what} gives no width along the axis '{}'", axes[i]),
+                            "a width missing",
+                        )
+                        .hint(format!("add {} = ... to its sigma or width", axes[i])),
+                    );
+                    return None;
+                }
+                None => out.push(Width::Samples(1.0)),
+            }
+        }
+        Some(out)
+    }
+
+    /// The inputs of a node (`axes` `None`) or of a field over `axes`.
     pub(super) fn inputs(
         &mut self,
         cx: &Ctx<'_>,
         list: &[Spanned<spec::InputSpec>],
-        field: bool,
+        axes: Option<&[String]>,
     ) -> Vec<InputIr> {
         let mut out = Vec::new();
         for s in list {
@@ -60,7 +161,7 @@ impl Expander {
                 let Some(v) = self.num(cx, c) else { continue };
                 InputKind::Constant(v)
             } else if let Some(g) = &i.gauss {
-                if !field {
+                let Some(axes) = axes else {
                     self.diags.push(
                         at.error(
                             Code::BadInput,
@@ -70,10 +171,20 @@ impl Expander {
                         .hint("use { boost = ..., weight = ... } for a node"),
                     );
                     continue;
-                }
-                let width = match (&i.sigma, &i.width) {
-                    (Some(s), None) => self.num(cx, s).map(Width::Samples),
-                    (None, Some(w)) => self.num(cx, w).map(Width::Units),
+                };
+                let Some(centers) =
+                    self.per_axis(&at, g.get_ref(), axes, "a Gaussian input", false)
+                else {
+                    continue;
+                };
+                let need: Vec<bool> = centers.iter().map(Option::is_some).collect();
+                let widths = match (&i.sigma, &i.width) {
+                    (Some(s), None) => {
+                        self.widths(cx, &at, (s, false), axes, &need, "a Gaussian input")
+                    }
+                    (None, Some(w)) => {
+                        self.widths(cx, &at, (w, true), axes, &need, "a Gaussian input")
+                    }
                     _ => {
                         self.diags.push(
                             at.error(Code::BadInput, "a Gaussian input needs its width as 'sigma' (samples) or 'width' (dimension unit), not both", "this input")
@@ -82,7 +193,16 @@ impl Expander {
                         None
                     }
                 };
-                let center = self.sig(cx, g);
+                let mut center = Some(Vec::with_capacity(centers.len()));
+                for c in centers {
+                    let id = c.map(|c| self.sig(cx, &Spanned::new(g.span(), c)));
+                    match (id, center.as_mut()) {
+                        (Some(None), _) => center = None,
+                        (Some(Some(id)), Some(v)) => v.push(Some(id)),
+                        (None, Some(v)) => v.push(None),
+                        (_, None) => {}
+                    }
+                }
                 let amplitude = match &i.amplitude {
                     Some(a) => self.num(cx, a),
                     None => {
@@ -98,15 +218,15 @@ impl Expander {
                     }
                 };
                 let gain = self.opt_sig(cx, i.gain.as_ref());
-                let (Some(width), Some(center), Some(amplitude), Some(gain)) =
-                    (width, center, amplitude, gain)
+                let (Some(widths), Some(centers), Some(amplitude), Some(gain)) =
+                    (widths, center, amplitude, gain)
                 else {
                     continue;
                 };
                 InputKind::Gauss {
-                    center,
+                    centers,
                     amplitude,
-                    width,
+                    widths,
                     gain,
                 }
             } else if let Some(b) = &i.boost {
@@ -229,7 +349,7 @@ impl Expander {
         let self_exc = self
             .opt_num(cx, s.self_exc.as_ref())
             .unwrap_or(cx.defaults.self_exc);
-        let mut inputs = self.inputs(cx, &s.inputs, false);
+        let mut inputs = self.inputs(cx, &s.inputs, None);
         if let Some(i) = &s.input
             && let Some(v) = self.num(cx, i)
         {
@@ -251,9 +371,51 @@ impl Expander {
 
     pub(super) fn field(&mut self, cx: &Ctx<'_>, f: &Item<spec::FieldSpec>) {
         let s = &f.spec;
-        let Some(over) = self.name_ref(cx, &s.over) else {
+        let over_at = cx.origin(s.over.span());
+        let written: Vec<String> = match s.over.get_ref() {
+            spec::Over::One(n) => vec![n.clone()],
+            spec::Over::Many(v) => v.clone(),
+        };
+        if written.is_empty() || written.len() > crate::plan::MAX_AXES {
+            self.diags.push(
+                over_at
+                    .error(
+                        Code::BadAxis,
+                        format!(
+                            "a field spans 1 to {} dimensions, not {}",
+                            crate::plan::MAX_AXES,
+                            written.len()
+                        ),
+                        "axes",
+                    )
+                    .hint("e.g. over = \"x\" or over = [\"x\", \"hue\"]"),
+            );
+            return;
+        }
+        if let Some(d) = written
+            .iter()
+            .enumerate()
+            .find_map(|(i, a)| written[..i].contains(a).then_some(a))
+        {
+            self.diags.push(
+                over_at
+                    .error(
+                        Code::BadAxis,
+                        format!("the field spans '{d}' twice"),
+                        "an axis repeated",
+                    )
+                    .hint("each axis of a field is a different dimension"),
+            );
+            return;
+        }
+        let mut over = Vec::new();
+        for w in &written {
+            over.push(self.name_ref(cx, &Spanned::new(s.over.span(), w.clone())));
+        }
+        let Some(over) = over.into_iter().collect::<Option<Vec<Ref>>>() else {
             return;
         };
+        let axes = written;
         let dynp = self.dynamics(
             cx,
             s.tau.as_ref(),
@@ -262,14 +424,15 @@ impl Expander {
             s.x0.as_ref(),
             s.noise.as_ref(),
         );
+        let all = vec![true; axes.len()];
         let kernel = s.kernel.as_ref().and_then(|k| {
             let at = cx.origin(k.span());
             let k = k.get_ref();
             let c_exc = self.num(cx, &k.c_exc)?;
             let c_inh = self.opt_num(cx, k.c_inh.as_ref()).unwrap_or(0.0);
-            let width = match (&k.sigma, &k.width) {
-                (Some(s), None) => Width::Samples(self.num(cx, s)?),
-                (None, Some(w)) => Width::Units(self.num(cx, w)?),
+            let widths = match (&k.sigma, &k.width) {
+                (Some(s), None) => self.widths(cx, &at, (s, false), &axes, &all, "the kernel")?,
+                (None, Some(w)) => self.widths(cx, &at, (w, true), &axes, &all, "the kernel")?,
                 _ => {
                     self.diags.push(
                         at.error(Code::BadKernel, "a kernel needs its width as 'sigma' (samples) or 'width' (dimension unit), not both", "this kernel")
@@ -292,24 +455,35 @@ impl Expander {
             Some(KernelIr {
                 c_exc,
                 c_inh,
-                width,
+                widths,
                 truncate,
                 normalize: k.normalize,
                 at,
             })
         });
-        let inputs = self.inputs(cx, &s.inputs, true);
+        let circular = match &s.boundary {
+            None => vec![false; axes.len()],
+            Some(b) => {
+                let at = cx.origin(b.span());
+                match self.per_axis(&at, b.get_ref(), &axes, "the boundary", true) {
+                    Some(v) => v
+                        .into_iter()
+                        .map(|b| b == Some(spec::BoundarySpec::Circular))
+                        .collect(),
+                    None => return,
+                }
+            }
+        };
+        let inputs = self.inputs(cx, &s.inputs, Some(&axes));
         let init = self.opt_num(cx, s.init.as_ref());
         self.ir.fields.push(FieldIr {
             name: cx.qualify(&f.name),
             at: cx.origin(f.name_span.clone()),
             over,
+            axis_names: axes,
             dynp,
             kernel,
-            circular: s
-                .boundary
-                .as_ref()
-                .is_some_and(|b| *b.get_ref() == spec::BoundarySpec::Circular),
+            circular,
             inputs,
             init,
         });
@@ -334,6 +508,13 @@ impl Expander {
             }),
             silences: s.silences,
             role: "coupling".into(),
+            contract: s.contract.as_ref().map(|c| {
+                let k = match c.get_ref() {
+                    spec::ContractSpec::Sum => crate::plan::Contract::Sum,
+                    spec::ContractSpec::Max => crate::plan::Contract::Max,
+                };
+                (k, cx.origin(c.span()))
+            }),
         });
     }
 
@@ -348,6 +529,10 @@ impl Expander {
             name: cx.qualify(&r.name),
             at: cx.origin(r.name_span.clone()),
             field,
+            axis: s
+                .axis
+                .as_ref()
+                .map(|a| (a.get_ref().clone(), cx.origin(a.span()))),
             tau,
             init,
         });

@@ -260,7 +260,8 @@ impl Expander {
                     continue;
                 }
             };
-            let added = self.inputs(cx, list.get_ref(), field.is_some());
+            let axes = field.map(|f| self.ir.fields[f].axis_names.clone());
+            let added = self.inputs(cx, list.get_ref(), axes.as_deref());
             match (node, field) {
                 (Some(n), _) => self.ir.nodes[n].inputs.extend(added),
                 (_, Some(f)) => self.ir.fields[f].inputs.extend(added),

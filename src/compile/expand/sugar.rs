@@ -134,6 +134,7 @@ impl Expander {
             sign: Some(link.sign),
             silences: link.sign == Sign::Inhibitory,
             role: role.to_string(),
+            contract: None,
         });
     }
 

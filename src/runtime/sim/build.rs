@@ -5,9 +5,10 @@
 
 use std::sync::Arc;
 
-use super::{FieldField, FieldStatic, GaussCache, Isa, NodeNode, Simulation, Static};
-use crate::plan::{InputPlan, Plan, PlanError};
-use crate::runtime::conv::{self, Conv};
+use super::project::Proj;
+use super::{FieldField, FieldStatic, GaussCache, Isa, Lateral, NodeNode, Simulation, Static};
+use crate::plan::{InputPlan, MAX_AXES, Plan, PlanError};
+use crate::runtime::conv::{self, Conv, ConvNd};
 use crate::runtime::normal;
 use crate::runtime::timing::TimingState;
 
@@ -59,7 +60,7 @@ impl Simulation {
             .iter()
             .map(|f| FieldStatic {
                 offset: f.offset,
-                n: f.dim.samples,
+                n: f.len(),
                 a: dt / f.dyn_.tau,
                 b: sq / f.dyn_.tau * f.dyn_.noise,
                 bias: f.dyn_.bias,
@@ -68,6 +69,7 @@ impl Simulation {
                 inputs: Vec::new(),
                 node_in: Vec::new(),
                 field_in: Vec::new(),
+                proj_in: Vec::new(),
             })
             .collect();
         let field_inputs: Vec<(usize, InputPlan)> = plan
@@ -87,7 +89,7 @@ impl Simulation {
         for c in &cp.field_field {
             // Validated: indices in range, tables of the target's length.
             let (from, to) = (c.from.index(), c.to.index());
-            let n_src = fields[from].n;
+            let n_src = plan.fields[from].axes[0].samples;
             let table = c.resample.as_ref().map(|tab| {
                 tab.iter()
                     .map(|e| match *e {
@@ -102,6 +104,12 @@ impl Simulation {
                 weight: c.weight,
                 table,
             });
+        }
+        let mut projs = Vec::new();
+        for p in &cp.projections {
+            let (src, dst) = (&plan.fields[p.from.index()], &plan.fields[p.to.index()]);
+            fields[p.to.index()].proj_in.push(projs.len());
+            projs.push(Proj::new(p, src, dst));
         }
 
         let st = Static {
@@ -133,7 +141,12 @@ impl Simulation {
             dims: plan
                 .fields
                 .iter()
-                .map(|f| (f.dim.min, f.dim.step()))
+                .map(|f| {
+                    f.axes
+                        .iter()
+                        .map(|d| (d.min, d.step(), d.samples))
+                        .collect()
+                })
                 .collect(),
             field_inputs,
             field_field,
@@ -141,11 +154,16 @@ impl Simulation {
                 .readouts
                 .iter()
                 .map(|r| {
-                    let d = &plan.fields[r.field.index()].dim;
+                    // Position along the read axis of every sample (row-major).
+                    let f = &plan.fields[r.field.index()];
+                    let d = &f.axes[r.axis];
+                    let inner: usize = f.axes[r.axis + 1..].iter().map(|d| d.samples).product();
                     (
                         r.field.index(),
                         r.tau,
-                        (0..d.samples).map(|i| d.position(i)).collect(),
+                        (0..f.len())
+                            .map(|s| d.position((s / inner) % d.samples))
+                            .collect(),
                     )
                 })
                 .collect(),
@@ -158,34 +176,56 @@ impl Simulation {
         let rng = |kind: u64, i: usize| normal::Stream::new(seed, stream(kind, i));
         let mut u_fields = vec![0.0; plan.field_len];
         for f in &plan.fields {
-            u_fields[f.offset..f.offset + f.dim.samples].fill(f.u0);
+            u_fields[f.offset..f.offset + f.len()].fill(f.u0);
         }
-        let max_n = plan.fields.iter().map(|f| f.dim.samples).max().unwrap_or(0);
+        let max_n = plan.fields.iter().map(|f| f.len()).max().unwrap_or(0);
         let gauss = plan
             .field_inputs
             .iter()
-            .map(|ti| GaussCache {
-                center_bits: 0,
-                valid: false,
-                profile: match ti.input {
-                    InputPlan::Gauss { .. } => {
-                        vec![0.0; plan.fields[ti.target.index()].dim.samples]
-                    }
+            .map(|ti| {
+                let f = &plan.fields[ti.target.index()];
+                let (profile, axis_profiles) = match ti.input {
+                    InputPlan::Gauss { .. } => (vec![0.0; f.len()], Vec::new()),
+                    InputPlan::GaussAxes { axes, .. } => (
+                        vec![0.0; f.len()],
+                        f.axes
+                            .iter()
+                            .zip(axes)
+                            .map(|(d, a)| a.map_or(Vec::new(), |_| vec![0.0; d.samples]))
+                            .collect(),
+                    ),
                     InputPlan::Boost { .. } | InputPlan::Near { .. } | InputPlan::Window { .. } => {
-                        Vec::new()
+                        (Vec::new(), Vec::new())
                     }
-                },
+                };
+                GaussCache {
+                    center_bits: 0,
+                    valid: false,
+                    profile,
+                    axis_bits: [0; MAX_AXES],
+                    axis_profiles,
+                }
             })
             .collect();
         let convs = plan
             .fields
             .iter()
             .map(|f| {
-                f.kernel.as_ref().map(|k| {
-                    let method = k
-                        .method
-                        .unwrap_or_else(|| conv::choose_method(f.dim.samples, k.taps.len()));
-                    Conv::new(&k.taps, f.dim.samples, k.boundary, method)
+                f.kernel.as_ref().map(|k| match k.axes.as_slice() {
+                    [a] => {
+                        let n = f.axes[0].samples;
+                        let method = k
+                            .method
+                            .unwrap_or_else(|| conv::choose_method(n, a.taps.len()));
+                        Lateral::One(Conv::new(&a.taps, n, a.boundary, method))
+                    }
+                    axes => {
+                        let ks: Vec<_> = axes
+                            .iter()
+                            .map(|a| (a.taps.as_slice(), a.boundary))
+                            .collect();
+                        Lateral::Many(ConvNd::new(&f.shape(), &ks, k.method))
+                    }
                 })
             })
             .collect();
@@ -218,6 +258,7 @@ impl Simulation {
             noise: vec![0.0; max_n],
             noise_bits: vec![0; max_n],
             convs,
+            projs,
             readout_target: vec![(0.0, 0.0); plan.readouts.len()],
             timing_in: plan.timings.iter().map(|t| t.reads.map(|_| 0.0)).collect(),
             motors: vec![0.0; plan.motors.len()],

@@ -41,6 +41,7 @@
 mod build;
 mod carry;
 mod isa;
+mod project;
 mod step;
 
 use std::sync::Arc;
@@ -48,7 +49,7 @@ use std::sync::Arc;
 pub use carry::Carried;
 pub use isa::Isa;
 
-use super::conv::Conv;
+use super::conv::{Conv, ConvNd};
 use super::normal;
 use super::timing::{TimingInputs, TimingState};
 use crate::plan::{
@@ -116,6 +117,25 @@ struct FieldStatic {
     node_in: Vec<(usize, f64)>,
     /// Indices into `Static::field_field` with this field as target.
     field_in: Vec<usize>,
+    /// Indices into `Simulation::projs` with this field as target.
+    proj_in: Vec<usize>,
+}
+
+/// A field's lateral convolution: 1-D, or separable over several axes.
+#[derive(Debug, Clone)]
+enum Lateral {
+    One(Conv),
+    Many(ConvNd),
+}
+
+impl Lateral {
+    #[inline(always)]
+    fn apply(&mut self, f: &[f64]) -> &[f64] {
+        match self {
+            Lateral::One(c) => c.apply(f),
+            Lateral::Many(c) => c.apply(f),
+        }
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -146,8 +166,8 @@ struct Static {
     field_node: Vec<(usize, usize, f64)>,
     node_inputs: Vec<(usize, InputPlan)>,
     fields: Vec<FieldStatic>,
-    /// `(dim.min, dim.step())` per field.
-    dims: Vec<(f64, f64)>,
+    /// `(min, step, samples)` of each axis, per field.
+    dims: Vec<Vec<(f64, f64, usize)>>,
     field_inputs: Vec<(usize, InputPlan)>,
     field_field: Vec<FieldField>,
     /// `(field, tau, positions)`.
@@ -164,6 +184,10 @@ struct GaussCache {
     center_bits: u64,
     valid: bool,
     profile: Vec<f64>,
+    /// Inputs over several axes: each axis's centre bits and profile (empty for
+    /// an axis without a centre).
+    axis_bits: [u64; crate::plan::MAX_AXES],
+    axis_profiles: Vec<Vec<f64>>,
 }
 
 /// The running state of a plan: activations, readouts, timing systems, noise
@@ -195,7 +219,8 @@ pub struct Simulation {
     gauss: Vec<GaussCache>,
     noise: Vec<f64>,
     noise_bits: Vec<u64>,
-    convs: Vec<Option<Conv>>,
+    convs: Vec<Option<Lateral>>,
+    projs: Vec<project::Proj>,
     readout_target: Vec<(f64, f64)>,
     timing_in: Vec<TimingInputs>,
     motors: Vec<f64>,

@@ -85,7 +85,7 @@ impl Simulation {
             } => {
                 InputPlan::window_value(self.sig(signal), self.sig(above), self.sig(below), weight)
             }
-            InputPlan::Gauss { .. } => 0.0,
+            InputPlan::Gauss { .. } | InputPlan::GaussAxes { .. } => 0.0,
         }
     }
 
@@ -156,10 +156,41 @@ impl Simulation {
                     if !cache.valid || cache.center_bits != c.to_bits() {
                         let dim = &st.fields[target];
                         // Centre in samples; σ in samples.
-                        let (min, step) = st.dims[target];
+                        let (min, step, _) = st.dims[target][0];
                         let cs = (c - min) / step;
                         gauss_profile(&mut cache.profile, cs, sigma, circular, dim.n);
                         cache.center_bits = c.to_bits();
+                        cache.valid = true;
+                    }
+                }
+                InputPlan::GaussAxes {
+                    axes,
+                    amplitude,
+                    gain,
+                } => {
+                    self.gauss_amp[j] = amplitude * gain.map_or(1.0, |g| self.sig(g));
+                    let mut changed = !self.gauss[j].valid;
+                    for (a, ga) in axes.iter().enumerate() {
+                        let Some(ga) = ga else { continue };
+                        let c = self.sig(ga.center);
+                        let cache = &mut self.gauss[j];
+                        if !cache.valid || cache.axis_bits[a] != c.to_bits() {
+                            let (min, step, n) = st.dims[target][a];
+                            let cs = (c - min) / step;
+                            gauss_profile(
+                                &mut cache.axis_profiles[a],
+                                cs,
+                                ga.sigma,
+                                ga.circular,
+                                n,
+                            );
+                            cache.axis_bits[a] = c.to_bits();
+                            changed = true;
+                        }
+                    }
+                    if changed {
+                        let cache = &mut self.gauss[j];
+                        outer_product(&mut cache.profile, &cache.axis_profiles, &st.dims[target]);
                         cache.valid = true;
                     }
                 }
@@ -262,7 +293,7 @@ impl Simulation {
             None => acc.fill(0.0),
         }
         for &j in &fs.inputs {
-            if let InputPlan::Gauss { .. } = st.field_inputs[j].1 {
+            if let InputPlan::Gauss { .. } | InputPlan::GaussAxes { .. } = st.field_inputs[j].1 {
                 let amp = self.gauss_amp[j];
                 for (a, &p) in acc.iter_mut().zip(&self.gauss[j].profile) {
                     *a += amp * p;
@@ -286,6 +317,11 @@ impl Simulation {
                     }
                 }
             }
+        }
+        for &j in &fs.proj_in {
+            let p = &mut self.projs[j];
+            let src = &st.fields[p.from];
+            p.add_into(&self.f_fields[src.offset..src.offset + src.n], acc);
         }
         let (a, b, h) = (fs.a, fs.b, self.field_h[k]);
         let u = &mut self.u_fields[r];
@@ -327,5 +363,29 @@ fn gauss_profile(out: &mut [f64], c: f64, sigma: f64, circular: bool, n: usize) 
             d = d.min(nf - d);
         }
         *o = math::exp(k * d * d);
+    }
+}
+
+/// The product over axes of per-axis profiles into `out` (row-major); an axis
+/// whose profile is empty is constant 1 along it (a ridge). Built in place from
+/// the first axis outwards: after axis `a`, `out[..Π n_0..a]` holds the product
+/// over the axes so far.
+#[inline(always)]
+fn outer_product(out: &mut [f64], profiles: &[Vec<f64>], dims: &[(f64, f64, usize)]) {
+    out[0] = 1.0;
+    let mut len = 1;
+    for (p, &(_, _, n)) in profiles.iter().zip(dims) {
+        for k in (0..len).rev() {
+            let v = out[k];
+            let row = &mut out[k * n..(k + 1) * n];
+            if p.is_empty() {
+                row.fill(v);
+            } else {
+                for (o, &q) in row.iter_mut().zip(p) {
+                    *o = v * q;
+                }
+            }
+        }
+        len *= n;
     }
 }
