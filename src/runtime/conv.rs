@@ -417,23 +417,56 @@ impl ConvNd {
                 } => {
                     let h = *half as isize;
                     let ni = n as isize;
+                    // The slab `d` samples before (−) or after (+) slab `i`, if any.
+                    let at = |i: usize, d: isize| -> Option<usize> {
+                        let j = i as isize + d;
+                        if *circular {
+                            Some(j.rem_euclid(ni) as usize)
+                        } else {
+                            (0..ni).contains(&j).then_some(j as usize)
+                        }
+                    };
+                    let symmetric = (0..taps.len())
+                        .all(|k| taps[k].to_bits() == taps[taps.len() - 1 - k].to_bits());
                     for o in 0..outer {
                         let base = o * n * inner;
+                        let slab = |j: usize| &src[base + j * inner..base + (j + 1) * inner];
                         for i in 0..n {
                             let out = &mut dst[base + i * inner..base + (i + 1) * inner];
-                            out.fill(0.0);
-                            for (k, &w) in taps.iter().enumerate() {
-                                // out[i] += w(d) f[i − d], d = k − half.
-                                let mut j = i as isize - (k as isize - h);
-                                if *circular {
-                                    j = j.rem_euclid(ni);
-                                } else if !(0..ni).contains(&j) {
-                                    continue;
+                            if symmetric {
+                                // Folded: w(0) f[i] + Σ_k w(k) (f[i − k] + f[i + k]).
+                                let c = taps[*half];
+                                for (x, &y) in out.iter_mut().zip(slab(i)) {
+                                    *x = c * y;
                                 }
-                                let j = j as usize;
-                                let slab = &src[base + j * inner..base + (j + 1) * inner];
-                                for (x, &y) in out.iter_mut().zip(slab) {
-                                    *x = w.mul_add(y, *x);
+                                for k in 1..=h {
+                                    let w = taps[(h + k) as usize];
+                                    match (at(i, -k), at(i, k)) {
+                                        (Some(a), Some(b)) => {
+                                            for ((x, &p), &q) in
+                                                out.iter_mut().zip(slab(a)).zip(slab(b))
+                                            {
+                                                *x = w.mul_add(p + q, *x);
+                                            }
+                                        }
+                                        (Some(a), None) | (None, Some(a)) => {
+                                            for (x, &p) in out.iter_mut().zip(slab(a)) {
+                                                *x = w.mul_add(p, *x);
+                                            }
+                                        }
+                                        (None, None) => {}
+                                    }
+                                }
+                            } else {
+                                out.fill(0.0);
+                                for (k, &w) in taps.iter().enumerate() {
+                                    // out[i] += w(d) f[i − d], d = k − half.
+                                    let Some(j) = at(i, h - k as isize) else {
+                                        continue;
+                                    };
+                                    for (x, &y) in out.iter_mut().zip(slab(j)) {
+                                        *x = w.mul_add(y, *x);
+                                    }
                                 }
                             }
                         }
@@ -711,9 +744,22 @@ mod tests {
                 ],
             ),
         ];
-        for (shape, ks) in cases {
-            let kernels: Vec<(Vec<f64>, Boundary)> =
-                ks.iter().map(|&(h, b)| (taps(h), b)).collect();
+        for ((shape, ks), symmetric) in cases
+            .iter()
+            .flat_map(|c| [(c.clone(), false), (c.clone(), true)])
+        {
+            // Asymmetric taps, and symmetric ones (folded on the slab axes).
+            let kernels: Vec<(Vec<f64>, Boundary)> = ks
+                .iter()
+                .map(|&(h, b)| {
+                    let t = if symmetric {
+                        symmetric_taps(h)
+                    } else {
+                        taps(h)
+                    };
+                    (t, b)
+                })
+                .collect();
             let len: usize = shape.iter().product();
             let f = signal(len);
             let want = reference_nd(&shape, &kernels, &f);

@@ -230,3 +230,33 @@ tau = 0.1
     assert!((r("px") - 1.5).abs() < 0.02, "px = {}", r("px"));
     assert!((r("ph") - 0.7).abs() < 0.02, "ph = {}", r("ph"));
 }
+
+/// The NumPy FFT implementation of workload F2 that the benchmark compares
+/// with (benches/f2_numpy.py) computes dfc's state to 1e-9 with noise off.
+#[test]
+fn the_numpy_f2_peer_computes_dfcs_state() {
+    let mut plan = common::compile("benches/workloads/f2_100x100.toml");
+    plan.fields[0].dyn_.noise = 0.0;
+    let out = Command::new(common::python::python())
+        .arg(common::repo("benches/f2_numpy.py"))
+        .args(["state", "60"])
+        .output()
+        .expect("python runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let want: Vec<f64> = serde_json::from_slice(&out.stdout).expect("json");
+    let mut sim = Simulation::new(&plan, 1).expect("plan");
+    for _ in 0..60 {
+        sim.step().expect("step");
+    }
+    close("F2 after 60 steps", sim.field(0), &want, 1e-9);
+    let max = sim
+        .field(0)
+        .iter()
+        .copied()
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(max > 0.0, "a peak formed (max u = {max})");
+}
