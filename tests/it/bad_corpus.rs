@@ -241,7 +241,12 @@ fn every_code_has_a_case() {
     let dead: Vec<&String> = all.difference(&emitted).collect();
     assert!(dead.is_empty(), "codes nothing raises: {dead:?}");
     let covered: BTreeSet<String> = manifest().case.into_iter().map(|c| c.code).collect();
-    let missing: Vec<&String> = emitted.difference(&covered).collect();
+    // No file raises dfc::internal unless the checker has a bug.
+    let internal = Code::Internal.as_str().to_string();
+    let missing: Vec<&String> = emitted
+        .difference(&covered)
+        .filter(|c| **c != internal)
+        .collect();
     assert!(missing.is_empty(), "codes without a case: {missing:?}");
     let unknown: Vec<&String> = covered.difference(&emitted).collect();
     assert!(
