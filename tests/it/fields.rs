@@ -79,9 +79,24 @@ fn field2d_with_projections_matches_numpy_over_500_steps() {
             sim.step().expect("step");
         }
         let what = |s: &str| format!("{s} after {} steps", r.step);
-        close(&what("scene"), sim.field(scene), &r.scene, 1e-9);
-        close(&what("space"), sim.field(space), &r.space, 1e-9);
-        close(&what("colour"), sim.field(colour), &r.colour, 1e-9);
+        close(
+            &what("scene"),
+            sim.field(dfc::plan::FieldId::new(scene)),
+            &r.scene,
+            1e-9,
+        );
+        close(
+            &what("space"),
+            sim.field(dfc::plan::FieldId::new(space)),
+            &r.space,
+            1e-9,
+        );
+        close(
+            &what("colour"),
+            sim.field(dfc::plan::FieldId::new(colour)),
+            &r.colour,
+            1e-9,
+        );
         close(&what("seen"), &sim.node_activations()[..1], &[r.seen], 1e-9);
         let ro = sim.readouts();
         close(
@@ -93,7 +108,7 @@ fn field2d_with_projections_matches_numpy_over_500_steps() {
         moved = moved.max((ro[r_where] - 0.5).abs());
     }
     // Not a comparison of two resting fields: a peak formed and was read out.
-    let u = sim.field(scene);
+    let u = sim.field(dfc::plan::FieldId::new(scene));
     let max = u.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     assert!(max > 0.5, "the scene field formed a peak (max u = {max})");
     assert!(moved > 0.1, "the readout along x moved towards the peak");
@@ -217,7 +232,7 @@ tau = 0.1
     for _ in 0..300 {
         sim.step().expect("step");
     }
-    let u = sim.field(i);
+    let u = sim.field(dfc::plan::FieldId::new(i));
     let row = &u[..11];
     for x in 1..21 {
         assert_eq!(&u[x * 11..(x + 1) * 11], row, "row {x} differs from row 0");
@@ -252,9 +267,14 @@ fn the_numpy_f2_peer_computes_dfcs_state() {
     for _ in 0..60 {
         sim.step().expect("step");
     }
-    close("F2 after 60 steps", sim.field(0), &want, 1e-9);
+    close(
+        "F2 after 60 steps",
+        sim.field(dfc::plan::FieldId::new(0)),
+        &want,
+        1e-9,
+    );
     let max = sim
-        .field(0)
+        .field(dfc::plan::FieldId::new(0))
         .iter()
         .copied()
         .fold(f64::NEG_INFINITY, f64::max);

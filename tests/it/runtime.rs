@@ -280,7 +280,7 @@ fn field_peak_forms_and_is_kept_after_the_input_drops() {
             sim.set_sensors(&[g]).expect("sensor");
             sim.step().expect("step");
         }
-        sim.field(0).to_vec()
+        sim.field(dfc::plan::FieldId::new(0)).to_vec()
     };
     let a = phase(&mut sim, 3.0);
     assert!(
@@ -443,11 +443,11 @@ fn fft_and_direct_give_the_same_field_dynamics() {
             gauss(&mut p, f, Signal::Const(0.4), 6.0, 5.0, None);
             let mut sim = Simulation::new(&p.finish(), 9).expect("plan");
             sim.step().expect("step");
-            let one = sim.field(0).to_vec();
+            let one = sim.field(dfc::plan::FieldId::new(0)).to_vec();
             for _ in 0..99 {
                 sim.step().expect("step");
             }
-            (one, sim.field(0).to_vec())
+            (one, sim.field(dfc::plan::FieldId::new(0)).to_vec())
         };
         let (d1, d100) = run(ConvMethod::Direct);
         let (f1, f100) = run(ConvMethod::Fft);

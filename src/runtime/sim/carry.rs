@@ -176,6 +176,11 @@ mod tests {
         assert_eq!(u[0], old.node_activations()[0]);
         assert_eq!(u[1], -3.0, "extra starts at its init");
         assert_eq!(u[2], old.node_activations()[1]);
-        assert!(new.field(0).iter().all(|&x| x == -1.0), "f resampled: init");
+        assert!(
+            new.field(crate::plan::FieldId::new(0))
+                .iter()
+                .all(|&x| x == -1.0),
+            "f resampled: init"
+        );
     }
 }

@@ -53,7 +53,8 @@ use super::conv::{Conv, ConvNd};
 use super::normal;
 use super::timing::{TimingInputs, TimingState};
 use crate::plan::{
-    ElementKind, InputPlan, SelectPlan, Sigmoid, Signal, TimingId, TimingPlan, TimingVar,
+    ElementKind, FieldId, InputPlan, NodeId, ReadoutId, SelectPlan, Sigmoid, Signal, TimingId,
+    TimingPlan, TimingVar,
 };
 
 /// Why a step stopped the run.
@@ -257,10 +258,25 @@ impl Simulation {
         &self.u_fields
     }
 
-    /// Activation of field `i`.
-    pub fn field(&self, i: usize) -> &[f64] {
-        let f = &self.st.fields[i];
+    /// Activation of field `id` (row-major over its axes, the last fastest).
+    pub fn field(&self, id: FieldId) -> &[f64] {
+        let f = &self.st.fields[id.index()];
         &self.u_fields[f.offset..f.offset + f.n]
+    }
+
+    /// Activation `u` of node `id`.
+    pub fn node(&self, id: NodeId) -> f64 {
+        self.u_nodes[id.index()]
+    }
+
+    /// Readout `id`'s peak position, metric (NaN while there is no peak).
+    pub fn readout(&self, id: ReadoutId) -> f64 {
+        self.readouts[id.index()]
+    }
+
+    /// Timing system `id`'s state.
+    pub fn timing(&self, id: TimingId) -> &TimingState {
+        &self.timings[id.index()]
     }
 
     /// Peak readouts, metric.
