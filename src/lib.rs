@@ -4,6 +4,7 @@
 //! Data flows one way: architecture files → [`compile`] → [`Plan`] →
 //! [`runtime`] against a [`world::World`] → traces. See `ARCHITECTURE.md`.
 
+pub mod api;
 pub mod campaign;
 pub mod cli;
 pub mod compile;

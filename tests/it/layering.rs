@@ -53,7 +53,13 @@ const FORBIDDEN: &[(&str, &[&str])] = &[
             "spec", "compile", "plan", "runtime", "world", "trace", "cli", "thesis",
         ],
     ),
+    // The facade embedders call (the Python package) strings the stages
+    // together; it never goes through the command line or a live session.
+    ("api", &["cli", "live"]),
 ];
+
+/// The facade sits above every stage of [`FORBIDDEN`]: none of them names it.
+const ABOVE_ALL: &str = "api";
 
 /// The top-level modules a source text names through `crate::`.
 fn named_stages(text: &str) -> BTreeSet<String> {
@@ -131,7 +137,9 @@ fn stages_name_only_the_stages_below_them() {
         for (path, text) in sources(stage) {
             files += 1;
             for named in named_stages(&text) {
-                if forbidden.contains(&named.as_str()) {
+                if forbidden.contains(&named.as_str())
+                    || (named == ABOVE_ALL && *stage != ABOVE_ALL)
+                {
                     found.push(format!("{path} ({stage}) names {named}"));
                 }
             }
