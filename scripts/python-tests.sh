@@ -37,7 +37,13 @@ ls "$wheels"/dfc-*.whl >/dev/null
 echo "wheel built and installed in $(( $(date +%s) - start )) s"
 
 echo "== cargo clippy -p dfc-python -- -D warnings"
-cargo clippy -p dfc-python --all-targets -- -D warnings
+# With the environment maturin gave cargo: pyo3's build scripts watch it, and
+# another one would rebuild pyo3 for clippy and again for the next wheel.
+PYO3_CONFIG_FILE=$(ls "$PWD"/target/maturin/pyo3-config-*-abi3.txt | head -1) \
+PYO3_BUILD_EXTENSION_MODULE=1 \
+PYO3_ENVIRONMENT_SIGNATURE=$("$PYO3_PYTHON" -c 'import struct, sys; print("cpython-%d.%d-%dbit" % (sys.version_info[0], sys.version_info[1], struct.calcsize("P") * 8))') \
+PYTHON_SYS_EXECUTABLE="$PYO3_PYTHON" \
+  cargo clippy -p dfc-python --all-targets -- -D warnings
 
 # The command-line comparisons run the debug binary `cargo test` built.
 cargo build --bin dfc

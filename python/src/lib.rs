@@ -88,7 +88,7 @@ fn error(py: Python<'_>, e: Error) -> PyErr {
     match e {
         Error::Check(d) => {
             let list = api::diags(&d);
-            let err = CheckError::new_err(e_text(&Error::Check(d)));
+            let err = CheckError::new_err(Error::Check(d).to_string());
             let diags: Vec<Diagnostic> = list.into_iter().map(Diagnostic).collect();
             match diags.into_pyobject(py) {
                 Ok(l) => {
@@ -101,10 +101,6 @@ fn error(py: Python<'_>, e: Error) -> PyErr {
         Error::Trace(t) => TraceError::new_err(t.to_string()),
         other => SetupError::new_err(other.to_string()),
     }
-}
-
-fn e_text(e: &Error) -> String {
-    e.to_string()
 }
 
 /// One diagnostic of `dfc check`.
