@@ -52,11 +52,13 @@ def best(f, repeat):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--dfc", default=str(REPO / "target" / "release" / "dfc"))
-    ap.add_argument("--duration", type=float, default=50.0)
+    ap.add_argument("--duration", type=float, default=500.0)
     ap.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args()
     plan = dfc.compile(ARCH)
     steps = round(a.duration / plan.dt)
+    # The first simulation of a process measures the convolution crossover.
+    plan.run(world="catching", duration=1.0, record=[])
 
     w = best(lambda: plan.run(world=Trivial(plan), duration=a.duration, record=[]), a.repeat)
     print(f"Python world (trivial), {steps} steps: {steps / w:,.0f} steps/s")
