@@ -4,6 +4,7 @@
 //! Data flows one way: architecture files → [`compile`] → [`Plan`] →
 //! [`runtime`] against a [`world::World`] → traces. See `ARCHITECTURE.md`.
 
+pub mod api;
 pub mod campaign;
 /// The `dfc` command line, for the binary (`src/main.rs`) and its tests: not an
 /// API. Embedders use the modules below (a facade is `api` where it is built).
