@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 
 use crate::campaign::results::{End, Sequence};
-use crate::campaign::sequence::{Controller, Setup, campaign_world};
+use crate::campaign::sequence::{Controller, Setup, SetupError, campaign_world};
 use crate::campaign::stats::{Summary, summarize};
 use crate::compile::tune::{Expanded, Param};
 use crate::diag::{Code, Diagnostic, Diagnostics, Severity};
@@ -428,9 +428,10 @@ impl Observer for Memory<'_> {
         self.events.extend(events.iter().map(|e| Event {
             t: e.t,
             source: "world".into(),
-            name: e.name.clone(),
+            name: e.name().to_owned(),
             at: None,
-            detail: e.detail.clone(),
+            detail: e.detail(),
+            world: Some(e.kind.clone()),
         }));
     }
 
@@ -556,7 +557,11 @@ pub fn campaign(
         None => Controller::Scripted,
     };
     let setup =
-        Setup::new(world, controller, opts.max_seconds, opts.seed).map_err(Error::Invalid)?;
+        Setup::new(world, controller, opts.max_seconds, opts.seed).map_err(|e| match e {
+            SetupError::World(w) => Error::World(w),
+            SetupError::Bind(b) => Error::Bind(b),
+            other => Error::Invalid(other.to_string()),
+        })?;
     let indices: Vec<u64> = (0..opts.sequences).collect();
     let mut done: BTreeMap<u64, Sequence> = BTreeMap::new();
     crate::campaign::run::run(&setup, &indices, opts.jobs, stop, |s| {

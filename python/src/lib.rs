@@ -15,7 +15,7 @@ use dfc::runtime::Simulation as RsSimulation;
 use dfc::runtime::StepError;
 use dfc::runtime::driver::RunError as RsRunError;
 use dfc::trace::{ChannelData, ChannelKind, ChannelSource, ChannelSpec, Event, Metadata, Trace};
-use dfc::world::{World, WorldError as RsWorldError, WorldEvent};
+use dfc::world::{EventKind, World, WorldError as RsWorldError, WorldEvent};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArrayDyn, PyArrayMethods};
 use pyo3::exceptions::PyException;
@@ -430,6 +430,13 @@ fn event_dict<'py>(py: Python<'py>, e: &Event) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("event", &e.name)?;
     d.set_item("at", e.at)?;
     d.set_item("detail", &e.detail)?;
+    // A world event's typed form (a hit's speeds, b_tim, ...), as a dict.
+    if let Some(k) = &e.world
+        && let Ok(json) = serde_json::to_string(k)
+    {
+        let data = py.import("json")?.call_method1("loads", (json,))?;
+        d.set_item("data", data)?;
+    }
     Ok(d)
 }
 
@@ -885,7 +892,7 @@ impl World for PyWorld<'_> {
             }
         }
         if let Some(f) = &self.failure {
-            return Err(RsWorldError::new(f.message.clone()));
+            return Err(RsWorldError::failed(f.message.clone()));
         }
         self.t += dt;
         self.step += 1;
@@ -933,11 +940,11 @@ impl World for PyWorld<'_> {
                 .collect::<PyResult<Vec<(String, String)>>>()
         });
         match r {
-            Ok(v) => out.extend(v.into_iter().map(|(name, detail)| WorldEvent {
-                t: self.t,
-                name,
-                detail,
-            })),
+            Ok(v) => {
+                out.extend(v.into_iter().map(|(name, detail)| {
+                    WorldEvent::new(self.t, EventKind::Other { name, detail })
+                }))
+            }
             Err(e) => self.fail(
                 "events",
                 None,

@@ -330,7 +330,7 @@ fn plural(n: u64) -> &'static str {
 }
 
 /// Simulated seconds when neither `--duration` nor the world's scenario says.
-const DEFAULT_DURATION: f64 = 10.0;
+use crate::api::DEFAULT_DURATION;
 
 fn run_plan(plan: &Plan, args: &RunArgs, interrupt: &Interrupt) -> Result<RunSummary, Fail> {
     let run = open_run(plan, args)?;

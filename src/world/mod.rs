@@ -82,6 +82,9 @@ pub enum WorldErrorKind {
     Usage,
     /// The robot link failed (start-up, a module fault, a frame never answered).
     Link,
+    /// The world itself failed while it ran (an exception in a world written in
+    /// Python, a simulation that broke down).
+    Failed,
     /// A real-time deadline passed (a robot's control period overran): the driver
     /// counts the step as a missed deadline, so the run's summary agrees with the
     /// error.
@@ -129,6 +132,10 @@ impl WorldError {
     /// The world used wrongly ([`WorldErrorKind::Usage`]).
     pub fn usage(message: impl Into<String>) -> Self {
         Self::new(WorldErrorKind::Usage, message)
+    }
+    /// The world failed while it ran ([`WorldErrorKind::Failed`]).
+    pub fn failed(message: impl Into<String>) -> Self {
+        Self::new(WorldErrorKind::Failed, message)
     }
     /// The robot link failed ([`WorldErrorKind::Link`]).
     pub fn link(message: impl Into<String>) -> Self {
