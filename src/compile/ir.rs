@@ -294,6 +294,31 @@ pub(crate) enum Sign {
     Inhibitory,
 }
 
+/// Where a coupling came from: written as `[[couple]]`, or made by a constraint
+/// (named by its full name).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) enum Role {
+    /// A `[[couple]]` the file writes.
+    Coupling,
+    /// A coupling of `[precondition.NAME]` (sec. 2.2.3).
+    Precondition(String),
+    /// A coupling of `[suppression.NAME]`.
+    Suppression(String),
+    /// A coupling of `[competition.NAME]`.
+    Competition(String),
+}
+
+impl std::fmt::Display for Role {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Role::Coupling => f.write_str("coupling"),
+            Role::Precondition(n) => write!(f, "precondition '{n}'"),
+            Role::Suppression(n) => write!(f, "suppression '{n}'"),
+            Role::Competition(n) => write!(f, "competition '{n}'"),
+        }
+    }
+}
+
 /// A coupling.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct CoupleIr {
@@ -310,7 +335,7 @@ pub(crate) struct CoupleIr {
     /// Must switch the target off (sec. 2.2.2 inequality).
     pub silences: bool,
     /// What it is, for messages ("precondition 'up.prec'").
-    pub role: String,
+    pub role: Role,
     /// How a projection reduces the source axes its target lacks, and where
     /// it was written.
     pub contract: Option<(crate::plan::Contract, Origin)>,

@@ -338,10 +338,9 @@ pub(crate) fn check(
 /// "coupling 'a' → 'b'", naming the constraint a sugar coupling came from.
 fn describe(cp: &CoupleIr) -> String {
     let ends = format!("coupling '{}' → '{}'", cp.from.name, cp.to.name);
-    if cp.role == "coupling" {
-        ends
-    } else {
-        format!("{ends} of {}", cp.role)
+    match cp.role {
+        Role::Coupling => ends,
+        ref r => format!("{ends} of {r}"),
     }
 }
 

@@ -507,7 +507,7 @@ impl Expander {
                 spec::SignSpec::Inhibitory => Sign::Inhibitory,
             }),
             silences: s.silences,
-            role: "coupling".into(),
+            role: Role::Coupling,
             contract: s.contract.as_ref().map(|c| {
                 let k = match c.get_ref() {
                     spec::ContractSpec::Sum => crate::plan::Contract::Sum,

@@ -106,7 +106,7 @@ impl Expander {
         other: Ref,
         link: Link,
         weight: Option<&Spanned<Num>>,
-        role: &str,
+        role: &Role,
     ) {
         let (w, weight_at) = match weight {
             Some(w) => match self.num(cx, w) {
@@ -133,13 +133,13 @@ impl Expander {
             weight_at,
             sign: Some(link.sign),
             silences: link.sign == Sign::Inhibitory,
-            role: role.to_string(),
+            role: role.clone(),
             contract: None,
         });
     }
 
     /// Resolve each `(name, link, weight)` and add its coupling to `node`.
-    fn sugar_links(&mut self, cx: &Ctx<'_>, node: &str, role: &str, links: [SugarLink<'_>; 4]) {
+    fn sugar_links(&mut self, cx: &Ctx<'_>, node: &str, role: &Role, links: [SugarLink<'_>; 4]) {
         for (other, link, weight) in links {
             if let Some(o) = other
                 && let Some(r) = self.name_ref(cx, o)
@@ -158,7 +158,7 @@ impl Expander {
             s.self_exc.as_ref(),
             s.init.as_ref(),
         );
-        let role = format!("precondition '{name}'");
+        let role = Role::Precondition(name.clone());
         self.sugar_links(
             cx,
             &name,
@@ -189,7 +189,7 @@ impl Expander {
             s.self_exc.as_ref(),
             s.init.as_ref(),
         );
-        let role = format!("suppression '{name}'");
+        let role = Role::Suppression(name.clone());
         self.sugar_links(
             cx,
             &name,
@@ -236,7 +236,7 @@ impl Expander {
             return;
         };
         let boost = s.boosted_by.as_ref().and_then(|bb| self.name_ref(cx, bb));
-        let role = format!("competition '{}'", cx.qualify(&c.name));
+        let role = Role::Competition(cx.qualify(&c.name));
         // Two suppressions, each switched on by one intention node and inhibiting
         // the other (Fig. 2.9).
         for (k, (own, other)) in [(a.clone(), b.clone()), (b, a)].into_iter().enumerate() {
