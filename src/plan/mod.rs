@@ -25,7 +25,7 @@ pub use ids::{FieldId, MotorId, NodeId, ReadoutId, SelectId, SensorId, TimingId}
 pub use kind::ElementKind;
 pub use ports::{PortDecl, PortMatch, match_port};
 pub use timing::{TimeRule, TimingParams, TimingPlan, TimingReads, TimingVar};
-pub use validate::PlanError;
+pub use validate::{PlanError, PlanErrorKind};
 
 /// Sigmoid `f(u) = 1 / (1 + exp(−β (u − x0)))`, eq. 2.7.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -10,13 +10,41 @@
 use super::*;
 
 /// A plan the runtime cannot execute (an index out of range, a select reading a
-/// later select, a Gaussian input on a node, ...).
+/// later select, a Gaussian input on a node, ...): what kind of fault, and the
+/// sentence that names the element.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("invalid plan: {0}")]
-pub struct PlanError(pub String);
+#[error("invalid plan: {message}")]
+pub struct PlanError {
+    /// What kind of fault.
+    pub kind: PlanErrorKind,
+    /// What is wrong, naming the element.
+    pub message: String,
+}
 
-fn err<T>(msg: String) -> Result<T, PlanError> {
-    Err(PlanError(msg))
+/// What kind of fault a [`PlanError`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum PlanErrorKind {
+    /// A number out of its range (`dt`, a time constant).
+    Parameter,
+    /// Axes, samples or kernel taps that do not fit together.
+    Shape,
+    /// Fields that do not lie back to back in the state, or a state length that
+    /// is not theirs.
+    Layout,
+    /// An id beyond its table.
+    Index,
+    /// A select that reads one evaluated after it.
+    Order,
+    /// An input the element cannot take (a Gaussian on a node, a centre on an axis
+    /// the field lacks).
+    Input,
+    /// A coupling or projection whose ends do not fit.
+    Coupling,
+}
+
+fn err<T>(kind: PlanErrorKind, message: String) -> Result<T, PlanError> {
+    Err(PlanError { kind, message })
 }
 
 impl Plan {
@@ -40,7 +68,10 @@ impl Plan {
             sources: _,
         } = self;
         if !(dt.is_finite() && *dt > 0.0) {
-            return err(format!("dt must be positive, got {dt}"));
+            return err(
+                PlanErrorKind::Parameter,
+                format!("dt must be positive, got {dt}"),
+            );
         }
         // Fields are laid out back to back in order: each starts where the one
         // before it ends, and the last ends at `field_len`.
@@ -55,44 +86,55 @@ impl Plan {
                 u0: _,
             } = f;
             if axes.is_empty() || axes.len() > MAX_AXES {
-                return err(format!(
-                    "field `{name}` has {} axes (1 to {MAX_AXES})",
-                    axes.len()
-                ));
+                return err(
+                    PlanErrorKind::Shape,
+                    format!("field `{name}` has {} axes (1 to {MAX_AXES})", axes.len()),
+                );
             }
             if let Some(d) = axes.iter().find(|d| d.samples < 2) {
-                return err(format!(
-                    "field `{name}`: axis `{}` has {} samples (at least 2)",
-                    d.name, d.samples
-                ));
+                return err(
+                    PlanErrorKind::Shape,
+                    format!(
+                        "field `{name}`: axis `{}` has {} samples (at least 2)",
+                        d.name, d.samples
+                    ),
+                );
             }
             let len = f.len();
             if *offset != end || offset + len > *field_len {
-                return err(format!(
-                    "field `{name}` spans samples {offset}..{} of a state of {field_len}; fields lie back to back, so it must start at {end}",
-                    offset + len
-                ));
+                return err(
+                    PlanErrorKind::Layout,
+                    format!(
+                        "field `{name}` spans samples {offset}..{} of a state of {field_len}; fields lie back to back, so it must start at {end}",
+                        offset + len
+                    ),
+                );
             }
             end = offset + len;
             if let Some(k) = kernel {
                 if k.axes.len() != axes.len() {
-                    return err(format!(
-                        "field {i} `{name}` has {} axes but its kernel {}",
-                        axes.len(),
-                        k.axes.len()
-                    ));
+                    return err(
+                        PlanErrorKind::Shape,
+                        format!(
+                            "field {i} `{name}` has {} axes but its kernel {}",
+                            axes.len(),
+                            k.axes.len()
+                        ),
+                    );
                 }
                 if k.axes.iter().any(|a| a.taps.len() % 2 != 1) {
-                    return err(format!(
-                        "field {i} `{name}` has an even number of kernel taps"
-                    ));
+                    return err(
+                        PlanErrorKind::Shape,
+                        format!("field {i} `{name}` has an even number of kernel taps"),
+                    );
                 }
             }
         }
         if end != *field_len {
-            return err(format!(
-                "the fields span {end} samples but field_len is {field_len}"
-            ));
+            return err(
+                PlanErrorKind::Layout,
+                format!("the fields span {end} samples but field_len is {field_len}"),
+            );
         }
         let taus = nodes
             .iter()
@@ -101,7 +143,7 @@ impl Plan {
             .chain(readouts.iter().map(|r| (&r.name, r.tau)));
         for (name, tau) in taus {
             if !(tau.is_finite() && tau > 0.0) {
-                return err(format!("`{name}` has τ = {tau}"));
+                return err(PlanErrorKind::Parameter, format!("`{name}` has τ = {tau}"));
             }
         }
         let Couplings {
@@ -135,10 +177,13 @@ impl Plan {
         for ti in node_inputs {
             node(ti.target, "node input")?;
             if let InputPlan::Gauss { .. } | InputPlan::GaussAxes { .. } = ti.input {
-                return err(format!(
-                    "node `{}` has a Gaussian input (fields only)",
-                    nodes[ti.target.index()].name
-                ));
+                return err(
+                    PlanErrorKind::Input,
+                    format!(
+                        "node `{}` has a Gaussian input (fields only)",
+                        nodes[ti.target.index()].name
+                    ),
+                );
             }
             for s in ti.input.signals() {
                 self.check_signal(s, limit, "node input")?;
@@ -149,20 +194,26 @@ impl Plan {
             let f = &fields[ti.target.index()];
             match ti.input {
                 InputPlan::Gauss { .. } if f.axes.len() != 1 => {
-                    return err(format!(
-                        "field `{}` has {} axes; a one-axis Gaussian input needs one (use GaussAxes)",
-                        f.name,
-                        f.axes.len()
-                    ));
+                    return err(
+                        PlanErrorKind::Input,
+                        format!(
+                            "field `{}` has {} axes; a one-axis Gaussian input needs one (use GaussAxes)",
+                            f.name,
+                            f.axes.len()
+                        ),
+                    );
                 }
                 InputPlan::GaussAxes { axes, .. }
                     if axes.iter().skip(f.axes.len()).any(Option::is_some) =>
                 {
-                    return err(format!(
-                        "a Gaussian input to `{}` has a centre on an axis beyond its {}",
-                        f.name,
-                        f.axes.len()
-                    ));
+                    return err(
+                        PlanErrorKind::Input,
+                        format!(
+                            "a Gaussian input to `{}` has a centre on an axis beyond its {}",
+                            f.name,
+                            f.axes.len()
+                        ),
+                    );
                 }
                 _ => {}
             }
@@ -191,13 +242,16 @@ impl Plan {
             field(r.field, &format!("readout `{}`", r.name))?;
             let f = &fields[r.field.index()];
             if r.axis >= f.axes.len() {
-                return err(format!(
-                    "readout `{}` reads axis {} of `{}`, which has {}",
-                    r.name,
-                    r.axis,
-                    f.name,
-                    f.axes.len()
-                ));
+                return err(
+                    PlanErrorKind::Shape,
+                    format!(
+                        "readout `{}` reads axis {} of `{}`, which has {}",
+                        r.name,
+                        r.axis,
+                        f.name,
+                        f.axes.len()
+                    ),
+                );
             }
         }
         Ok(())
@@ -207,10 +261,13 @@ impl Plan {
         if i.index() < self.nodes.len() {
             Ok(())
         } else {
-            err(format!(
-                "{what} names {i}, but the plan has {} nodes",
-                self.nodes.len()
-            ))
+            err(
+                PlanErrorKind::Index,
+                format!(
+                    "{what} names {i}, but the plan has {} nodes",
+                    self.nodes.len()
+                ),
+            )
         }
     }
 
@@ -218,10 +275,13 @@ impl Plan {
         if i.index() < self.fields.len() {
             Ok(())
         } else {
-            err(format!(
-                "{what} names {i}, but the plan has {} fields",
-                self.fields.len()
-            ))
+            err(
+                PlanErrorKind::Index,
+                format!(
+                    "{what} names {i}, but the plan has {} fields",
+                    self.fields.len()
+                ),
+            )
         }
     }
 
@@ -237,18 +297,22 @@ impl Plan {
             Signal::Readout(i) => ("readout", i.index(), self.readouts.len()),
             Signal::Timing(i, _) => ("timing system", i.index(), self.timings.len()),
             Signal::Select(i) if i.index() >= selects => {
-                return err(format!(
-                    "{what} reads {i}, which is not evaluated before it (selects available: {selects})"
-                ));
+                return err(
+                    PlanErrorKind::Order,
+                    format!(
+                        "{what} reads {i}, which is not evaluated before it (selects available: {selects})"
+                    ),
+                );
             }
             Signal::Select(_) => return Ok(()),
         };
         if index < len {
             Ok(())
         } else {
-            err(format!(
-                "{what} reads {kind} {index} but the plan has {len}"
-            ))
+            err(
+                PlanErrorKind::Index,
+                format!("{what} reads {kind} {index} but the plan has {len}"),
+            )
         }
     }
 
@@ -263,13 +327,16 @@ impl Plan {
         self.check_field(*to, "field→field coupling")?;
         let (src, dst) = (&self.fields[from.index()], &self.fields[to.index()]);
         if src.axes.len() != 1 || dst.axes.len() != 1 {
-            return err(format!(
-                "field→field coupling `{}` → `{}` joins fields of {} and {} axes (a projection)",
-                src.name,
-                dst.name,
-                src.axes.len(),
-                dst.axes.len()
-            ));
+            return err(
+                PlanErrorKind::Coupling,
+                format!(
+                    "field→field coupling `{}` → `{}` joins fields of {} and {} axes (a projection)",
+                    src.name,
+                    dst.name,
+                    src.axes.len(),
+                    dst.axes.len()
+                ),
+            );
         }
         let (n_src, n_dst) = (src.axes[0].samples, dst.axes[0].samples);
         check_table(k, resample.as_ref(), n_src, n_dst, &src.name, &dst.name)
@@ -287,23 +354,29 @@ impl Plan {
         self.check_field(*to, "projection")?;
         let (src, dst) = (&self.fields[from.index()], &self.fields[to.index()]);
         if axes.len() != dst.axes.len() {
-            return err(format!(
-                "projection {k}: {} axis maps for `{}`'s {} axes",
-                axes.len(),
-                dst.name,
-                dst.axes.len()
-            ));
+            return err(
+                PlanErrorKind::Coupling,
+                format!(
+                    "projection {k}: {} axis maps for `{}`'s {} axes",
+                    axes.len(),
+                    dst.name,
+                    dst.axes.len()
+                ),
+            );
         }
         let mut seen = [false; MAX_AXES];
         for (t, a) in axes.iter().enumerate() {
             let Some(a) = a else { continue };
             if a.source >= src.axes.len() || seen[a.source] {
-                return err(format!(
-                    "projection {k}: target axis {t} reads source axis {} of `{}` ({} axes, each read once)",
-                    a.source,
-                    src.name,
-                    src.axes.len()
-                ));
+                return err(
+                    PlanErrorKind::Coupling,
+                    format!(
+                        "projection {k}: target axis {t} reads source axis {} of `{}` ({} axes, each read once)",
+                        a.source,
+                        src.name,
+                        src.axes.len()
+                    ),
+                );
             }
             seen[a.source] = true;
             let (n_src, n_dst) = (src.axes[a.source].samples, dst.axes[t].samples);
@@ -323,23 +396,58 @@ fn check_table(
     dst: &str,
 ) -> Result<(), PlanError> {
     match resample {
-        None if n_src != n_dst => err(format!(
-            "field→field coupling `{src}` → `{dst}` has no resampling but {n_src} ≠ {n_dst} samples"
-        )),
+        None if n_src != n_dst => err(
+            PlanErrorKind::Coupling,
+            format!(
+                "field→field coupling `{src}` → `{dst}` has no resampling but {n_src} ≠ {n_dst} samples"
+            ),
+        ),
         None => Ok(()),
-        Some(tab) if tab.len() != n_dst => err(format!(
-            "field→field coupling {k}: resample table has {} entries for {n_dst} samples",
-            tab.len()
-        )),
+        Some(tab) if tab.len() != n_dst => err(
+            PlanErrorKind::Coupling,
+            format!(
+                "field→field coupling {k}: resample table has {} entries for {n_dst} samples",
+                tab.len()
+            ),
+        ),
         Some(tab) => {
             for &(i0, frac) in tab.iter().flatten() {
                 if !(i0 < n_src && (i0 + 1 < n_src || frac == 0.0)) {
-                    return err(format!(
-                        "field→field coupling {k}: resample index {i0} (frac {frac}) outside {n_src} samples"
-                    ));
+                    return err(
+                        PlanErrorKind::Coupling,
+                        format!(
+                            "field→field coupling {k}: resample index {i0} (frac {frac}) outside {n_src} samples"
+                        ),
+                    );
                 }
             }
             Ok(())
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_plan_error_says_its_kind() {
+        let mut b = Plan::builder("p", 0.01);
+        b.node("n", Dynamics::new(0.1, -1.0, 4.0, 0.0));
+        let mut plan = b.finish();
+        assert!(plan.validate().is_ok());
+        plan.dt = 0.0;
+        let e = plan.validate().unwrap_err();
+        assert_eq!(e.kind, PlanErrorKind::Parameter, "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("invalid plan: dt must be positive")
+        );
+        plan.dt = 0.01;
+        plan.nodes[0].dyn_.tau = -1.0;
+        assert_eq!(plan.validate().unwrap_err().kind, PlanErrorKind::Parameter);
+        plan.nodes[0].dyn_.tau = 0.1;
+        plan.field_len = 3;
+        assert_eq!(plan.validate().unwrap_err().kind, PlanErrorKind::Layout);
     }
 }
