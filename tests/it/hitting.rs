@@ -38,8 +38,10 @@ fn events(plan: &Plan, scenario: &str, seed: u64) -> EventLog {
 /// How far from the hitting line the arm may have placed the racket at a hit the
 /// scenario is about, m. The swing meets the ball before the ball reaches the line
 /// (the hand's arc carries the face 3–5 cm forward), so y, timed by eq. 3.3 to land
-/// as b_tim runs out, is still 4–11 mm short at the hit; the defect this guards
-/// against left the racket on the base line, 80 mm away.
+/// as b_tim runs out, is still short at the hit: at the first hit at most 7.1 mm
+/// over seeds 1–20 of `success`, `reflect`, `reactivate` and `deviate`, at
+/// `reactivate`'s second hit (a sequence started during the return) up to 10.6 mm.
+/// The defect this guards against left the racket on the base line, 80 mm away.
 const PLACED_NEAR_LINE: f64 = 0.012;
 
 /// The run's events and, for each `hit`, where the arm had placed the racket
@@ -194,8 +196,9 @@ fn multi_survives_several_obstacles_for_10_seeds() {
     for seed in SEEDS {
         // (Not asserted here: where the arm placed the racket. In seed 3 the ball
         // comes back at the edge of the hitting region 0.34 s before the hit, and
-        // the update phase alone takes 0.2 s: the racket is still 52 mm short, a
-        // limit of the architecture's reaction time, not of the hand-over.)
+        // the update phase alone takes 0.2 s: the racket is still 61 mm short, a
+        // limit of the architecture's reaction time, not of the hand-over; seeds
+        // 1-20 but 3 place it within 6 mm.)
         let log = events(&plan, "multi", seed);
         let r = format!("multi, seed {seed}");
         // Figs. 4.29-4.30: a post deflects the ball out of reach ('move to ball'
@@ -267,4 +270,63 @@ fn the_default_world_is_kept_in_play() {
         mean >= 10.0,
         "hits per sequence {per_sequence:?}, mean {mean:.1} < 10"
     );
+}
+
+/// A module that moves again and again must not move before its update phase is
+/// done: its precondition re-arms between movements (hitting.toml's `prec_boost`).
+/// At Table A.6's boost of 3 a released precondition stayed off, the next
+/// intention excited 'move' and the precondition in the same Euler step, and the
+/// swing jumped 2.4° (y 6 mm) toward where the previous movement had started.
+/// Between each `up.int on` and the `move.int on` after it, the y and φ modules
+/// hold still (x is left out: between hits its 'fix' tracks the ball).
+#[test]
+fn modules_hold_still_until_their_update_is_done() {
+    let plan = plan();
+    let options = Options {
+        encoding: Encoding::Binary,
+        ..Options::default()
+    };
+    let world = dfc::world::plane::open(None, 1).expect("plane world");
+    let trace = recorded_run_for(
+        &plan,
+        Box::new(world),
+        Some(40.0),
+        "default",
+        1,
+        options,
+        "hitting",
+    );
+    let log = EventLog::of(&trace);
+    for (module, tolerance) in [("my", 0.001), ("mphi", 0.2f64.to_radians())] {
+        let x = trace
+            .channel(&format!("{module}.timing.x"))
+            .unwrap_or_else(|| panic!("{module}.timing.x recorded"));
+        let at = |t: f64| {
+            let k = x.times.partition_point(|&s| s < t - 1e-9);
+            x.values[k.min(x.values.len() - 1)]
+        };
+        let starts = log.times(&format!("{module}.up.int on"));
+        let moves = log.times(&format!("{module}.move.int on"));
+        assert!(
+            starts.len() >= 10,
+            "{module}: {} updates in 40 s",
+            starts.len()
+        );
+        for t0 in starts {
+            let Some(t1) = moves.iter().copied().find(|&t| t > t0) else {
+                continue;
+            };
+            let x0 = at(t0);
+            let k0 = x.times.partition_point(|&s| s < t0 - 1e-9);
+            let k1 = x.times.partition_point(|&s| s < t1 - 1e-9);
+            let worst = x.values[k0..k1]
+                .iter()
+                .map(|v| (v - x0).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                worst <= tolerance,
+                "{module}: moved {worst} during the update {t0:.3}-{t1:.3} s (allowed {tolerance})"
+            );
+        }
+    }
 }
