@@ -465,6 +465,17 @@ pub enum RuleSpec {
     Passing,
 }
 
+/// A timing rule, or `"$param"` in a module file.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(untagged)]
+pub enum Rule {
+    /// One of the rules.
+    Lit(RuleSpec),
+    /// A module parameter, `"$name"` (or a word that names no rule, reported by
+    /// the expander with the rules that exist).
+    Param(String),
+}
+
 /// `[timing.NAME]`: the timing dynamics of sec. 3.1–3.2.
 #[derive(Debug, Clone, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -482,8 +493,8 @@ pub struct TimingSpec {
     #[schemars(with = "Option<Num>")]
     pub noise: Option<Spanned<Num>>,
     /// Movement-time rule (default `frequency`).
-    #[schemars(with = "Option<RuleSpec>")]
-    pub rule: Option<Spanned<RuleSpec>>,
+    #[schemars(with = "Option<Rule>")]
+    pub rule: Option<Spanned<Rule>>,
     /// Coupling strength c_w of eq. 3.6.
     #[schemars(with = "Option<Num>")]
     pub coupling: Option<Spanned<Num>>,

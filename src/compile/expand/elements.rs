@@ -541,9 +541,15 @@ impl Expander {
     pub(super) fn timing(&mut self, cx: &Ctx<'_>, t: &Item<spec::TimingSpec>) {
         let s = &t.spec;
         let d = TimingParams::default();
-        let rule = match s.rule.as_ref().map(|r| *r.get_ref()) {
-            None | Some(spec::RuleSpec::Frequency) => TimeRule::Frequency,
-            Some(spec::RuleSpec::Fixed) => TimeRule::Fixed,
+        let written = match s.rule.as_ref() {
+            None => Some(spec::RuleSpec::Frequency),
+            Some(r) => self.rule(cx, r),
+        };
+        // A rule that names none is reported; the rest is still checked, as under
+        // `fixed`, without the checks that depend on the rule.
+        let rule = match written {
+            Some(spec::RuleSpec::Frequency) => TimeRule::Frequency,
+            Some(spec::RuleSpec::Fixed) | None => TimeRule::Fixed,
             Some(spec::RuleSpec::Coupling) => TimeRule::Coupling,
             Some(spec::RuleSpec::Passing) => TimeRule::Passing,
         };

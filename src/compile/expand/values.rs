@@ -41,6 +41,57 @@ impl Expander {
         Some(v)
     }
 
+    /// A timing rule as written, or the word a `"$param"` is bound to.
+    pub(super) fn rule(&mut self, cx: &Ctx<'_>, r: &Spanned<spec::Rule>) -> Option<spec::RuleSpec> {
+        let at = cx.origin(r.span());
+        // A word that names no rule is reported where it was written: at the
+        // binding when it came through a parameter.
+        let (word, at) = match r.get_ref() {
+            spec::Rule::Lit(rule) => return Some(*rule),
+            spec::Rule::Param(p) if p.starts_with('$') => {
+                match self.param(cx, p, &at)? {
+                    Bound::Name(_, via) => (via.written.clone(), via.at.clone()),
+                    Bound::Num(v) => {
+                        self.diags.push(
+                        at.error(
+                            Code::ParamKind,
+                            format!(
+                                "'{p}' is bound to the number {}, but a rule is needed here",
+                                crate::diag::show(v)
+                            ),
+                            "needs a rule",
+                        )
+                        .hint("bind it to one of \"fixed\", \"frequency\", \"coupling\", \"passing\""),
+                    );
+                        return None;
+                    }
+                }
+            }
+            spec::Rule::Param(w) => (w.clone(), at),
+        };
+        const RULES: [(&str, spec::RuleSpec); 4] = [
+            ("fixed", spec::RuleSpec::Fixed),
+            ("frequency", spec::RuleSpec::Frequency),
+            ("coupling", spec::RuleSpec::Coupling),
+            ("passing", spec::RuleSpec::Passing),
+        ];
+        if let Some((_, rule)) = RULES.iter().find(|(n, _)| *n == word) {
+            return Some(*rule);
+        }
+        let mut d = at.error(
+            Code::TypeMismatch,
+            format!(
+                "unknown variant `{word}`, expected one of `fixed`, `frequency`, `coupling`, `passing`"
+            ),
+            "not a rule",
+        );
+        if let Some(s) = did_you_mean(&word, RULES.iter().map(|(n, _)| *n)) {
+            d = d.hint(format!("did you mean \"{s}\"?"));
+        }
+        self.diags.push(d);
+        None
+    }
+
     pub(super) fn opt_num(&mut self, cx: &Ctx<'_>, n: Option<&Spanned<Num>>) -> Option<f64> {
         n.and_then(|n| self.num(cx, n))
     }
