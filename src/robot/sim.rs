@@ -2,9 +2,12 @@
 //! injectable faults.
 //!
 //! Each module has a CubeState word and a servo: commands move a set-point (FSTEP:
-//! to a position in a time; FVEL: at a velocity; FRAMP: at TargetVel; all within
-//! MaxVel and the position limits), and the joint follows the set-point with a
-//! first-order lag; the gap is the following error (DeltaPos), and beyond
+//! to a position in a time; FVEL: at a velocity; FRAMP: at TargetVel and
+//! TargetAcc; all within MaxVel, MaxAcc and the position limits) along a ramp
+//! (trapezoidal) profile: its speed changes by at most the acceleration, and a
+//! motion to a position brakes in time to stop there (`v ≤ √(2 a d)`, RAMP_ACC,
+//! RAMP_STEADY and RAMP_DEC in the state word); the joint follows the set-point
+//! with a first-order lag; the gap is the following error (DeltaPos), and beyond
 //! MaxDeltaPos the module sets TOW_ERROR and ERROR and halts, as a real one does.
 //! Home takes `homing_time` (not homed → homing → HOME_OK at 0 rad); motion before
 //! homing, while halted or in error is ignored (the ack says NOT_OK). With
@@ -160,6 +163,29 @@ pub fn parse_faults(s: &str) -> Result<Vec<Fault>, String> {
         .collect()
 }
 
+/// The fastest speed `v` from which a set-point `d` away, braking by `ah` per
+/// sub-step `h`, stops exactly there: the speeds `v, v − ah, …` down to a last one
+/// in `(0, ah]` cover `d`. The sub-step form of `√(2 a d)` (the continuous one
+/// overshoots by up to one sub-step's braking).
+fn brake_speed(d: f64, ah: f64, h: f64) -> f64 {
+    if !(d > 0.0 && ah > 0.0) {
+        return 0.0;
+    }
+    // With m + 1 speeds: d = h ((m + 1) v − ah m (m + 1) / 2), m ah ≤ v ≤ (m + 1) ah.
+    let g = (0.25 + 2.0 * d / (ah * h)).sqrt() - 0.5;
+    let m0 = g.floor();
+    for m in [m0 - 1.0, m0, m0 + 1.0] {
+        if m < 0.0 {
+            continue;
+        }
+        let v = d / (h * (m + 1.0)) + ah * m / 2.0;
+        if v >= m * ah - 1e-12 && v <= (m + 1.0) * ah + 1e-12 {
+            return v;
+        }
+    }
+    g * ah
+}
+
 /// A module's own parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ModuleParams {
@@ -199,9 +225,20 @@ impl Default for ModuleParams {
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Drive {
     Idle,
-    Step { to: f64, vel: f64 },
+    /// To a position at a speed and an acceleration. An FSTEP has a time `left`
+    /// to get there: its speed is what the rest of the way needs in the rest of
+    /// the time, and MaxVel once the time is up (after a detour, say).
+    Step {
+        to: f64,
+        vel: f64,
+        acc: f64,
+        left: Option<f64>,
+    },
     Vel(f64),
-    Homing { from: f64, t0: f64 },
+    Homing {
+        from: f64,
+        t0: f64,
+    },
 }
 
 /// One simulated module.
@@ -350,24 +387,52 @@ impl SimModule {
                     self.pos = self.setpoint;
                 }
             }
-            Drive::Step { to, vel } => {
+            Drive::Step { to, vel, acc, left } => {
                 let d = to - self.setpoint;
-                let v = vel.min(f64::from(p.max_vel));
-                if d.abs() <= v * h {
+                let vel = match left {
+                    Some(l) if l > h => d.abs() / l,
+                    Some(_) => f64::INFINITY,
+                    None => vel,
+                };
+                if let Some(l) = left {
+                    self.drive = Drive::Step {
+                        to,
+                        vel,
+                        acc,
+                        left: Some(l - h),
+                    };
+                }
+                // The fastest speed from which the set-point still stops at `to`.
+                let want = d.signum()
+                    * vel
+                        .min(f64::from(p.max_vel))
+                        .min(brake_speed(d.abs(), acc * h, h));
+                let before = self.vel;
+                self.vel += (want - self.vel).clamp(-acc * h, acc * h);
+                self.ramp_phase(before);
+                // Arrived: this sub-step reaches `to` moving toward it, which the
+                // braking above makes slow (at most 2 acc h).
+                if self.vel * d >= 0.0 && d.abs() <= (self.vel * h).abs().max(1e-12) {
                     self.setpoint = to;
                     self.drive = Drive::Idle;
                     self.vel = 0.0;
-                    self.state &= !(wire::state::MOTION | wire::state::INPROGRESS);
+                    self.state &= !(wire::state::MOTION
+                        | wire::state::INPROGRESS
+                        | wire::state::RAMP_ACC
+                        | wire::state::RAMP_STEADY
+                        | wire::state::RAMP_DEC);
                     self.state |= wire::state::RAMP_END;
                 } else {
-                    self.vel = v * d.signum();
                     self.setpoint += self.vel * h;
                 }
             }
             Drive::Vel(v) => {
                 let v = v.clamp(-f64::from(p.max_vel), f64::from(p.max_vel));
-                self.vel = v;
-                self.setpoint = (self.setpoint + v * h).clamp(lo, hi);
+                let acc = f64::from(p.max_acc);
+                let before = self.vel;
+                self.vel += (v - self.vel).clamp(-acc * h, acc * h);
+                self.ramp_phase(before);
+                self.setpoint = (self.setpoint + self.vel * h).clamp(lo, hi);
                 if self.setpoint <= lo || self.setpoint >= hi {
                     self.drive = Drive::Idle;
                     self.vel = 0.0;
@@ -389,6 +454,20 @@ impl SimModule {
         {
             self.fail(wire::state::BEYOND_SOFT);
         }
+    }
+
+    /// RAMP_ACC, RAMP_STEADY or RAMP_DEC by how the set-point's speed changed.
+    fn ramp_phase(&mut self, before: f64) {
+        use wire::state::{RAMP_ACC, RAMP_DEC, RAMP_STEADY};
+        self.state &= !(RAMP_ACC | RAMP_STEADY | RAMP_DEC);
+        let (a, b) = (before.abs(), self.vel.abs());
+        self.state |= if b > a + 1e-12 {
+            RAMP_ACC
+        } else if b < a - 1e-12 {
+            RAMP_DEC
+        } else {
+            RAMP_STEADY
+        };
     }
 
     fn param(&self, p: Param) -> Value {
@@ -463,11 +542,15 @@ impl SimModule {
                 Drive::Step {
                     to,
                     vel: (to - self.setpoint).abs() / dur,
+                    acc: f64::from(self.params.max_acc),
+                    left: Some(dur),
                 }
             }
             Motion::FRamp { pos } if pos.is_finite() => Drive::Step {
                 to: f64::from(pos).clamp(lo, hi),
                 vel: self.target_vel,
+                acc: self.target_acc.min(f64::from(self.params.max_acc)),
+                left: None,
             },
             Motion::FVel { vel } if vel.is_finite() => Drive::Vel(f64::from(vel)),
             // Current and tick modes are not modelled: the module stands still.
@@ -906,7 +989,14 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
-        c.advance(0.2);
+        // 0.5 rad in 100 ms would need 10 rad/s and 200 rad/s²; at MaxAcc 10 rad/s²
+        // the ramp takes 2·√(0.5/10) = 0.45 s.
+        c.advance(0.3);
+        match ask(&mut t, Command::Get(Param::ActPos)) {
+            Some(Reply::Value(v)) => assert!(v.value().as_f64() < 0.45, "{v:?}"),
+            other => panic!("{other:?}"),
+        }
+        c.advance(0.3);
         match ask(&mut t, Command::Get(Param::ActPos)) {
             Some(Reply::Value(v)) => assert!((v.value().as_f64() - 0.5).abs() < 1e-3),
             other => panic!("{other:?}"),
@@ -926,14 +1016,96 @@ mod tests {
         }
         ask(&mut t, Command::Home);
         c.advance(1.1);
-        // 1 rad in 10 ms needs 100 rad/s: the module moves at MaxVel instead.
+        // 1 rad in 10 ms needs 100 rad/s: the module ramps up at MaxAcc (10 rad/s²)
+        // to MaxVel (5 rad/s) instead, 0.5·10·0.3² = 0.45 rad in the first 0.3 s.
         ask(&mut t, step);
-        c.advance(0.1);
+        c.advance(0.3);
         match ask(&mut t, Command::Get(Param::ActPos)) {
-            Some(Reply::Value(v)) => assert!((v.value().as_f64() - 0.5).abs() < 0.03),
+            Some(Reply::Value(v)) => assert!((v.value().as_f64() - 0.45).abs() < 0.03, "{v:?}"),
             other => panic!("{other:?}"),
         }
         assert!(!state(&mut t).has(CubeState::ERROR));
+    }
+
+    /// The set-point of one module, sampled every millisecond for `secs`.
+    fn setpoints(m: &mut SimModule, secs: f64) -> Vec<f64> {
+        let n = (secs / 0.001).round() as usize;
+        (0..n)
+            .map(|k| {
+                m.advance(k as f64 * 0.001, (k + 1) as f64 * 0.001);
+                m.setpoint
+            })
+            .collect()
+    }
+
+    #[test]
+    fn motions_follow_a_ramp_under_the_speed_and_acceleration_limits() {
+        let params = ModuleParams {
+            max_vel: 2.0,
+            max_acc: 4.0,
+            ..ModuleParams::default()
+        };
+        let homed = || {
+            let mut m = SimModule::new(ModuleId::new(3).unwrap(), params);
+            m.state |= wire::state::HOME_OK;
+            m
+        };
+        // Speed and acceleration from 1 ms differences of the set-point.
+        let limits = |p: &[f64], vel: f64, acc: f64| {
+            let v: Vec<f64> = p.windows(2).map(|w| (w[1] - w[0]) / 0.001).collect();
+            let a = v.windows(2).map(|w| (w[1] - w[0]) / 0.001);
+            let (vmax, amax) = (
+                v.iter().fold(0.0f64, |m, x| m.max(x.abs())),
+                a.fold(0.0f64, |m, x| m.max(x.abs())),
+            );
+            assert!(
+                vmax <= vel + 1e-6 && amax <= acc + 1e-6,
+                "{vmax} rad/s, {amax} rad/s²"
+            );
+        };
+        // FRAMP 1 rad at TargetVel 0.5, TargetAcc 1: a trapezoid of 0.5 s up,
+        // 1.5 s steady, 0.5 s down, RAMP_ACC/STEADY/DEC on the way and RAMP_END there.
+        let mut m = homed();
+        m.target_vel = 0.5;
+        m.target_acc = 1.0;
+        m.motion(Motion::FRamp { pos: 1.0 });
+        let p = setpoints(&mut m, 0.25);
+        assert!(m.state & wire::state::RAMP_ACC != 0);
+        let q = setpoints(&mut m, 1.0);
+        assert!(m.state & wire::state::RAMP_STEADY != 0);
+        let r = setpoints(&mut m, 1.0);
+        assert!(m.state & wire::state::RAMP_DEC != 0);
+        let all: Vec<f64> = [p, q, r, setpoints(&mut m, 0.3)].concat();
+        limits(&all, 0.5, 1.0);
+        assert_eq!(m.setpoint, 1.0);
+        assert!(m.state & wire::state::RAMP_END != 0 && m.state & wire::state::MOTION == 0);
+        let arrived = all.iter().position(|&x| x == 1.0).unwrap() as f64 * 0.001;
+        assert!((arrived - 2.5).abs() < 0.01, "{arrived} s");
+        // FVEL at 3 rad/s: MaxAcc up to MaxVel 2; then FVEL -2: through zero at MaxAcc.
+        let mut m = homed();
+        m.motion(Motion::FVel { vel: 3.0 });
+        let mut p = setpoints(&mut m, 0.8);
+        assert!((m.vel - 2.0).abs() < 1e-9);
+        m.motion(Motion::FVel { vel: -2.0 });
+        p.extend(setpoints(&mut m, 1.2));
+        limits(&p, 2.0, 4.0);
+        assert!((m.vel + 2.0).abs() < 1e-9);
+        // A step that reverses a fast motion brakes past its target and comes back.
+        let mut m = homed();
+        m.motion(Motion::FVel { vel: 2.0 });
+        let mut p = setpoints(&mut m, 0.6);
+        let at = m.setpoint;
+        m.motion(Motion::FStep {
+            pos: at as f32,
+            ms: 10,
+        });
+        p.extend(setpoints(&mut m, 2.0));
+        limits(&p, 2.0, 4.0);
+        assert!(
+            p.iter().fold(f64::MIN, |a, &b| a.max(b)) > at + 0.4,
+            "0.5 rad to brake from 2 rad/s"
+        );
+        assert!((m.setpoint - at).abs() < 1e-6 && m.drive == Drive::Idle);
     }
 
     #[test]

@@ -75,7 +75,9 @@ def main():
                 break
         assert ack is not None and ack[:2] == bytes([0x0B, 0x06]), ack
         print(f"step acknowledged: 0x0A3 [{ack.hex(' ').upper()}]")
-        time.sleep(0.3)
+        # 0.5 rad in 100 ms would need 200 rad/s^2: at MaxAcc 10 rad/s^2 the module's
+        # ramp takes 2 sqrt(0.5 / 10) = 0.45 s.
+        time.sleep(0.7)
         pos = struct.unpack("<f", ask(bus, 3, 0x0A, ACT_POS)[2:6])[0]
         print(f"module 3 at {pos:.4f} rad")
         assert abs(pos - 0.5) < 0.01, pos
