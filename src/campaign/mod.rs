@@ -52,6 +52,15 @@ pub fn header(setup: &Setup<'_>, controller: &str, sequences: u64, shard: Option
         seed: setup.seed,
         max_seconds: setup.max_seconds,
         shard,
+        // The robot's name and a hash of what moves the racket (not where the
+        // file was read from).
+        robot: setup.robot.as_ref().map(|r| {
+            let what = format!(
+                "{:?}",
+                (&r.joints, &r.kinematics, r.bitrate, r.racket_diameter)
+            );
+            format!("{} {:016x}", r.name, fnv1a(what.as_bytes()))
+        }),
     }
 }
 

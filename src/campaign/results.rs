@@ -89,6 +89,11 @@ pub struct Header {
     pub max_seconds: f64,
     /// The shard this file holds (`null`: all of them).
     pub shard: Option<Shard>,
+    /// The robot every sequence drove the racket through (`--robot`): its name
+    /// and a hash of its joints and kinematics; absent for none (and in files
+    /// from before the option).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot: Option<String>,
 }
 
 impl Header {
@@ -111,12 +116,13 @@ impl Header {
         let b = serde_json::to_value(other).unwrap_or_default();
         let mut diffs = Vec::new();
         if let (Some(a), Some(b)) = (a.as_object(), b.as_object()) {
-            for (k, va) in a {
-                if b.get(k) != Some(va) {
-                    diffs.push(format!(
-                        "{k} {va} vs {}",
-                        b.get(k).cloned().unwrap_or_default()
-                    ));
+            // Keys either side (one left out when absent, as `robot` is).
+            let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
+            for k in keys {
+                let (va, vb) = (a.get(k), b.get(k));
+                if va != vb {
+                    let show = |v: Option<&serde_json::Value>| v.cloned().unwrap_or_default();
+                    diffs.push(format!("{k} {} vs {}", show(va), show(vb)));
                 }
             }
         }

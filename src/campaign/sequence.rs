@@ -11,6 +11,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::plan::Plan;
 use crate::plan::PlanError;
+use crate::robot::can::CanSpec;
+use crate::robot::description::Robot;
+use crate::robot::world::{Connection, RobotWorld, connect};
 use crate::runtime::Simulation;
 use crate::runtime::bind::{BindError, Binding, bind};
 use crate::runtime::driver::{LockStep, NoObserver, Observer};
@@ -46,7 +49,32 @@ pub struct Setup<'a> {
     pub max_seconds: f64,
     /// Campaign seed `S`.
     pub seed: u64,
+    /// The arm every sequence drives the racket through (`--robot`), on a
+    /// simulated bus in lock-step.
+    pub robot: Option<Robot>,
     binding: Option<Binding>,
+}
+
+/// One sequence's world: the plane, or the plane driven through the arm.
+enum SequenceWorld {
+    Plane(Box<PlaneWorld>),
+    Arm(Box<RobotWorld>),
+}
+
+impl SequenceWorld {
+    fn world(&mut self) -> &mut dyn World {
+        match self {
+            SequenceWorld::Plane(w) => w.as_mut(),
+            SequenceWorld::Arm(w) => w.as_mut(),
+        }
+    }
+
+    fn plane(&self) -> &PlaneWorld {
+        match self {
+            SequenceWorld::Plane(w) => w,
+            SequenceWorld::Arm(w) => w.plane(),
+        }
+    }
 }
 
 /// The world of a campaign: the world file (the shipped one unless `world_file`),
@@ -113,8 +141,41 @@ impl<'a> Setup<'a> {
             controller,
             max_seconds,
             seed,
+            robot: None,
             binding,
         })
+    }
+
+    /// Drive every sequence's racket through `robot` (inverse kinematics, the
+    /// CAN link and the simulated modules, in lock-step with the plane). Checked
+    /// once here: the arm starts and reaches the initial pose, and the
+    /// architecture binds to the robot world's ports (its `cora.theta*` sensors
+    /// too).
+    pub fn with_robot(mut self, robot: Robot) -> Result<Setup<'a>, SetupError> {
+        let Controller::Plan(plan) = self.controller else {
+            return Err(SetupError::World(WorldError::usage(
+                "--robot drives an architecture's racket through the arm: not with --scripted",
+            )));
+        };
+        self.robot = Some(robot);
+        let mut w = self.open_world(self.seed)?;
+        self.binding = Some(bind(plan, w.world())?);
+        Ok(self)
+    }
+
+    fn open_world(&self, seed: u64) -> Result<SequenceWorld, WorldError> {
+        let plane = PlaneWorld::new(self.world.clone(), seed)?;
+        let Some(robot) = &self.robot else {
+            return Ok(SequenceWorld::Plane(Box::new(plane)));
+        };
+        let c = Connection {
+            can: CanSpec::Sim,
+            faults: Vec::new(),
+            realtime: false,
+        };
+        let bus = connect(robot, &c).map_err(WorldError::link)?;
+        let w = RobotWorld::start_lockstep(robot.clone(), plane, bus, self.dt())?;
+        Ok(SequenceWorld::Arm(Box::new(w)))
     }
 
     /// The plan step, s.
@@ -150,7 +211,7 @@ impl<'a> Setup<'a> {
             error: None,
             hit: Vec::new(),
         };
-        let mut world = match PlaneWorld::new(self.world.clone(), seed) {
+        let mut world = match self.open_world(seed) {
             Ok(w) => w,
             Err(e) => {
                 out.end = End::Failed;
@@ -158,11 +219,14 @@ impl<'a> Setup<'a> {
                 return Some(out);
             }
         };
-        let r = match (self.controller, &self.binding) {
-            (Controller::Plan(plan), Some(b)) => {
-                self.drive_plan(plan, b, &mut world, &mut out, stop, obs)
+        let r = match (self.controller, &self.binding, &mut world) {
+            (Controller::Plan(plan), Some(b), w) => {
+                self.drive_plan(plan, b, w.world(), &mut out, stop, obs)
             }
-            _ => self.drive_scripted(&mut world, &mut out, stop),
+            (_, _, SequenceWorld::Plane(w)) => self.drive_scripted(w, &mut out, stop),
+            (_, _, SequenceWorld::Arm(_)) => {
+                Err("the scripted hitter plays without the arm".into())
+            }
         };
         match r {
             Ok(Flow::Done) => {}
@@ -172,8 +236,8 @@ impl<'a> Setup<'a> {
                 out.error = Some(e);
             }
         }
-        out.t_end = world.time();
-        out.reinjections = world.reinjections();
+        out.t_end = world.world().time();
+        out.reinjections = world.plane().reinjections();
         Some(out)
     }
 
@@ -185,7 +249,7 @@ impl<'a> Setup<'a> {
         &self,
         plan: &Plan,
         b: &Binding,
-        world: &mut PlaneWorld,
+        world: &mut dyn World,
         out: &mut Sequence,
         stop: &AtomicBool,
         obs: &mut dyn Observer,

@@ -87,6 +87,14 @@ pub struct RunCampaignArgs {
     /// Plane inclination, degrees [default: the world file's, 5].
     #[arg(long, value_name = "DEG")]
     pub inclination: Option<f64>,
+    /// Drive the racket through this robot in every sequence: `cora`
+    /// (robots/cora.toml) or a robot file; inverse kinematics, the CAN link and the
+    /// simulated modules in lock-step with the plane.
+    #[arg(long, value_name = "ROBOT", conflicts_with = "scripted")]
+    pub robot: Option<String>,
+    /// The robot's bus; campaigns run on the simulated one.
+    #[arg(long, value_name = "SPEC", default_value = "sim", requires = "robot")]
+    pub can: String,
     /// Sequences in the whole campaign (all shards).
     #[arg(long, value_name = "N")]
     pub sequences: Option<u64>,
@@ -169,7 +177,19 @@ fn run_campaign(a: &RunCampaignArgs) -> Result<ExitCode, String> {
         a.inclination,
     )
     .map_err(|e| e.to_string())?;
-    let setup = Setup::new(world, controller, a.max_seconds, a.seed).map_err(|e| e.to_string())?;
+    let mut setup =
+        Setup::new(world, controller, a.max_seconds, a.seed).map_err(|e| e.to_string())?;
+    if let Some(r) = &a.robot {
+        if a.can != "sim" {
+            return Err(format!(
+                "--can {}: campaigns drive the simulated modules in lock-step (--can sim); a real arm runs with `dfc run --realtime`",
+                a.can
+            ));
+        }
+        let robot =
+            crate::robot::description::Robot::open(r).map_err(|d| format!("robot file:\n{d}"))?;
+        setup = setup.with_robot(robot).map_err(|e| e.to_string())?;
+    }
     let stop = Arc::new(AtomicBool::new(false));
     if let (Some(i), Some(trace)) = (a.replay, &a.trace) {
         return replay(&setup, i, trace, &stop);

@@ -149,12 +149,36 @@ impl RobotWorld {
 
     /// Start the arm on `bus` (scan, reset, home, limits), move it to the plane's
     /// initial racket pose, and wrap `plane`. `dt` is the control period, s.
+    /// SIGINT and SIGTERM halt the arm (the link watches them from here on).
     pub fn start(
+        robot: Robot,
+        plane: PlaneWorld,
+        bus: Bus,
+        dt: f64,
+        realtime: bool,
+    ) -> Result<Self, WorldError> {
+        Self::start_with(robot, plane, bus, dt, realtime, true)
+    }
+
+    /// [`RobotWorld::start`] in lock-step on a simulated bus, for a caller that
+    /// starts many (a campaign's sequences) and stops them itself: no signal
+    /// handlers are registered, which would pile up one pair per start.
+    pub fn start_lockstep(
+        robot: Robot,
+        plane: PlaneWorld,
+        bus: Bus,
+        dt: f64,
+    ) -> Result<Self, WorldError> {
+        Self::start_with(robot, plane, bus, dt, false, false)
+    }
+
+    fn start_with(
         robot: Robot,
         mut plane: PlaneWorld,
         bus: Bus,
         dt: f64,
         realtime: bool,
+        watch: bool,
     ) -> Result<Self, WorldError> {
         let alpha = plane.config().plane.inclination_deg.to_radians();
         let robot = if robot.inclination_given {
@@ -178,7 +202,7 @@ impl RobotWorld {
             log,
         } = bus;
         let mut link = Link::new(transport, clock.clone(), robot.clone(), dt);
-        if let Err(e) = link.watch_signals() {
+        if watch && let Err(e) = link.watch_signals() {
             return Err(WorldError::link(e));
         }
         let fail = |e: LinkError| WorldError::link(format!("cora start-up: {e}")).with_source(e);

@@ -131,6 +131,98 @@ fn jobs_and_shards_give_the_same_results_and_merge_gives_the_same_summary() {
     assert!(!stdout.is_empty());
 }
 
+/// `--robot cora` (issue 25): every sequence through IK, the CAN link and the
+/// simulated modules, as deterministic as without (jobs and shards), with the
+/// robot in the header so that arm and no-arm files do not merge.
+#[test]
+fn campaigns_through_the_arm_are_deterministic_and_kept_apart() {
+    let dir = scratch("campaign-arm");
+    let out = |n: &str| dir.join(n).to_str().unwrap().to_owned();
+    let common = [
+        "campaign",
+        "architectures/hitting.toml",
+        "--sequences",
+        "3",
+        "--seed",
+        "5",
+        "--max-seconds",
+        "8",
+    ];
+    let run = |extra: &[&str]| {
+        let mut a: Vec<&str> = common.to_vec();
+        a.extend_from_slice(extra);
+        ok(&a)
+    };
+    let (arm1, _) = run(&["--robot", "cora", "--jobs", "1", "--out", &out("a1.jsonl")]);
+    let (arm2, _) = run(&["--robot", "cora", "--jobs", "2", "--out", &out("a2.jsonl")]);
+    assert_eq!(read(&dir.join("a1.jsonl")), read(&dir.join("a2.jsonl")));
+    assert_eq!(arm1, arm2);
+    run(&[
+        "--robot",
+        "cora",
+        "--shard",
+        "1/2",
+        "--out",
+        &out("s1.jsonl"),
+    ]);
+    run(&[
+        "--robot",
+        "cora",
+        "--shard",
+        "0/2",
+        "--out",
+        &out("s0.jsonl"),
+    ]);
+    let (merged, _) = ok(&["campaign", "merge", &out("s0.jsonl"), &out("s1.jsonl")]);
+    assert_eq!(merged, arm1);
+    let arm = ResultsFile::read(&dir.join("a1.jsonl"), false).unwrap();
+    assert!(
+        arm.header
+            .robot
+            .as_deref()
+            .is_some_and(|r| r.starts_with("cora ")),
+        "{:?}",
+        arm.header.robot
+    );
+    assert!(
+        arm.sequences.values().map(|s| s.hits).sum::<u64>() > 0,
+        "{arm1}"
+    );
+    // Without the arm: other sequences (the racket follows at once), no robot in
+    // the header, and the files are not one campaign.
+    run(&["--jobs", "1", "--out", &out("n.jsonl")]);
+    let none = ResultsFile::read(&dir.join("n.jsonl"), false).unwrap();
+    assert_eq!(none.header.robot, None);
+    assert_ne!(body(&dir.join("n.jsonl")), body(&dir.join("a1.jsonl")));
+    let (code, _, err) = dfc(&["campaign", "merge", &out("n.jsonl"), &out("s1.jsonl")]);
+    assert_ne!(code, 0);
+    assert!(err.contains("robot"), "{err}");
+    // The scripted hitter has no racket command to put through the arm, and a
+    // campaign does not drive a real bus.
+    let (code, _, err) = dfc(&[
+        "campaign",
+        "--scripted",
+        "--robot",
+        "cora",
+        "--sequences",
+        "1",
+    ]);
+    assert_ne!(code, 0);
+    assert!(err.contains("--scripted"), "{err}");
+    let (code, _, err) = dfc(&[
+        "campaign",
+        "architectures/hitting.toml",
+        "--robot",
+        "cora",
+        "--can",
+        "socketcan:can0",
+        "--sequences",
+        "1",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--can sim"), "{err}");
+}
+
 #[test]
 fn resume_runs_only_the_missing_sequences_after_a_torn_line() {
     let dir = scratch("campaign-resume");
