@@ -64,11 +64,51 @@ pub use kinematics::Kinematics;
 use super::event::CatchingEvent;
 use super::{PortDecl, World, WorldError, WorldEvent, files};
 
-/// Sensor indices, in declaration order.
-const S_CATCH_POINT: usize = 0;
-const S_TIM: usize = 1;
-const S_CATCHABLE: usize = 2;
-const S_ARM_X: usize = 3;
+/// The sensor and motor ports and the truth values: indices, names, units and
+/// docs, each written once (`port_table!`).
+pub mod port {
+    port_table! {
+        /// The sensor ports' declarations, in index order.
+        sensors, N_SENSORS, SENSOR_NAMES {
+            /// Predicted catch point, m.
+            CATCH_POINT = "ball.catch_point", "m",
+                "predicted x where the ball crosses the basket height";
+            /// Time-to-impact b_tim, s.
+            TIM = "ball.tim", "s",
+                "time-to-impact b_tim: time until the ball crosses the basket height (0: none)";
+            /// b_catchable ±1.
+            CATCHABLE = "ball.catchable", "1",
+                "b_catchable: 1 while the ball falls into the catching region, else -1";
+            /// End-effector x, m.
+            ARM_X = "arm.x", "m",
+                "end-effector x from forward kinematics of the joint angles";
+        }
+    }
+    port_table! {
+        /// The motor ports' declarations, in index order.
+        motors, N_MOTORS, MOTOR_NAMES {
+            /// Motor: basket x command, m.
+            X_CMD = "arm.x_cmd", "m",
+                "task-space basket x command, converted into joint angles by inverse kinematics";
+        }
+    }
+    /// Ground truth recorded beside the ports ([`World::truth`](crate::world::World::truth)).
+    pub mod truth {
+        port_table! {
+            /// The truth values' declarations, in index order.
+            decls, N, NAMES {
+                /// Ball x, m.
+                BALL_X = "ball.x", "m", "ball x (shoulder frame)";
+                /// Ball z, m.
+                BALL_Z = "ball.z", "m", "ball height above the shoulder";
+                /// Shoulder angle, rad.
+                Q1 = "arm.q1", "rad", "shoulder joint angle";
+                /// Elbow angle, rad.
+                Q2 = "arm.q2", "rad", "elbow joint angle";
+            }
+        }
+    }
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum BallPhase {
@@ -222,33 +262,7 @@ impl CatchingWorld {
                 p.arm.base_x
             ))
         })?;
-        let sensors = vec![
-            PortDecl::new(
-                "ball.catch_point",
-                "m",
-                "predicted x where the ball crosses the basket height",
-            ),
-            PortDecl::new(
-                "ball.tim",
-                "s",
-                "time-to-impact b_tim: time until the ball crosses the basket height (0: none)",
-            ),
-            PortDecl::new(
-                "ball.catchable",
-                "1",
-                "b_catchable: 1 while the ball falls into the catching region, else -1",
-            ),
-            PortDecl::new(
-                "arm.x",
-                "m",
-                "end-effector x from forward kinematics of the joint angles",
-            ),
-        ];
-        let motors = vec![PortDecl::new(
-            "arm.x_cmd",
-            "m",
-            "task-space basket x command, converted into joint angles by inverse kinematics",
-        )];
+        let (sensors, motors) = (port::sensors(), port::motors());
         let mut w = Self {
             kin,
             sensors,
@@ -476,21 +490,18 @@ impl World for CatchingWorld {
             }
             None => (self.last_catch_point, 0.0),
         };
-        let values = [
-            (S_CATCH_POINT, cp),
-            (S_TIM, tim),
-            (S_CATCHABLE, if self.catchable { 1.0 } else { -1.0 }),
-            (S_ARM_X, arm_x),
-        ];
-        for (i, v) in values {
-            if let Some(slot) = out.get_mut(i) {
-                *slot = v;
-            }
+        let mut v = [f64::NAN; port::N_SENSORS];
+        v[port::CATCH_POINT] = cp;
+        v[port::TIM] = tim;
+        v[port::CATCHABLE] = if self.catchable { 1.0 } else { -1.0 };
+        v[port::ARM_X] = arm_x;
+        for (o, v) in out.iter_mut().zip(v) {
+            *o = v;
         }
     }
 
     fn act(&mut self, motors: &[f64]) {
-        let Some(&cmd) = motors.first() else {
+        let Some(&cmd) = motors.get(port::X_CMD) else {
             return;
         };
         if !cmd.is_finite() {
@@ -548,10 +559,14 @@ impl World for CatchingWorld {
     }
 
     fn truth_names(&self) -> Vec<&'static str> {
-        vec!["ball.x", "ball.z", "arm.q1", "arm.q2"]
+        port::truth::NAMES.to_vec()
     }
 
     fn truth(&self, out: &mut [f64]) {
-        out.copy_from_slice(&[self.bx, self.bz, self.q[0], self.q[1]]);
+        use port::truth as k;
+        out[k::BALL_X] = self.bx;
+        out[k::BALL_Z] = self.bz;
+        out[k::Q1] = self.q[0];
+        out[k::Q2] = self.q[1];
     }
 }
