@@ -3,7 +3,7 @@
 //! scope with a "while expanding" frame.
 
 use std::collections::{HashMap, HashSet};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use super::{Bound, Ctx, Expander, Loaded, MAX_DEPTH, MAX_ELEMENTS, MAX_INSTANCES, read_text};
@@ -12,16 +12,141 @@ use crate::diag::{Code, Diagnostic, FileId, Label, did_you_mean};
 use crate::spec::{self, Item, ParamKind, ParsedFile, Sig};
 use toml::Spanned;
 
+/// A module file loaded for one `[use.NAME]`, with what its expansion is scoped by.
+struct Instance {
+    /// The instance's full name (`NAME`, or `outer.NAME` inside another instance).
+    scope: String,
+    /// The module file's directory: its own `[use.*]` paths are relative to it.
+    dir: PathBuf,
+    /// Its canonical path, on the stack of files being expanded while it is.
+    canon: PathBuf,
+    file: FileId,
+    parsed: Arc<ParsedFile>,
+    /// Its "while expanding" frame, then the use site's frames.
+    trace: Arc<[Label]>,
+}
+
+impl Instance {
+    /// The context in which the module's own text is read: its file, directory and
+    /// frames, the instance's scope, the parameters `b` binds.
+    fn ctx<'a>(&self, cx: &Ctx<'_>, b: &'a Bindings) -> Ctx<'a> {
+        Ctx {
+            file: self.file,
+            dir: self.dir.clone(),
+            scope: self.scope.clone(),
+            env: &b.env,
+            failed: &b.failed,
+            trace: self.trace.clone(),
+            defaults: cx.defaults,
+            depth: cx.depth + 1,
+        }
+    }
+}
+
+/// The parameters of one instance: bound, or already reported as wrong.
+#[derive(Clone, Default)]
+struct Bindings {
+    env: HashMap<String, Bound>,
+    failed: HashSet<String>,
+}
+
+impl Bindings {
+    /// `key`'s binding, or its failure when `bind_value` reported one.
+    fn record(&mut self, key: &str, bound: Option<Bound>) {
+        match bound {
+            Some(b) => {
+                self.env.insert(key.to_string(), b);
+            }
+            None => {
+                self.failed.insert(key.to_string());
+            }
+        }
+    }
+}
+
 impl Expander {
     // ---- modules ------------------------------------------------------------
 
-    /// Expand one `[use.NAME]`; `false` when the instance could not be expanded at
-    /// all (its problem is reported).
+    /// Expand one `[use.NAME]`: load the module file, bind the use's parameters,
+    /// expand the instance. `false` when the instance could not be expanded at all
+    /// (its problem is reported).
     pub(super) fn use_module(&mut self, cx: &Ctx<'_>, u: &Item<spec::UseSpec>) -> bool {
-        let use_at = cx.origin(u.name_span.clone());
+        let Some(inst) = self.load_module(cx, u) else {
+            return false;
+        };
+        let Some(bound) = self.bind_use(cx, u, &inst) else {
+            return false;
+        };
+        self.expand_instance(cx, u, inst, bound);
+        true
+    }
+
+    /// Load the module file a `[use.NAME]` names, within the limits on nesting and
+    /// instances and outside a cycle, and report its parse diagnostics under the
+    /// instance's "while expanding" frame. `None` when there is nothing to expand:
+    /// a limit, a cycle, a missing file or a file with syntax errors (the instance
+    /// is dropped, so references into it are not reported again, and the rest of
+    /// the using file is still checked).
+    fn load_module(&mut self, cx: &Ctx<'_>, u: &Item<spec::UseSpec>) -> Option<Instance> {
         let mod_at = cx.origin(u.spec.module.span());
         let rel = u.spec.module.get_ref();
         let path = cx.dir.join(rel);
+        if !self.instance_allowed(cx, u) {
+            return None;
+        }
+        let canon = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
+        if self.stack.contains(&canon) {
+            self.diags.push(
+                mod_at.error(Code::ModuleCycle, format!("module '{rel}' uses itself"), "this use closes a cycle")
+                    .hint("a module cannot contain an instance of itself, directly or through other modules"),
+            );
+            return None;
+        }
+        let (file, parsed, parse_diags) =
+            match self.load(&path, &canon) {
+                Ok(l) => l,
+                Err(msg) => {
+                    self.diags
+                        .push(mod_at.error(Code::ModuleNotFound, msg, "this module").hint(
+                            format!(
+                                "module paths are relative to the file that uses them ({})",
+                                cx.dir.display()
+                            ),
+                        ));
+                    return None;
+                }
+            };
+        let frame = Label::new(
+            cx.file,
+            u.name_span.clone(),
+            format!("while expanding `{}` from {rel}", cx.qualify(&u.name)),
+        );
+        let mut trace: Vec<Label> = vec![frame];
+        trace.extend(cx.trace.iter().cloned());
+        let trace: Arc<[Label]> = Arc::from(trace);
+        for mut d in parse_diags {
+            d.trace = trace.to_vec();
+            self.diags.push(d);
+        }
+        if parsed.damaged || parsed.header_failed {
+            return None;
+        }
+        Some(Instance {
+            scope: cx.qualify(&u.name),
+            dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
+            canon,
+            file,
+            parsed,
+            trace,
+        })
+    }
+
+    /// Whether one more instance stays within [`MAX_DEPTH`] levels of nesting and
+    /// [`MAX_INSTANCES`] instances or [`MAX_ELEMENTS`] elements; reports it when
+    /// not.
+    fn instance_allowed(&mut self, cx: &Ctx<'_>, u: &Item<spec::UseSpec>) -> bool {
+        let mod_at = cx.origin(u.spec.module.span());
+        let rel = u.spec.module.get_ref();
         if cx.depth + 1 > MAX_DEPTH {
             self.diags.push(
                 mod_at
@@ -72,51 +197,25 @@ impl Expander {
             self.unreadable = true;
             return false;
         }
-        let canon = std::fs::canonicalize(&path).unwrap_or_else(|_| path.clone());
-        if self.stack.contains(&canon) {
-            self.diags.push(
-                mod_at.error(Code::ModuleCycle, format!("module '{rel}' uses itself"), "this use closes a cycle")
-                    .hint("a module cannot contain an instance of itself, directly or through other modules"),
-            );
-            return false;
-        }
-        let loaded =
-            match self.load(&path, &canon) {
-                Ok(l) => l,
-                Err(msg) => {
-                    self.diags
-                        .push(mod_at.error(Code::ModuleNotFound, msg, "this module").hint(
-                            format!(
-                                "module paths are relative to the file that uses them ({})",
-                                cx.dir.display()
-                            ),
-                        ));
-                    return false;
-                }
-            };
-        let (file, parsed, parse_diags) = loaded;
-        let frame = Label::new(
-            cx.file,
-            u.name_span.clone(),
-            format!("while expanding `{}` from {rel}", cx.qualify(&u.name)),
-        );
-        let mut trace: Vec<Label> = vec![frame];
-        trace.extend(cx.trace.iter().cloned());
-        let trace: Arc<[Label]> = Arc::from(trace);
-        for mut d in parse_diags {
-            d.trace = trace.to_vec();
-            self.diags.push(d);
-        }
-        // A module with syntax errors is not expanded: the instance is dropped,
-        // so references into it are not reported again, and the rest of the
-        // using file is still checked.
-        if parsed.damaged || parsed.header_failed {
-            return false;
-        }
-        let Some((m, _)) = &parsed.module else {
-            if parsed.architecture.is_some() {
+        true
+    }
+
+    /// Bind the module's parameters for this instance: the values the `[use.NAME]`
+    /// binds, then the module's defaults for the rest (a default may name a
+    /// parameter bound at the use site, `default = "$target"`: defaults see those
+    /// bindings, not each other). `None` when the file is not a module, so there is
+    /// nothing to bind against.
+    fn bind_use(
+        &mut self,
+        cx: &Ctx<'_>,
+        u: &Item<spec::UseSpec>,
+        inst: &Instance,
+    ) -> Option<Bindings> {
+        let rel = u.spec.module.get_ref();
+        let Some((m, _)) = &inst.parsed.module else {
+            if inst.parsed.architecture.is_some() {
                 self.diags.push(
-                    mod_at
+                    cx.origin(u.spec.module.span())
                         .error(
                             Code::NotAModule,
                             format!("'{rel}' is an architecture, not a module file"),
@@ -125,11 +224,9 @@ impl Expander {
                         .hint("a module file has a [module] section instead of [architecture]"),
                 );
             }
-            return false;
+            return None;
         };
-        // Bind parameters at the use site.
-        let mut env: HashMap<String, Bound> = HashMap::new();
-        let mut failed: HashSet<String> = HashSet::new();
+        let mut b = Bindings::default();
         for (key, value) in &u.spec.bind {
             let at = cx.origin(value.span());
             let Some(decl) = m.params.get(key) else {
@@ -147,78 +244,52 @@ impl Expander {
                 continue;
             };
             let kind = *decl.get_ref().kind.get_ref();
-            match self.bind_value(cx, key, kind, value, &at) {
-                Some(b) => {
-                    env.insert(key.clone(), b);
-                }
-                None => {
-                    failed.insert(key.clone());
-                }
-            }
+            let bound = self.bind_value(cx, key, kind, value, &at);
+            b.record(key, bound);
         }
-        let mcx_scope = cx.qualify(&u.name);
-        // A default may name a parameter bound at the use site (`default =
-        // "$target"`): defaults see those bindings, not each other.
-        let (bound, bound_failed) = (env.clone(), failed.clone());
+        let at_use = b.clone();
         for (key, decl) in &m.params {
-            if env.contains_key(key) || u.spec.bind.contains_key(key) {
+            if b.env.contains_key(key) || u.spec.bind.contains_key(key) {
                 continue;
             }
-            match &decl.get_ref().default {
-                Some(def) => {
-                    // A default is written in the module: names are local to the instance.
-                    let kind = *decl.get_ref().kind.get_ref();
-                    let inner = Ctx {
-                        file,
-                        dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
-                        scope: mcx_scope.clone(),
-                        env: &bound,
-                        failed: &bound_failed,
-                        trace: trace.clone(),
-                        defaults: cx.defaults,
-                        depth: cx.depth + 1,
-                    };
-                    let at = inner.origin(def.span());
-                    match self.bind_value(&inner, key, kind, def, &at) {
-                        Some(b) => {
-                            env.insert(key.clone(), b);
-                        }
-                        None => {
-                            failed.insert(key.clone());
-                        }
-                    }
-                }
-                None => {
-                    failed.insert(key.clone());
-                    self.diags.push(
-                        use_at
-                            .error(
-                                Code::UnboundParam,
-                                format!("parameter '{key}' of module '{rel}' is not bound"),
-                                "this instance",
-                            )
-                            .related(file, decl.span(), "declared here")
-                            .hint(format!("add {key} = ... to bind of [use.{}]", u.name)),
-                    );
-                }
-            }
+            let Some(def) = &decl.get_ref().default else {
+                b.failed.insert(key.clone());
+                self.diags.push(
+                    cx.origin(u.name_span.clone())
+                        .error(
+                            Code::UnboundParam,
+                            format!("parameter '{key}' of module '{rel}' is not bound"),
+                            "this instance",
+                        )
+                        .related(inst.file, decl.span(), "declared here")
+                        .hint(format!("add {key} = ... to bind of [use.{}]", u.name)),
+                );
+                continue;
+            };
+            // A default is written in the module: names are local to the instance.
+            let kind = *decl.get_ref().kind.get_ref();
+            let inner = inst.ctx(cx, &at_use);
+            let at = inner.origin(def.span());
+            let bound = self.bind_value(&inner, key, kind, def, &at);
+            b.record(key, bound);
         }
-        self.stack.push(canon);
-        self.ir.instances.insert(mcx_scope.clone());
-        let inner = Ctx {
-            file,
-            dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
-            scope: mcx_scope,
-            env: &env,
-            failed: &failed,
-            trace,
-            defaults: cx.defaults,
-            depth: cx.depth + 1,
-        };
-        self.expand(&parsed, inner);
+        Some(b)
+    }
+
+    /// Expand the module's elements under the instance's scope, then the inputs the
+    /// `[use.NAME]` gives them.
+    fn expand_instance(
+        &mut self,
+        cx: &Ctx<'_>,
+        u: &Item<spec::UseSpec>,
+        inst: Instance,
+        bound: Bindings,
+    ) {
+        self.stack.push(inst.canon.clone());
+        self.ir.instances.insert(inst.scope.clone());
+        self.expand(&inst.parsed, inst.ctx(cx, &bound));
         self.stack.pop();
         self.use_site_inputs(cx, u);
-        true
     }
 
     /// `inputs` of a `[use.NAME]`: appended to the instance's elements (their
