@@ -6,10 +6,6 @@
 
 pub mod api;
 pub mod campaign;
-/// The `dfc` command line, for the binary (`src/main.rs`) and its tests: not an
-/// API. Embedders use the modules below (a facade is `api` where it is built).
-#[doc(hidden)]
-pub mod cli;
 pub mod compile;
 pub mod diag;
 pub mod files;

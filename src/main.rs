@@ -1,11 +1,12 @@
-//! The `dfc` command line: argument parsing only; every subcommand lives in
-//! `dfc::cli`.
+//! The `dfc` command line: this file parses it; every subcommand lives in
+//! [`cli`], which is part of the binary, not of the library (it reaches the
+//! library through its public API, as any other front end does).
 
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use dfc::cli;
+mod cli;
 
 /// dfc — compile and run Dynamic Field Theory robot architectures.
 #[derive(Parser)]

@@ -22,12 +22,12 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use crate::campaign::results::{End, Header, MAX_SEQUENCES, ResultsFile, Sequence, Shard, Writer};
-use crate::campaign::sequence::{Controller, Setup, campaign_world};
-use crate::campaign::stats::{Summary, summarize};
-use crate::campaign::{figures, header, merge};
-use crate::trace::{Options, RunRecorder};
-use crate::world::plane::PlaneWorld;
+use dfc::campaign::results::{End, Header, MAX_SEQUENCES, ResultsFile, Sequence, Shard, Writer};
+use dfc::campaign::sequence::{Controller, Setup, campaign_world};
+use dfc::campaign::stats::{Summary, summarize};
+use dfc::campaign::{figures, header, merge};
+use dfc::trace::{Options, RunRecorder};
+use dfc::world::plane::PlaneWorld;
 
 /// The most worker threads `--jobs` may ask for.
 const MAX_JOBS: usize = 1024;
@@ -35,18 +35,18 @@ const MAX_JOBS: usize = 1024;
 /// Arguments of `dfc campaign`.
 #[derive(Debug, Clone, clap::Args)]
 #[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
-pub struct CampaignArgs {
+pub(crate) struct CampaignArgs {
     /// `merge`, or nothing to run a campaign.
     #[command(subcommand)]
-    pub command: Option<CampaignCommand>,
+    pub(crate) command: Option<CampaignCommand>,
     /// The campaign to run.
     #[command(flatten)]
-    pub run: RunCampaignArgs,
+    pub(crate) run: RunCampaignArgs,
 }
 
 /// Subcommands of `dfc campaign`.
 #[derive(Debug, Clone, clap::Subcommand)]
-pub enum CampaignCommand {
+pub(crate) enum CampaignCommand {
     /// Merge results files of one campaign (its shards) and print the summary the
     /// unsplit run prints.
     Merge(MergeArgs),
@@ -54,76 +54,76 @@ pub enum CampaignCommand {
 
 /// Arguments of `dfc campaign merge`.
 #[derive(Debug, Clone, clap::Args)]
-pub struct MergeArgs {
+pub(crate) struct MergeArgs {
     /// Results files (JSON lines) of one campaign.
     #[arg(required = true)]
-    pub files: Vec<PathBuf>,
+    pub(crate) files: Vec<PathBuf>,
     /// Write the merged results (sequences in index order, then the summary).
     #[arg(long, value_name = "PATH")]
-    pub out: Option<PathBuf>,
+    pub(crate) out: Option<PathBuf>,
     /// Draw the histograms (Figs. 4.18, 4.31, 4.32) into this directory.
     #[arg(long, value_name = "DIR")]
-    pub figures: Option<PathBuf>,
+    pub(crate) figures: Option<PathBuf>,
     /// Summarize even when sequences of the campaign are in none of the files
     /// (without it, an incomplete set is an error, exit 1, and nothing is written).
     #[arg(long)]
-    pub partial: bool,
+    pub(crate) partial: bool,
 }
 
 /// Arguments of a campaign run.
 #[derive(Debug, Clone, clap::Args)]
-pub struct RunCampaignArgs {
+pub(crate) struct RunCampaignArgs {
     /// Architecture file (TOML) that plays; omit with --scripted.
-    pub file: Option<PathBuf>,
+    pub(crate) file: Option<PathBuf>,
     /// World (campaigns run on `plane`).
     #[arg(long, value_name = "NAME", default_value = "plane")]
-    pub world: String,
+    pub(crate) world: String,
     /// A plane world file of your own instead of the shipped one.
     #[arg(long, value_name = "PATH")]
-    pub world_file: Option<PathBuf>,
+    pub(crate) world_file: Option<PathBuf>,
     /// A scenario on top of the world file (obstacles, launch ranges).
     #[arg(long, value_name = "S")]
-    pub scenario: Option<String>,
+    pub(crate) scenario: Option<String>,
     /// Plane inclination, degrees [default: the world file's, 5].
     #[arg(long, value_name = "DEG")]
-    pub inclination: Option<f64>,
+    pub(crate) inclination: Option<f64>,
     /// Sequences in the whole campaign (all shards).
     #[arg(long, value_name = "N")]
-    pub sequences: Option<u64>,
+    pub(crate) sequences: Option<u64>,
     /// Campaign seed; sequence i is seeded with SplitMix64(S, i).
     #[arg(long, value_name = "S", default_value_t = 0)]
-    pub seed: u64,
+    pub(crate) seed: u64,
     /// Threads [default: the available cores].
     #[arg(long, value_name = "J")]
-    pub jobs: Option<usize>,
+    pub(crate) jobs: Option<usize>,
     /// Run only shard K of M (the sequences with index mod M = K).
     #[arg(long, value_name = "K/M")]
-    pub shard: Option<String>,
+    pub(crate) shard: Option<String>,
     /// Results file (JSON lines).
     #[arg(long, value_name = "PATH", default_value = "results.jsonl")]
-    pub out: PathBuf,
+    pub(crate) out: PathBuf,
     /// Continue an unfinished results file: run only the missing sequences.
     #[arg(long)]
-    pub resume: bool,
+    pub(crate) resume: bool,
     /// Simulated-time cap per sequence, s (a perfect player would not stop).
     #[arg(long, value_name = "T", default_value_t = 600.0)]
-    pub max_seconds: f64,
+    pub(crate) max_seconds: f64,
     /// Draw the histograms (Figs. 4.18, 4.31, 4.32) into this directory.
     #[arg(long, value_name = "DIR")]
-    pub figures: Option<PathBuf>,
+    pub(crate) figures: Option<PathBuf>,
     /// Play with the scripted hitter (a baseline without neural dynamics).
     #[arg(long)]
-    pub scripted: bool,
+    pub(crate) scripted: bool,
     /// Run only sequence I and record it to --trace (MCAP), printing its line.
     #[arg(long, value_name = "I", requires = "trace")]
-    pub replay: Option<u64>,
+    pub(crate) replay: Option<u64>,
     /// Trace file of --replay.
     #[arg(long, value_name = "PATH", requires = "replay")]
-    pub trace: Option<PathBuf>,
+    pub(crate) trace: Option<PathBuf>,
 }
 
 /// Run `dfc campaign`.
-pub fn run(args: &CampaignArgs) -> ExitCode {
+pub(crate) fn run(args: &CampaignArgs) -> ExitCode {
     let r = match &args.command {
         Some(CampaignCommand::Merge(m)) => run_merge(m),
         None => run_campaign(&args.run),
@@ -149,7 +149,7 @@ fn run_campaign(a: &RunCampaignArgs) -> Result<ExitCode, String> {
         (None, false) => {
             return Err("give an architecture file (or --scripted for the scripted hitter)".into());
         }
-        (Some(f), false) => Some(crate::compile(f).map_err(|d| d.render())?),
+        (Some(f), false) => Some(dfc::compile(f).map_err(|d| d.render())?),
         (None, true) => None,
     };
     let controller = match &plan {
@@ -211,7 +211,7 @@ fn run_campaign(a: &RunCampaignArgs) -> Result<ExitCode, String> {
     let mut hits = done.values().map(|s| s.hits).sum::<u64>();
     let mut failed = done.values().filter(|s| s.end == End::Failed).count();
     let out = a.out.display().to_string();
-    let stats = crate::campaign::run::run(&setup, &todo, jobs, &stop, |s| {
+    let stats = dfc::campaign::run::run(&setup, &todo, jobs, &stop, |s| {
         writer
             .sequence(&s)
             .map_err(|e| format!("cannot write {out}: {e}"))?;
@@ -367,7 +367,7 @@ fn replay(
     let Controller::Plan(plan) = setup.controller else {
         return Err("--replay records the architecture's trace: not with --scripted".into());
     };
-    let seed = crate::campaign::seed::sequence_seed(setup.seed, index);
+    let seed = dfc::campaign::seed::sequence_seed(setup.seed, index);
     let w = PlaneWorld::new(setup.world.clone(), seed).map_err(|e| e.to_string())?;
     let mut rec = RunRecorder::create(
         trace,

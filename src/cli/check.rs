@@ -5,12 +5,12 @@ use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::compile::{self, Diagnostics};
-use crate::plan::{Plan, noise};
+use dfc::compile::{self, Diagnostics};
+use dfc::plan::{Plan, noise};
 
 /// Output format of `dfc check`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Format {
+pub(crate) enum Format {
     /// Human-readable, with source snippets.
     Human,
     /// One JSON document per file (for editors and CI).
@@ -19,21 +19,21 @@ pub enum Format {
 
 /// Validate architecture files; prints nothing and exits 0 when they are clean.
 #[derive(Debug, Clone, clap::Args)]
-pub struct CheckArgs {
+pub(crate) struct CheckArgs {
     /// Architecture files.
     #[arg(required = true)]
-    pub files: Vec<PathBuf>,
+    pub(crate) files: Vec<PathBuf>,
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Human)]
-    pub format: Format,
+    pub(crate) format: Format,
     /// Also print the lowered plan's element counts, state size and couplings.
     #[arg(long)]
-    pub plan: bool,
+    pub(crate) plan: bool,
     /// Check the ports against this world's: `catching`, `plane`, or `null`
     /// (which offers exactly the architecture's ports: nothing more to check).
     /// Units inside the architecture are checked without a world.
     #[arg(long, value_name = "NAME")]
-    pub world: Option<String>,
+    pub(crate) world: Option<String>,
 }
 
 /// Simulated seconds the noise estimate of `--plan` assumes (`dfc run`'s
@@ -53,7 +53,7 @@ fn report(d: &Diagnostics, format: Format) {
 
 /// Run `dfc check`: exit 0 clean (warnings allowed), 1 problems found, 2 usage
 /// or I/O error.
-pub fn run(args: &CheckArgs) -> ExitCode {
+pub(crate) fn run(args: &CheckArgs) -> ExitCode {
     // The null world provides whatever the architecture declares: accepted, and
     // said in one line, so that a script checking "against the world it runs on"
     // works for every world.
@@ -65,7 +65,7 @@ pub fn run(args: &CheckArgs) -> ExitCode {
         }
         *w != "null"
     });
-    let world_ports = match world.map(crate::world::ports_of) {
+    let world_ports = match world.map(dfc::world::ports_of) {
         None => None,
         Some(Ok(p)) => Some(p),
         Some(Err(e)) => {
@@ -76,8 +76,8 @@ pub fn run(args: &CheckArgs) -> ExitCode {
     let mut code = 0u8;
     for file in &args.files {
         // Robot description files (a [robot] table) have their own checks.
-        if crate::robot::description::is_robot_file(file) {
-            let (_, diags) = crate::robot::description::check_file(file);
+        if dfc::robot::description::is_robot_file(file) {
+            let (_, diags) = dfc::robot::description::check_file(file);
             report(&diags, args.format);
             if diags.has_errors() && code == 0 {
                 code = 1;

@@ -14,17 +14,17 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use crate::robot::can::CanSpec;
-use crate::robot::can::slcan::SlcanAdapter;
-use crate::robot::clock::WallClock;
-use crate::robot::description::Robot;
-use crate::robot::link::Link;
-use crate::robot::sim::{SimModules, parse_faults, serve};
-use crate::robot::world::{Connection, connect};
+use dfc::robot::can::CanSpec;
+use dfc::robot::can::slcan::SlcanAdapter;
+use dfc::robot::clock::WallClock;
+use dfc::robot::description::Robot;
+use dfc::robot::link::Link;
+use dfc::robot::sim::{SimModules, parse_faults, serve};
+use dfc::robot::world::{Connection, connect};
 
 /// What to do.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Action {
+pub(crate) enum Action {
     /// Serve simulated modules over SLCAN (a pseudo-terminal or serial device).
     Simulate,
     /// List the module addresses that answer.
@@ -39,26 +39,26 @@ pub enum Action {
 
 /// Arguments of `dfc cora`.
 #[derive(Debug, Clone, clap::Args)]
-pub struct CoraArgs {
+pub(crate) struct CoraArgs {
     /// What to do.
     #[arg(value_enum)]
-    pub action: Action,
+    pub(crate) action: Action,
     /// The bus: sim, socketcan:IFACE, slcan:DEVICE, or (simulate) slcan:pty.
     #[arg(long, value_name = "SPEC", default_value = "sim")]
-    pub can: String,
+    pub(crate) can: String,
     /// Robot file, or `cora` for the shipped robots/cora.toml.
     #[arg(long, value_name = "ROBOT", default_value = "cora")]
-    pub robot: String,
+    pub(crate) robot: String,
     /// Faults of the simulated modules: a TOML file, or MODULE:KIND[@S|#N],…
     #[arg(long, value_name = "F")]
-    pub faults: Option<String>,
+    pub(crate) faults: Option<String>,
     /// simulate: stop after this many seconds (default: until interrupted).
     #[arg(long, value_name = "S")]
-    pub seconds: Option<f64>,
+    pub(crate) seconds: Option<f64>,
 }
 
 /// Run `dfc cora`.
-pub fn run(a: &CoraArgs) -> ExitCode {
+pub(crate) fn run(a: &CoraArgs) -> ExitCode {
     match go(a) {
         Ok(()) => ExitCode::SUCCESS,
         Err((code, msg)) => {
@@ -96,7 +96,7 @@ fn go(a: &CoraArgs) -> Result<(), (u8, String)> {
     };
     let bus = connect(&robot, &conn).map_err(usage)?;
     let mut link = Link::new(bus.transport, bus.clock, robot.clone(), 0.02);
-    let fault = |e: crate::robot::link::LinkError| (1u8, e.to_string());
+    let fault = |e: dfc::robot::link::LinkError| (1u8, e.to_string());
     match a.action {
         Action::Scan => {
             let found = link.scan().map_err(fault)?;
@@ -126,7 +126,7 @@ fn go(a: &CoraArgs) -> Result<(), (u8, String)> {
                             "joint {i} ({}, module {}): {p:.4} rad, {s}",
                             j.name, j.module
                         );
-                        bad |= s.0 & crate::robot::powercube::CubeState::FAULTS != 0;
+                        bad |= s.0 & dfc::robot::powercube::CubeState::FAULTS != 0;
                     }
                     (Err(e), _) | (_, Err(e)) => {
                         println!("joint {i} ({}, module {}): {}", j.name, j.module, e.cause);
@@ -161,9 +161,9 @@ fn go(a: &CoraArgs) -> Result<(), (u8, String)> {
 /// before the adapter is drained or configured, and is sent again once the
 /// channel is open. Every wait on the way has a deadline.
 fn halt(robot: &Robot, spec: &CanSpec) -> Result<(), (u8, String)> {
-    use crate::robot::powercube::{Broadcast, Message, encode};
+    use dfc::robot::powercube::{Broadcast, Message, encode};
     let frame = encode(&Message::Broadcast(Broadcast::HaltAll));
-    let t = crate::robot::can::open_sending_first(spec, robot.bitrate, &[frame]).map_err(|e| {
+    let t = dfc::robot::can::open_sending_first(spec, robot.bitrate, &[frame]).map_err(|e| {
         (
             1u8,
             format!("{e}; the broadcast halt 0x100 [02] was written first, but the bus could not be opened after it: check that the arm stopped"),
@@ -178,10 +178,10 @@ fn halt(robot: &Robot, spec: &CanSpec) -> Result<(), (u8, String)> {
 fn simulate(
     robot: &Robot,
     spec: &CanSpec,
-    faults: &[crate::robot::sim::Fault],
+    faults: &[dfc::robot::sim::Fault],
     seconds: Option<f64>,
 ) -> Result<(), (u8, String)> {
-    let io = |e: crate::robot::can::TransportError| (2u8, e.to_string());
+    let io = |e: dfc::robot::can::TransportError| (2u8, e.to_string());
     let mut port = match spec {
         CanSpec::SlcanPty => {
             let (a, path) = SlcanAdapter::on_new_pty().map_err(io)?;
@@ -223,7 +223,7 @@ fn simulate(
         });
     }
     let clock = WallClock::new();
-    let mut show = |e: &crate::robot::sim::SimEvent| {
+    let mut show = |e: &dfc::robot::sim::SimEvent| {
         eprintln!("sim: {:.3} s module {}: {}", e.t, e.module, e.what);
     };
     let frames = serve(&mut port, &mut modules, &clock, &stop, Some(&mut show)).map_err(io)?;

@@ -3,35 +3,35 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::trace::Selector;
-use crate::trace::diff::{DiffOptions, diff};
+use dfc::trace::Selector;
+use dfc::trace::diff::{DiffOptions, diff};
 
 /// Compare two traces: exit 0 when every shared channel agrees within
 /// |a − b| ≤ atol + rtol·max(|a|, |b|), the world's events match and neither
 /// ends before the other, else 1.
 #[derive(Debug, Clone, clap::Args)]
-pub struct DiffArgs {
+pub(crate) struct DiffArgs {
     /// First trace.
-    pub a: PathBuf,
+    pub(crate) a: PathBuf,
     /// Second trace.
-    pub b: PathBuf,
+    pub(crate) b: PathBuf,
     /// Absolute tolerance.
     #[arg(long, default_value_t = 1e-9)]
-    pub atol: f64,
+    pub(crate) atol: f64,
     /// Relative tolerance.
     #[arg(long, default_value_t = 1e-9)]
-    pub rtol: f64,
+    pub(crate) rtol: f64,
     /// Compare only channels matching these globs (`*`, `?`; comma-separated or repeated).
     #[arg(long)]
-    pub channels: Vec<String>,
+    pub(crate) channels: Vec<String>,
     /// Leave out damaged chunks (a CRC or size that does not match) with a warning,
     /// instead of failing.
     #[arg(long)]
-    pub skip_bad_chunks: bool,
+    pub(crate) skip_bad_chunks: bool,
 }
 
 /// Run `dfc diff`.
-pub fn run(args: &DiffArgs) -> ExitCode {
+pub(crate) fn run(args: &DiffArgs) -> ExitCode {
     let (a, b) = match (
         super::open_trace_with(&args.a, args.skip_bad_chunks),
         super::open_trace_with(&args.b, args.skip_bad_chunks),

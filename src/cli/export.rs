@@ -4,32 +4,32 @@ use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::trace::Selector;
+use dfc::trace::Selector;
 
 /// Print a trace's scalar channels as CSV (a `t` column, then one column per
 /// channel), for spreadsheets, pandas or a quick `grep`. Field channels are left
 /// out: they have one value per sample of their dimension.
 #[derive(Debug, Clone, clap::Args)]
-pub struct ExportArgs {
+pub(crate) struct ExportArgs {
     /// Trace file (MCAP).
-    pub trace: PathBuf,
+    pub(crate) trace: PathBuf,
     /// Export only channels matching these globs (`*`, `?`; comma-separated or repeated).
     #[arg(long)]
-    pub channels: Vec<String>,
+    pub(crate) channels: Vec<String>,
     /// Start of the time window, s.
     #[arg(long)]
-    pub from: Option<f64>,
+    pub(crate) from: Option<f64>,
     /// End of the time window, s.
     #[arg(long)]
-    pub to: Option<f64>,
+    pub(crate) to: Option<f64>,
     /// Leave out damaged chunks (a CRC or size that does not match) with a warning,
     /// instead of failing.
     #[arg(long)]
-    pub skip_bad_chunks: bool,
+    pub(crate) skip_bad_chunks: bool,
 }
 
 /// Run `dfc export`.
-pub fn run(args: &ExportArgs) -> ExitCode {
+pub(crate) fn run(args: &ExportArgs) -> ExitCode {
     let trace = match super::open_trace_with(&args.trace, args.skip_bad_chunks) {
         Ok(t) => t,
         Err(code) => return code,

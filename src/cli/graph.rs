@@ -3,18 +3,18 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::compile;
+use dfc::compile;
 
 /// Print the flattened dependency graph as Graphviz DOT (pipe into `dot -Tsvg`).
 #[derive(Debug, Clone, clap::Args)]
-pub struct GraphArgs {
+pub(crate) struct GraphArgs {
     /// Architecture file.
-    pub file: PathBuf,
+    pub(crate) file: PathBuf,
 }
 
 /// Run `dfc graph`: exit 0 with the DOT on stdout, 1 when the file has errors,
 /// 2 when it cannot be read.
-pub fn run(args: &GraphArgs) -> ExitCode {
+pub(crate) fn run(args: &GraphArgs) -> ExitCode {
     let (compiled, diags) = compile::check_file(&args.file, None);
     match compiled {
         Some(c) => {

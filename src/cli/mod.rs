@@ -3,21 +3,21 @@
 //!
 //! Exit codes: 0 success, 1 a finding (e.g. traces differ), 2 usage or I/O error.
 
-pub mod campaign;
-pub mod check;
-pub mod cora;
-pub mod diff;
-pub mod events;
-pub mod export;
-pub mod graph;
-pub mod plot;
-pub mod run;
-pub mod schema;
+pub(crate) mod campaign;
+pub(crate) mod check;
+pub(crate) mod cora;
+pub(crate) mod diff;
+pub(crate) mod events;
+pub(crate) mod export;
+pub(crate) mod graph;
+pub(crate) mod plot;
+pub(crate) mod run;
+pub(crate) mod schema;
 
 use std::path::Path;
 use std::process::ExitCode;
 
-use crate::trace::{ReadOptions, Trace};
+use dfc::trace::{ReadOptions, Trace};
 
 /// Open a trace for a subcommand: on error print it and give exit code 2; warn
 /// on stderr when the file was cut short.

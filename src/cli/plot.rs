@@ -3,42 +3,42 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use crate::plot::{Plot, save_figure};
-use crate::trace::Selector;
-use crate::trace::layout::{LayoutOptions, figure};
+use dfc::plot::{Plot, save_figure};
+use dfc::trace::Selector;
+use dfc::trace::layout::{LayoutOptions, figure};
 
 /// Draw a trace: node time courses grouped by instance, fields as kymographs,
 /// ports and timing variables as line plots, world events as dotted lines.
 #[derive(Debug, Clone, clap::Args)]
-pub struct PlotArgs {
+pub(crate) struct PlotArgs {
     /// Trace file (MCAP).
-    pub trace: PathBuf,
+    pub(crate) trace: PathBuf,
     /// Output image, `.png` or `.svg`.
     #[arg(long)]
-    pub out: PathBuf,
+    pub(crate) out: PathBuf,
     /// Draw only channels matching these globs (`*`, `?`; comma-separated or repeated).
     #[arg(long)]
-    pub channels: Vec<String>,
+    pub(crate) channels: Vec<String>,
     /// Start of the time window, s.
     #[arg(long)]
-    pub from: Option<f64>,
+    pub(crate) from: Option<f64>,
     /// End of the time window, s.
     #[arg(long)]
-    pub to: Option<f64>,
+    pub(crate) to: Option<f64>,
     /// Figure width, pixels.
     #[arg(long, default_value_t = 1000)]
-    pub width: u32,
+    pub(crate) width: u32,
     /// Height of each panel, pixels.
     #[arg(long, default_value_t = 220)]
-    pub panel_height: u32,
+    pub(crate) panel_height: u32,
     /// Also draw the line plots of this trace, dashed, for comparison (say, the
     /// unperturbed run under a perturbed one, as the thesis's Figs. 3.18 and 3.26).
     #[arg(long, value_name = "TRACE")]
-    pub against: Option<PathBuf>,
+    pub(crate) against: Option<PathBuf>,
 }
 
 /// Run `dfc plot`.
-pub fn run(args: &PlotArgs) -> ExitCode {
+pub(crate) fn run(args: &PlotArgs) -> ExitCode {
     let ext = args
         .out
         .extension()
@@ -114,7 +114,7 @@ fn overlay(panels: &mut [Plot], other: &[Plot], name: &str) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plot::{Panel, Series, Stroke};
+    use dfc::plot::{Panel, Series, Stroke};
 
     fn lines(title: &str, labels: &[&str]) -> Plot {
         Plot::Lines(Panel {

@@ -13,7 +13,7 @@
 //! usage, I/O or compile error, 130/143 interrupted.
 //!
 //! `--live` serves the run to Foxglove, `--watch` follows edits of the
-//! architecture's files, `--live-rate` paces the run (see `crate::live`).
+//! architecture's files, `--live-rate` paces the run (see `dfc::live`).
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -22,71 +22,71 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-use crate::live::{EVENT_SOURCE, LiveOptions, Session};
-use crate::plan::Plan;
-use crate::plan::PlanError;
-use crate::runtime::Simulation;
-use crate::runtime::bind::{BindError, Binding, bind};
-use crate::runtime::driver::{
+use dfc::live::{EVENT_SOURCE, LiveOptions, Session};
+use dfc::plan::Plan;
+use dfc::plan::PlanError;
+use dfc::runtime::Simulation;
+use dfc::runtime::bind::{BindError, Binding, bind};
+use dfc::runtime::driver::{
     Observer, Replacement, RunError, RunSummary, run_lockstep, run_realtime,
 };
-use crate::trace::{Compression, Encoding, Options, RunRecorder, TraceError};
-use crate::world::registry;
-use crate::world::{World, WorldError};
+use dfc::trace::{Compression, Encoding, Options, RunRecorder, TraceError};
+use dfc::world::registry;
+use dfc::world::{World, WorldError};
 
 /// Arguments of `dfc run`.
 #[derive(Debug, Clone, clap::Args)]
 #[command(group(clap::ArgGroup::new("live_or_watch").args(["live", "watch"]).multiple(true)))]
-pub struct RunArgs {
+pub(crate) struct RunArgs {
     /// Architecture file (TOML).
-    pub file: PathBuf,
+    pub(crate) file: PathBuf,
     /// World to run against (`null`: the architecture's own sensors, constant or
     /// scripted by --scenario).
     #[arg(long, value_name = "NAME")]
-    pub world: String,
+    pub(crate) world: String,
     /// World-specific scenario: a shipped name or a path to a scenario file (for
     /// `null`: a TOML file of scripted sensor values).
     #[arg(long, value_name = "S")]
-    pub scenario: Option<String>,
+    pub(crate) scenario: Option<String>,
     /// A world file of your own instead of the shipped one (named scenarios are
     /// looked for beside it first: `my/plane.toml` → `my/plane/NAME.toml`).
     #[arg(long, value_name = "PATH")]
-    pub world_file: Option<PathBuf>,
+    pub(crate) world_file: Option<PathBuf>,
     /// Simulated duration, s [default: the scenario's own length, else 10].
     #[arg(long, value_name = "T")]
-    pub duration: Option<f64>,
+    pub(crate) duration: Option<f64>,
     /// Noise seed (runtime and world) [default: 0].
     #[arg(long, value_name = "N")]
-    pub seed: Option<u64>,
+    pub(crate) seed: Option<u64>,
     /// Write the run to this MCAP trace (Foxglove opens it as it is).
     #[arg(long, value_name = "PATH")]
-    pub out: Option<PathBuf>,
+    pub(crate) out: Option<PathBuf>,
     /// Record only channels matching these globs (`*`, `?`; repeat or comma-separate).
     #[arg(long, value_name = "GLOB")]
-    pub record: Vec<String>,
+    pub(crate) record: Vec<String>,
     /// Trace message encoding: `binary` (alias `protobuf`: compact, f32 values,
     /// schema in the file; the cheap one to record), or `json` (f64 values, text);
     /// Foxglove and the official MCAP readers decode both.
     #[arg(long, value_name = "E", value_enum, default_value_t = EncodingArg::Binary)]
-    pub encoding: EncodingArg,
+    pub(crate) encoding: EncodingArg,
     /// Chunk compression (default: none for the compact encoding, whose noisy
     /// samples hardly shrink; zstd for JSON).
     #[arg(long, value_name = "C", value_enum)]
-    pub compression: Option<CompressionArg>,
+    pub(crate) compression: Option<CompressionArg>,
     /// Record every k-th step.
     #[arg(long, value_name = "K", default_value_t = 1)]
-    pub every: u32,
+    pub(crate) every: u32,
     /// Also draw the trace (default layout) to this PNG or SVG; needs --out.
     #[arg(long, value_name = "PATH", requires = "out")]
-    pub plot: Option<PathBuf>,
+    pub(crate) plot: Option<PathBuf>,
     /// Pace steps on the wall clock at the plan's dt and count missed deadlines.
     #[arg(long)]
-    pub realtime: bool,
+    pub(crate) realtime: bool,
     /// Serve the run live over the Foxglove WebSocket protocol on HOST:PORT,
     /// `:PORT` (on 127.0.0.1; `:0` picks a free port) or PORT [default:
     /// 127.0.0.1:8765] (parameters settable from Foxglove's Parameters panel).
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8765", value_parser = live_addr)]
-    pub live: Option<String>,
+    pub(crate) live: Option<String>,
     /// Pace a live or watched run at X simulated seconds per wall-clock second
     /// (without --realtime's deadline accounting) [default with --watch: 1].
     #[arg(
@@ -95,26 +95,26 @@ pub struct RunArgs {
         requires = "live_or_watch",
         conflicts_with = "realtime"
     )]
-    pub live_rate: Option<f64>,
+    pub(crate) live_rate: Option<f64>,
     /// Let browser pages from this origin connect to --live besides Foxglove's
     /// own (e.g. http://localhost:3000; repeatable).
     #[arg(long, value_name = "ORIGIN")]
-    pub live_origin: Vec<String>,
+    pub(crate) live_origin: Vec<String>,
     /// Serve --live without the right to set parameters.
     #[arg(long)]
-    pub live_read_only: bool,
+    pub(crate) live_read_only: bool,
     /// Watch the architecture and its modules; on save, continue on the new plan
     /// with the state of every unchanged element carried over.
     #[arg(long)]
-    pub watch: bool,
+    pub(crate) watch: bool,
     /// Drive the world's racket through a robot arm (`--robot cora --can sim`).
     #[command(flatten)]
-    pub robot: crate::robot::world::RobotArgs,
+    pub(crate) robot: dfc::robot::world::RobotArgs,
 }
 
 /// `--encoding`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum EncodingArg {
+pub(crate) enum EncodingArg {
     /// Compact: f32 values in protobuf messages, the schema in the file.
     #[value(alias = "protobuf")]
     Binary,
@@ -124,7 +124,7 @@ pub enum EncodingArg {
 
 /// `--compression`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum CompressionArg {
+pub(crate) enum CompressionArg {
     /// Chunks as they are.
     None,
     /// LZ4 frames: cheap.
@@ -154,7 +154,7 @@ impl From<CompressionArg> for Compression {
 
 impl RunArgs {
     /// The noise seed (0 unless given).
-    pub fn seed(&self) -> u64 {
+    pub(crate) fn seed(&self) -> u64 {
         self.seed.unwrap_or(0)
     }
 }
@@ -258,11 +258,11 @@ fn catch_signals() -> std::io::Result<Interrupt> {
 
 /// Compile the architecture; the error is the rendered diagnostics.
 fn compile_file(path: &Path) -> Result<Plan, String> {
-    crate::compile(path).map_err(|d| d.render())
+    dfc::compile(path).map_err(|d| d.render())
 }
 
 /// Run `dfc run` and report on stderr.
-pub fn run(args: &RunArgs) -> ExitCode {
+pub(crate) fn run(args: &RunArgs) -> ExitCode {
     let plan = match compile_file(&args.file) {
         Ok(p) => p,
         Err(e) => {
@@ -330,7 +330,7 @@ fn plural(n: u64) -> &'static str {
 }
 
 /// Simulated seconds when neither `--duration` nor the world's scenario says.
-use crate::api::DEFAULT_DURATION;
+use dfc::api::DEFAULT_DURATION;
 
 fn run_plan(plan: &Plan, args: &RunArgs, interrupt: &Interrupt) -> Result<RunSummary, Fail> {
     let run = open_run(plan, args)?;
@@ -405,7 +405,7 @@ fn open_run(plan: &Plan, args: &RunArgs) -> Result<OpenRun, SetupError> {
             rate: args.live_rate.or(paced.then_some(1.0)),
             watch: args.watch,
             seed: args.seed(),
-            access: crate::live::Access {
+            access: dfc::live::Access {
                 origins: args.live_origin.clone(),
                 read_only: args.live_read_only,
             },
@@ -512,7 +512,7 @@ fn scenario_path(args: &RunArgs) -> Result<Option<String>, SetupError> {
     if args.world_file.is_some() {
         return Ok(Some(s.to_owned()));
     }
-    let shipped = [crate::world::files::CATCHING, crate::world::files::PLANE]
+    let shipped = [dfc::world::files::CATCHING, dfc::world::files::PLANE]
         .into_iter()
         .find(|w| w.world == args.world);
     let mut known: Vec<String> = shipped
@@ -539,7 +539,7 @@ fn scenario_path(args: &RunArgs) -> Result<Option<String>, SetupError> {
         .map(|d| d.join(format!("{s}.toml")).display().to_string())
         .collect::<Vec<_>>()
         .join(", ");
-    let guess = crate::diag::did_you_mean(s, known.iter().map(String::as_str))
+    let guess = dfc::diag::did_you_mean(s, known.iter().map(String::as_str))
         .map(|g| format!("; did you mean '{g}'?"))
         .unwrap_or_default();
     let listed = if known.is_empty() {
@@ -554,10 +554,10 @@ fn scenario_path(args: &RunArgs) -> Result<Option<String>, SetupError> {
 }
 
 /// What `dfc run` says about noise before it starts: elements noise may switch
-/// on from rest within the run (an estimate, `crate::plan::noise`), and a seed
+/// on from rest within the run (an estimate, `dfc::plan::noise`), and a seed
 /// that changes nothing.
 fn noise_notes(plan: &Plan, args: &RunArgs, duration: f64) -> Vec<String> {
-    let mut notes: Vec<String> = crate::plan::noise::ignitions(plan, duration)
+    let mut notes: Vec<String> = dfc::plan::noise::ignitions(plan, duration)
         .iter()
         .map(|ig| format!("warning: {}", ig.describe(duration)))
         .collect();
@@ -582,12 +582,12 @@ fn noise_notes(plan: &Plan, args: &RunArgs, duration: f64) -> Vec<String> {
 
 /// Draw the trace at `out` with the default layout into `plot`.
 fn draw(out: &Path, plot: &Path) {
-    let drawn = crate::trace::Trace::open(out)
+    let drawn = dfc::trace::Trace::open(out)
         .map_err(|e| e.to_string())
         .and_then(|t| {
             let panels =
-                crate::trace::layout::figure(&t, &crate::trace::layout::LayoutOptions::default());
-            crate::plot::save_figure(plot, &panels, 1100, 220).map_err(|e| e.to_string())
+                dfc::trace::layout::figure(&t, &dfc::trace::layout::LayoutOptions::default());
+            dfc::plot::save_figure(plot, &panels, 1100, 220).map_err(|e| e.to_string())
         });
     match drawn {
         Ok(()) => eprintln!("plot: {}", plot.display()),
@@ -614,7 +614,7 @@ impl Observer for Tee<'_> {
             l.on_step(sim, world);
         }
     }
-    fn on_events(&mut self, events: &[crate::world::WorldEvent]) {
+    fn on_events(&mut self, events: &[dfc::world::WorldEvent]) {
         self.progress.on_events(events);
         if let Some(r) = self.recorder.as_mut() {
             r.on_events(events);
@@ -648,7 +648,7 @@ struct Progress {
     shown: bool,
     count: u64,
     /// The world's first events, printed after the run (what happened, at a glance).
-    events: Vec<crate::world::WorldEvent>,
+    events: Vec<dfc::world::WorldEvent>,
     /// Events beyond those kept.
     more: u64,
 }
@@ -697,7 +697,7 @@ impl Progress {
 }
 
 impl Observer for Progress {
-    fn on_events(&mut self, events: &[crate::world::WorldEvent]) {
+    fn on_events(&mut self, events: &[dfc::world::WorldEvent]) {
         for e in events {
             if self.events.len() < EVENTS_SHOWN {
                 self.events.push(e.clone());
@@ -751,7 +751,7 @@ impl Observer for Progress {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plan::{Dynamics, InputPlan, Signal};
+    use dfc::plan::{Dynamics, InputPlan, Signal};
 
     fn plan() -> Plan {
         let mut b = Plan::builder("p", 0.01);
@@ -801,7 +801,7 @@ mod tests {
         let mut a = args("null", None);
         a.out = Some(out.clone());
         let s = run_plan(&plan(), &a, &Interrupt::default()).expect("run");
-        let t = crate::trace::Trace::open(&out).expect("trace");
+        let t = dfc::trace::Trace::open(&out).expect("trace");
         assert!(t.truncated().is_none());
         let n = t
             .channels
@@ -822,8 +822,7 @@ mod tests {
             run_plan(&plan(), &a, &Interrupt::default()),
             Err(Fail::Run(..))
         ));
-        let t =
-            crate::trace::Trace::open(&dir.join("stopped.mcap")).expect("trace of a stopped run");
+        let t = dfc::trace::Trace::open(&dir.join("stopped.mcap")).expect("trace of a stopped run");
         let n = t.channels.iter().find(|c| c.spec.name == "n").unwrap();
         assert!(n.len() > 40 && n.len() < 100, "{} samples", n.len());
     }
@@ -846,7 +845,7 @@ mod tests {
             }
             other => panic!("expected an interrupted run, got {other:?}"),
         }
-        let t = crate::trace::Trace::open(&out).expect("trace");
+        let t = dfc::trace::Trace::open(&out).expect("trace");
         assert!(t.truncated().is_none(), "summary and footer written");
     }
 
@@ -860,7 +859,7 @@ mod tests {
     #[test]
     fn exit_kinds() {
         assert!(
-            matches!(run_plan(&plan(), &args("nowhere", None), &Interrupt::default()), Err(Fail::Setup(SetupError::World(e))) if e.to_string().contains("known worlds: null") && e.kind() == crate::world::WorldErrorKind::Unknown)
+            matches!(run_plan(&plan(), &args("nowhere", None), &Interrupt::default()), Err(Fail::Setup(SetupError::World(e))) if e.to_string().contains("known worlds: null") && e.kind() == dfc::world::WorldErrorKind::Unknown)
         );
         let mut a = args("null", None);
         a.duration = Some(-1.0);

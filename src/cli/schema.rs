@@ -6,18 +6,18 @@ use std::process::ExitCode;
 /// Print the JSON Schema of the architecture format (editors with TOML schema
 /// support validate and complete architecture files with it).
 #[derive(Debug, Clone, clap::Args)]
-pub struct SchemaArgs {
+pub(crate) struct SchemaArgs {
     /// The schema of robot description files (robots/*.toml) instead.
     #[arg(long)]
-    pub robot: bool,
+    pub(crate) robot: bool,
 }
 
 /// Run `dfc schema`.
-pub fn run(args: &SchemaArgs) -> ExitCode {
+pub(crate) fn run(args: &SchemaArgs) -> ExitCode {
     if args.robot {
-        print!("{}", crate::robot::description::json_schema());
+        print!("{}", dfc::robot::description::json_schema());
     } else {
-        print!("{}", crate::spec::json_schema());
+        print!("{}", dfc::spec::json_schema());
     }
     ExitCode::SUCCESS
 }

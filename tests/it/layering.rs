@@ -156,3 +156,24 @@ fn the_reader_sees_paths_and_use_groups() {
     assert_eq!(named, ["plan", "runtime", "trace", "world"]);
     assert!(Path::new(&repo("src/lib.rs")).is_file());
 }
+
+/// The command line belongs to the binary (`src/main.rs` declares `mod cli`), not
+/// to the library: it reaches the library through its public API only.
+#[test]
+fn the_command_line_is_the_binarys_not_the_librarys() {
+    let declares_cli = |path: &str| {
+        std::fs::read_to_string(repo(path))
+            .unwrap()
+            .lines()
+            .map(|l| l.trim_start())
+            .any(|l| l.strip_prefix("pub ").unwrap_or(l).starts_with("mod cli"))
+    };
+    assert!(
+        !declares_cli("src/lib.rs"),
+        "src/lib.rs declares a cli module"
+    );
+    assert!(
+        declares_cli("src/main.rs"),
+        "src/main.rs does not declare mod cli"
+    );
+}

@@ -1,6 +1,5 @@
 //! The runtime on the compiled architectures of the repository.
 
-use dfc::cli::run::{RunArgs, run};
 use dfc::runtime::Simulation;
 use dfc::runtime::bind::bind;
 use dfc::runtime::driver::{NoObserver, run_lockstep};
@@ -33,39 +32,27 @@ fn catching_architecture_runs_against_null_and_catching_worlds() {
     }
 }
 
+/// `dfc run`'s exit codes: 0 for a run, 2 for a file that is not there and for a
+/// world that does not exist.
 #[test]
 fn dfc_run_exit_codes() {
-    let args = |file: &str, world: &str| RunArgs {
-        file: file.into(),
-        world: world.into(),
-        scenario: None,
-        world_file: None,
-        duration: Some(1.0),
-        seed: None,
-        out: None,
-        record: Vec::new(),
-        encoding: dfc::cli::run::EncodingArg::Json,
-        compression: None,
-        every: 1,
-        plot: None,
-        realtime: false,
-        live: None,
-        live_rate: None,
-        live_origin: Vec::new(),
-        live_read_only: false,
-        watch: false,
-        robot: Default::default(),
+    let run = |file: &str, world: &str| {
+        let (code, _, err) = crate::common::dfc(&[
+            "run",
+            file,
+            "--world",
+            world,
+            "--duration",
+            "1",
+            "--encoding",
+            "json",
+        ]);
+        (code, err)
     };
-    assert_eq!(
-        run(&args("architectures/catching.toml", "catching")),
-        std::process::ExitCode::SUCCESS
-    );
-    assert_eq!(
-        run(&args("architectures/none.toml", "null")),
-        std::process::ExitCode::from(2)
-    );
-    assert_eq!(
-        run(&args("architectures/catching.toml", "mars")),
-        std::process::ExitCode::from(2)
-    );
+    let (code, err) = run("architectures/catching.toml", "catching");
+    assert_eq!(code, 0, "{err}");
+    let (code, err) = run("architectures/none.toml", "null");
+    assert_eq!(code, 2, "{err}");
+    let (code, err) = run("architectures/catching.toml", "mars");
+    assert_eq!(code, 2, "{err}");
 }
