@@ -186,8 +186,13 @@ fn run_campaign(a: &RunCampaignArgs) -> Result<ExitCode, String> {
                 a.can
             ));
         }
-        let robot =
+        let mut robot =
             dfc::robot::description::Robot::open(r).map_err(|d| format!("robot file:\n{d}"))?;
+        // --inclination tilts the plane for the robot too (its file's tilt is the
+        // default the world file's agrees with).
+        if let Some(deg) = a.inclination {
+            robot = robot.with_inclination(deg.to_radians());
+        }
         setup = setup.with_robot(robot).map_err(|e| e.to_string())?;
     }
     let stop = Arc::new(AtomicBool::new(false));
