@@ -225,14 +225,11 @@ impl Default for ModuleParams {
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Drive {
     Idle,
-    /// To a position at a speed and an acceleration. An FSTEP has a time `left`
-    /// to get there: its speed is what the rest of the way needs in the rest of
-    /// the time, and MaxVel once the time is up (after a detour, say).
+    /// To a position at an acceleration and a pace.
     Step {
         to: f64,
-        vel: f64,
         acc: f64,
-        left: Option<f64>,
+        pace: Pace,
     },
     Vel(f64),
     Homing {
@@ -240,6 +237,19 @@ enum Drive {
         t0: f64,
     },
 }
+
+/// How fast a step goes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Pace {
+    /// At this speed (FRAMP: TargetVel).
+    Speed(f64),
+    /// Within this time left (FSTEP): the rest of the way over the rest of the
+    /// time, and MaxVel once the time is up (after a detour, say).
+    Within(f64),
+}
+
+/// The ramp-phase bits of the state word.
+const RAMP_PHASES: u32 = wire::state::RAMP_ACC | wire::state::RAMP_STEADY | wire::state::RAMP_DEC;
 
 /// One simulated module.
 #[derive(Debug, Clone)]
@@ -318,9 +328,7 @@ impl SimModule {
         self.state &= !(wire::state::MOTION
             | wire::state::INPROGRESS
             | wire::state::FULLBUFFER
-            | wire::state::RAMP_ACC
-            | wire::state::RAMP_STEADY
-            | wire::state::RAMP_DEC);
+            | RAMP_PHASES);
     }
 
     fn fail(&mut self, bits: u32) {
@@ -387,21 +395,19 @@ impl SimModule {
                     self.pos = self.setpoint;
                 }
             }
-            Drive::Step { to, vel, acc, left } => {
+            Drive::Step { to, acc, pace } => {
                 let d = to - self.setpoint;
-                let vel = match left {
-                    Some(l) if l > h => d.abs() / l,
-                    Some(_) => f64::INFINITY,
-                    None => vel,
+                let vel = match pace {
+                    Pace::Speed(v) => v,
+                    Pace::Within(l) => {
+                        self.drive = Drive::Step {
+                            to,
+                            acc,
+                            pace: Pace::Within(l - h),
+                        };
+                        if l > h { d.abs() / l } else { f64::INFINITY }
+                    }
                 };
-                if let Some(l) = left {
-                    self.drive = Drive::Step {
-                        to,
-                        vel,
-                        acc,
-                        left: Some(l - h),
-                    };
-                }
                 // The fastest speed from which the set-point still stops at `to`.
                 let want = d.signum()
                     * vel
@@ -416,11 +422,7 @@ impl SimModule {
                     self.setpoint = to;
                     self.drive = Drive::Idle;
                     self.vel = 0.0;
-                    self.state &= !(wire::state::MOTION
-                        | wire::state::INPROGRESS
-                        | wire::state::RAMP_ACC
-                        | wire::state::RAMP_STEADY
-                        | wire::state::RAMP_DEC);
+                    self.state &= !(wire::state::MOTION | wire::state::INPROGRESS | RAMP_PHASES);
                     self.state |= wire::state::RAMP_END;
                 } else {
                     self.setpoint += self.vel * h;
@@ -459,7 +461,7 @@ impl SimModule {
     /// RAMP_ACC, RAMP_STEADY or RAMP_DEC by how the set-point's speed changed.
     fn ramp_phase(&mut self, before: f64) {
         use wire::state::{RAMP_ACC, RAMP_DEC, RAMP_STEADY};
-        self.state &= !(RAMP_ACC | RAMP_STEADY | RAMP_DEC);
+        self.state &= !RAMP_PHASES;
         let (a, b) = (before.abs(), self.vel.abs());
         self.state |= if b > a + 1e-12 {
             RAMP_ACC
@@ -541,16 +543,14 @@ impl SimModule {
                 let dur = f64::from(ms.max(1)) / 1000.0;
                 Drive::Step {
                     to,
-                    vel: (to - self.setpoint).abs() / dur,
                     acc: f64::from(self.params.max_acc),
-                    left: Some(dur),
+                    pace: Pace::Within(dur),
                 }
             }
             Motion::FRamp { pos } if pos.is_finite() => Drive::Step {
                 to: f64::from(pos).clamp(lo, hi),
-                vel: self.target_vel,
                 acc: self.target_acc.min(f64::from(self.params.max_acc)),
-                left: None,
+                pace: Pace::Speed(self.target_vel),
             },
             Motion::FVel { vel } if vel.is_finite() => Drive::Vel(f64::from(vel)),
             // Current and tick modes are not modelled: the module stands still.

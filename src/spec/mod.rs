@@ -465,6 +465,20 @@ pub enum RuleSpec {
     Passing,
 }
 
+impl RuleSpec {
+    /// The rules' names as written in a file.
+    pub const NAMES: [&'static str; 4] = ["fixed", "frequency", "coupling", "passing"];
+
+    /// The rule a word names, or serde's own error ("unknown variant …, expected
+    /// one of …").
+    pub fn parse(word: &str) -> Result<RuleSpec, String> {
+        use serde::de::IntoDeserializer;
+        let d: serde::de::value::StrDeserializer<'_, serde::de::value::Error> =
+            word.into_deserializer();
+        RuleSpec::deserialize(d).map_err(|e| e.to_string())
+    }
+}
+
 /// A timing rule, or `"$param"` in a module file.
 #[derive(Debug, Clone, PartialEq, Eq, Deserialize, JsonSchema)]
 #[serde(untagged)]
@@ -805,4 +819,20 @@ pub fn json_schema() -> String {
     let mut s = serde_json::to_string_pretty(&schema).unwrap_or_default();
     s.push('\n');
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::RuleSpec;
+
+    #[test]
+    fn every_rule_name_parses_and_a_wrong_one_lists_them() {
+        for n in RuleSpec::NAMES {
+            assert!(RuleSpec::parse(n).is_ok(), "{n}");
+        }
+        let e = RuleSpec::parse("pasing").unwrap_err();
+        for n in RuleSpec::NAMES {
+            assert!(e.contains(&format!("`{n}`")), "{e}");
+        }
+    }
 }

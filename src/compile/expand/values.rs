@@ -48,11 +48,10 @@ impl Expander {
         // binding when it came through a parameter.
         let (word, at) = match r.get_ref() {
             spec::Rule::Lit(rule) => return Some(*rule),
-            spec::Rule::Param(p) if p.starts_with('$') => {
-                match self.param(cx, p, &at)? {
-                    Bound::Name(_, via) => (via.written.clone(), via.at.clone()),
-                    Bound::Num(v) => {
-                        self.diags.push(
+            spec::Rule::Param(p) if p.starts_with('$') => match self.param(cx, p, &at)? {
+                Bound::Name(_, via) => (via.written.clone(), via.at.clone()),
+                Bound::Num(v) => {
+                    self.diags.push(
                         at.error(
                             Code::ParamKind,
                             format!(
@@ -61,31 +60,22 @@ impl Expander {
                             ),
                             "needs a rule",
                         )
-                        .hint("bind it to one of \"fixed\", \"frequency\", \"coupling\", \"passing\""),
+                        .hint(format!(
+                            "bind it to one of \"{}\"",
+                            spec::RuleSpec::NAMES.join("\", \"")
+                        )),
                     );
-                        return None;
-                    }
+                    return None;
                 }
-            }
+            },
             spec::Rule::Param(w) => (w.clone(), at),
         };
-        const RULES: [(&str, spec::RuleSpec); 4] = [
-            ("fixed", spec::RuleSpec::Fixed),
-            ("frequency", spec::RuleSpec::Frequency),
-            ("coupling", spec::RuleSpec::Coupling),
-            ("passing", spec::RuleSpec::Passing),
-        ];
-        if let Some((_, rule)) = RULES.iter().find(|(n, _)| *n == word) {
-            return Some(*rule);
-        }
-        let mut d = at.error(
-            Code::TypeMismatch,
-            format!(
-                "unknown variant `{word}`, expected one of `fixed`, `frequency`, `coupling`, `passing`"
-            ),
-            "not a rule",
-        );
-        if let Some(s) = did_you_mean(&word, RULES.iter().map(|(n, _)| *n)) {
+        let e = match spec::RuleSpec::parse(&word) {
+            Ok(rule) => return Some(rule),
+            Err(e) => e,
+        };
+        let mut d = at.error(Code::TypeMismatch, e, "not a rule");
+        if let Some(s) = did_you_mean(&word, spec::RuleSpec::NAMES) {
             d = d.hint(format!("did you mean \"{s}\"?"));
         }
         self.diags.push(d);
