@@ -210,12 +210,24 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
     // frequency is then 0, so x holds on its cycle where it landed until 'move'
     // ends (its CoS); with the guard the last frequency carries x onto the target,
     // where the guard stops it.
-    let due = !p.arrival_guard
-        && matches!(p.rule, TimeRule::Frequency | TimeRule::Passing)
-        && g > 0.0
-        && osc
+    let rule_on = matches!(p.rule, TimeRule::Frequency | TimeRule::Passing) && g > 0.0 && osc;
+    let due =
+        !p.arrival_guard && rule_on && inp.time_to_impact.is_finite() && inp.time_to_impact <= 0.0;
+    // (choice) The rule aims at a signal of its own (eq. 4.21's φ_des) and the
+    // movement has already passed it, or it lies behind the start (a φ_des clamped
+    // to φ_init: no swing wanted), while the ball is still to come. Eq. 4.21's
+    // `d(t) = |φ_des − φ|` then grows as the swing goes on and drives it on,
+    // faster, away from its aim: `deviate`'s deflected ball, which needs no swing,
+    // was met 10° past φ_des. Read with the sign of the movement, the same rule
+    // turns the oscillator back along its cycle (ω < 0, the same |T| = 2|r| b_tim /
+    // d), so φ comes back to its aim as b_tim runs out; within `arrive` of the aim
+    // it holds. Once b_tim has run out (no prediction) the swing turns forward again.
+    let r_sign = if r > 0.0 { 1.0 } else { -1.0 };
+    let passed = inp.rule_target != inp.target
+        && rule_on
+        && (inp.rule_target - s.x) * r_sign <= 0.0
         && inp.time_to_impact.is_finite()
-        && inp.time_to_impact <= 0.0;
+        && inp.time_to_impact > 0.0;
     let mut t_half = match p.rule {
         TimeRule::Fixed | TimeRule::Coupling => fixed,
         TimeRule::Frequency | TimeRule::Passing => {
@@ -254,6 +266,12 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
         } else {
             0.0
         };
+    }
+    if passed {
+        let back = frequency_rule(r, inp.time_to_impact, distance, p.arrive);
+        s.omega = back.map_or(0.0, |t| {
+            -std::f64::consts::PI * p.tau / t.max(p.min_half_cycle)
+        });
     }
     let omega = if s.omega.is_finite() { s.omega } else { 0.0 };
 
@@ -362,6 +380,53 @@ mod tests {
         let err = (s.x - des).to_degrees();
         assert!(err.abs() < 0.3, "φ at the hit: {:.2}°", s.x.to_degrees());
         assert!(s.x < last, "the hand must still be swinging at the hit");
+    }
+
+    /// A swing whose aim moves behind it (`deviate`: φ_des clamped to φ_init once
+    /// the deflected ball needs no swing) turns back to its aim while the ball is
+    /// still to come and turns forward again once b_tim has run out; before, eq.
+    /// 4.21's growing `d(t)` drove it on, faster, to the end of its range.
+    #[test]
+    fn a_swing_whose_aim_falls_behind_it_comes_back_to_it_by_the_hit() {
+        let p = TimingParams {
+            length_scale: 0.05,
+            arrival_guard: false,
+            ..TimingParams::default()
+        };
+        let (init, target) = (95f64.to_radians(), 85f64.to_radians());
+        let mut s = TimingState::at_rest(init);
+        let dt = 0.02;
+        let mut inp = TimingInputs {
+            rule_gate: 1.0,
+            rule_target: target,
+            ..moving(target, 1.0)
+        };
+        // 0.2 s toward 85°, then φ_des jumps back to 94° for the 0.4 s to the hit.
+        let des = 94f64.to_radians();
+        for k in 0..30 {
+            inp.time_to_impact = 0.6 - f64::from(k) * dt;
+            if k == 10 {
+                inp.rule_target = des;
+                assert!(s.x < des - 1f64.to_radians(), "the swing had passed 94°");
+            }
+            step(&p, &mut s, &inp, dt, [0.0; 2]);
+        }
+        let at_hit = s.x;
+        assert!(
+            (at_hit - des).abs() < 0.3f64.to_radians(),
+            "at the hit {:.2}°, aimed at 94°",
+            at_hit.to_degrees()
+        );
+        // The ball is there (no prediction): the swing turns forward again.
+        inp.time_to_impact = f64::NAN;
+        for _ in 0..3 {
+            step(&p, &mut s, &inp, dt, [0.0; 2]);
+        }
+        assert!(
+            s.x < at_hit - 0.2f64.to_radians() && s.x > target - 0.01,
+            "turns forward after the hit: {:.2}°",
+            s.x.to_degrees()
+        );
     }
 
     /// Swing from 95° toward 85° with b_tim counting down from `b0`, aimed to pass

@@ -31,18 +31,22 @@ fn run(plan: &Plan, scenario: Option<&str>, seed: u64, options: Options) -> Trac
     )
 }
 
-fn events(plan: &Plan, scenario: &str, seed: u64) -> EventLog {
-    events_and_hits(plan, scenario, seed).0
-}
-
-/// How far from the hitting line the arm may have placed the racket at a hit the
-/// scenario is about, m. The swing meets the ball before the ball reaches the line
-/// (the hand's arc carries the face 3–5 cm forward), so y, timed by eq. 3.3 to land
-/// as b_tim runs out, is still short at the hit: at the first hit at most 7.1 mm
-/// over seeds 1–20 of `success`, `reflect`, `reactivate` and `deviate`, at
-/// `reactivate`'s second hit (a sequence started during the return) up to 10.6 mm.
-/// The defect this guards against left the racket on the base line, 80 mm away.
+/// How far from the hitting line the arm may have placed the racket at the first
+/// hit of a scenario, m. The swing meets the ball before the ball reaches the line
+/// (the hand's arc carries the face 3–5 cm forward, b_tim at the contact 0.05–0.1 s),
+/// so y, timed by eq. 3.3 to land as b_tim runs out, is still short at the hit: at
+/// most 6.8 mm over seeds 1–20 of `success`, `reflect`, `reactivate` and `multi`,
+/// 10.7 mm in `deviate`. The defect this guards against left the racket on the
+/// base line, 80 mm away.
 const PLACED_NEAR_LINE: f64 = 0.012;
+
+/// The same for a hit whose sequence started while 'move to base line' ran
+/// (`reactivate`'s second hit): y's update and move phases start near the base
+/// line about 0.5 s before the ball arrives, and the contact comes 0.09–0.13 s
+/// early, so y has further to go in less time: up to 16.3 mm over seeds 1–20
+/// (seed 1), and 10.6 mm before the camera's validation gate (docs/plane.md) moved
+/// the first hit's return a little.
+const PLACED_AFTER_A_RETURN: f64 = 0.02;
 
 /// The run's events and, for each `hit`, where the arm had placed the racket
 /// (`placed_y`, the racket centre with the hand at φ_init), m.
@@ -65,13 +69,19 @@ fn events_and_hits(plan: &Plan, scenario: &str, seed: u64) -> (EventLog, Vec<f64
     (EventLog::of(&trace), placed)
 }
 
-/// The first `n` hits of the run came with the racket placed on the hitting line
-/// ('move to ball' moved y there), not left on the base line.
-fn assert_placed_on_the_line(placed: &[f64], n: usize, run: &str) {
-    assert!(placed.len() >= n, "{run}: {placed:?}");
-    for (k, y) in placed.iter().take(n).enumerate() {
+/// The hits of the run came with the racket placed on the hitting line ('move to
+/// ball' moved y there), not left on the base line: the first within
+/// [`PLACED_NEAR_LINE`], the next `more` within [`PLACED_AFTER_A_RETURN`].
+fn assert_placed_on_the_line(placed: &[f64], more: usize, run: &str) {
+    assert!(placed.len() > more, "{run}: {placed:?}");
+    for (k, y) in placed.iter().take(1 + more).enumerate() {
+        let bound = if k == 0 {
+            PLACED_NEAR_LINE
+        } else {
+            PLACED_AFTER_A_RETURN
+        };
         assert!(
-            y.abs() <= PLACED_NEAR_LINE,
+            y.abs() <= bound,
             "{run}: hit {k} with the racket placed at y = {y} m (the line is at 0, the base line at -0.08)"
         );
     }
@@ -83,7 +93,7 @@ fn success_hits_once_and_returns_for_10_seeds() {
     for seed in SEEDS {
         let (log, placed) = events_and_hits(&plan, "success", seed);
         let r = format!("success, seed {seed}");
-        assert_placed_on_the_line(&placed, 1, &r);
+        assert_placed_on_the_line(&placed, 0, &r);
         // Fig. 4.21: 'move to ball' and the swing, the hit, then both back.
         log.assert_in_order(
             &["world launched", "mtb.int on", "mhf.int on", "world hit"],
@@ -119,7 +129,7 @@ fn reflect_aborts_returns_and_hits_the_ball_that_comes_back_for_10_seeds() {
         let (log, placed) = events_and_hits(&plan, "reflect", seed);
         let r = format!("reflect, seed {seed}");
         // After the abort, the new 'move to ball' takes y from 'move to base line'.
-        assert_placed_on_the_line(&placed, 1, &r);
+        assert_placed_on_the_line(&placed, 0, &r);
         // Figs. 4.22-4.23: the ball is sent back up while the racket moves to x_hp;
         // 'move to ball' is aborted, the racket returns, and a new sequence hits.
         log.assert_in_order(
@@ -151,7 +161,7 @@ fn reactivate_starts_a_new_sequence_during_the_return_for_10_seeds() {
     for seed in SEEDS {
         let (log, placed) = events_and_hits(&plan, "reactivate", seed);
         let r = format!("reactivate, seed {seed}");
-        assert_placed_on_the_line(&placed, 2, &r);
+        assert_placed_on_the_line(&placed, 1, &r);
         // Figs. 4.24-4.25: a weak hit; the ball is back while the racket returns,
         // and 'move to ball' starts from where the racket is.
         log.assert_in_order(&["world hit", "mtbl.int on", "mtb.int on", "world hit"], &r);
@@ -183,24 +193,66 @@ fn deviate_follows_the_deflected_ball_and_hits_for_10_seeds() {
     for seed in SEEDS {
         let (log, placed) = events_and_hits(&plan, "deviate", seed);
         let r = format!("deviate, seed {seed}");
-        assert_placed_on_the_line(&placed, 1, &r);
+        assert_placed_on_the_line(&placed, 0, &r);
         // Figs. 4.26-4.28: deflected right after 'move to ball' starts; still a hit.
         log.assert_in_order(&["mtb.int on", "world deviated", "world hit"], &r);
         log.assert_count("world lost", 0, &r);
     }
 }
 
+/// `deviate`'s deflected ball needs more turn than the swing range holds
+/// (φ_des beyond φ_init = 95°): the world clamps φ_des into the range
+/// (`stroke::within_swing`), so the choice gives φ_init, and a swing that had
+/// started before the deflection turns back to it (`runtime::timing`, the rule's
+/// aim behind the movement). Over seeds 1–20 the first hit comes within 1.5° of
+/// the φ_des published at that moment. Where the racket meets the ball is limited
+/// by perception: the filters need 0.3–0.5 s after the deflection to know the new
+/// course to 2 cm (docs/hitting.md, "The deflected ball"), so single seeds are up
+/// to 43 mm off centre; the mean over the 20 seeds is held to 20 mm (it was 30 mm
+/// before the filters' validation gate and the turn back).
+#[test]
+fn deviate_meets_the_ball_at_the_orientation_the_clamp_gives_for_20_seeds() {
+    let plan = plan();
+    let mut devs = Vec::new();
+    for seed in 1..=20 {
+        let options = Options {
+            encoding: Encoding::Binary,
+            select: vec!["stroke.phi_des".into()],
+            ..Options::default()
+        };
+        let trace = run(&plan, Some("deviate"), seed, options);
+        let (t, hit) = trace
+            .events
+            .iter()
+            .find_map(|e| Some((e.t, e.world.as_ref()?.hit()?.clone())))
+            .unwrap_or_else(|| panic!("deviate, seed {seed}: no hit"));
+        let des = trace.channel("stroke.phi_des").expect("stroke.phi_des");
+        let k = des
+            .times
+            .partition_point(|&s| s < t - 1e-9)
+            .saturating_sub(1);
+        let phi_des = des.values[k].to_degrees();
+        assert!(
+            (hit.racket_phi_deg - phi_des).abs() <= 1.5,
+            "deviate, seed {seed}: phi {:.2} deg at the hit, phi_des {phi_des:.2} deg",
+            hit.racket_phi_deg
+        );
+        devs.push(hit.deviation_mm.abs());
+    }
+    let mean = devs.iter().sum::<f64>() / devs.len() as f64;
+    assert!(mean <= 20.0, "mean |deviation| {mean:.1} mm over {devs:?}");
+}
+
 #[test]
 fn multi_survives_several_obstacles_for_10_seeds() {
     let plan = plan();
     for seed in SEEDS {
-        // (Not asserted here: where the arm placed the racket. In seed 3 the ball
-        // comes back at the edge of the hitting region 0.34 s before the hit, and
-        // the update phase alone takes 0.2 s: the racket is still 61 mm short, a
-        // limit of the architecture's reaction time, not of the hand-over; seeds
-        // 1-20 but 3 place it within 6 mm.)
-        let log = events(&plan, "multi", seed);
+        // (Seed 3 was placed 61 mm short before the camera's validation gate: the
+        // filters took most of a second to follow the deflected ball, which then
+        // came back at the edge of the hitting region 0.34 s before the hit.)
+        let (log, placed) = events_and_hits(&plan, "multi", seed);
         let r = format!("multi, seed {seed}");
+        assert_placed_on_the_line(&placed, 0, &r);
         // Figs. 4.29-4.30: a post deflects the ball out of reach ('move to ball'
         // aborted), it comes back, and a new sequence hits it.
         log.assert_in_order(

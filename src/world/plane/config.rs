@@ -190,6 +190,30 @@ pub struct KalmanConfig {
     pub min_frames: u32,
     /// Time without a measurement after which the track is dropped, s.
     pub lost_after: f64,
+    /// Validation gate: a frame whose normalised innovation (χ², 2 degrees of
+    /// freedom, summed over both axes) exceeds this is off the filter's course.
+    #[serde(default = "KalmanConfig::default_gate")]
+    pub gate: f64,
+    /// Consecutive frames off course after which the ball is taken to have changed
+    /// course (a border, an obstacle): the filters restart from those frames.
+    #[serde(default = "KalmanConfig::default_gate_frames")]
+    pub gate_frames: u32,
+}
+
+/// Most frames `kalman.gate_frames` may ask for (the world keeps them in a fixed buffer).
+pub const MAX_GATE_FRAMES: u32 = 8;
+
+impl KalmanConfig {
+    /// χ²₂ at p = 0.001 (choice: a frame on course is taken for a change of course
+    /// once in a thousand frames, and `gate_frames` of them in a row almost never).
+    pub const fn default_gate() -> f64 {
+        13.82
+    }
+
+    /// (choice) Two frames: one noisy or mis-detected frame is not a change of course.
+    pub const fn default_gate_frames() -> u32 {
+        2
+    }
 }
 
 /// `[predict]`: hitting-point prediction (sec. 4.1.2).
@@ -570,6 +594,13 @@ impl PlaneConfig {
             return bad("kalman.min_frames", "must be at least 1");
         }
         pos("kalman.lost_after", k.lost_after)?;
+        pos("kalman.gate", k.gate)?;
+        if k.gate_frames == 0 || k.gate_frames > MAX_GATE_FRAMES {
+            return bad(
+                "kalman.gate_frames",
+                &format!("must be 1 to {MAX_GATE_FRAMES}"),
+            );
+        }
         pos("predict.heading_length", self.predict.heading_length)?;
         let s = &self.stroke;
         if !s.phi_init_deg.is_finite() {

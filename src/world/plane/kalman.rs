@@ -66,6 +66,15 @@ impl AxisFilter {
         self.p = a * self.p * a.transpose() + process_noise(dt, self.sigma_a);
     }
 
+    /// Normalised innovation squared `ν²/S` of a position measurement `z` against the
+    /// a priori estimate (after [`predict`](Self::predict)): `ν = z − p̂`,
+    /// `S = P₀₀ + σ_z²`, the denominator of the gain (A.17). χ² with one degree of
+    /// freedom while the motion model holds.
+    pub fn innovation(&self, z: f64) -> f64 {
+        let nu = z - self.x[0];
+        nu * nu / (self.p[(0, 0)] + self.sigma_z * self.sigma_z)
+    }
+
     /// Measurement update (A.17–A.19) with a position measurement `z`.
     pub fn update(&mut self, z: f64) {
         // H = [1 0] (4.9): H P Hᵀ = P₀₀, P Hᵀ = first column of P.
@@ -115,6 +124,11 @@ mod tests {
         // The covariance stays symmetric and positive.
         assert!((f.p[(0, 1)] - f.p[(1, 0)]).abs() < 1e-12);
         assert!(f.p[(0, 0)] > 0.0 && f.p.determinant() > 0.0);
+        // On its course a measurement is well inside the gate; 5 cm off it is not.
+        f.predict(dt, 0.0);
+        let on_course = 0.1 + 0.3 * 61.0 * dt;
+        assert!(f.innovation(on_course) < 1e-3);
+        assert!(f.innovation(on_course + 0.05) > 20.0);
         f.reset();
         assert_eq!(f.x, Vector2::zeros());
         assert_eq!(f.p, Matrix2::identity() * 20.0);

@@ -193,6 +193,10 @@ pub struct PlaneWorld {
     fy: AxisFilter,
     filter_t: f64,
     frames_since_reset: u32,
+    /// Frames in a row outside the filters' validation gate (`kalman.gate`), with
+    /// their time stamps: the ball may have changed course.
+    off_course: [(f64, [f64; 2]); config::MAX_GATE_FRAMES as usize],
+    n_off_course: usize,
     last_meas_t: f64,
     last_meas: [f64; 2],
     next_frame: u64,
@@ -304,6 +308,8 @@ impl PlaneWorld {
             fy: AxisFilter::new(k.sigma_a_y, k.sigma_z_y, k.p0_y),
             filter_t: 0.0,
             frames_since_reset: 0,
+            off_course: [(0.0, [0.0; 2]); config::MAX_GATE_FRAMES as usize],
+            n_off_course: 0,
             last_meas_t: f64::NEG_INFINITY,
             last_meas: [f64::NAN; 2],
             next_frame: 0,
@@ -471,6 +477,7 @@ impl PlaneWorld {
         self.fx.reset();
         self.fy.reset();
         self.frames_since_reset = 0;
+        self.n_off_course = 0;
         self.filter_t = self.t;
     }
 
@@ -572,18 +579,67 @@ impl PlaneWorld {
                 // on its old course.
                 continue;
             }
-            let dt = t - self.filter_t;
-            if dt > 0.0 {
-                self.fx.predict(dt, 0.0);
-                self.fy.predict(dt, -self.a_y); // u_{k,y} = −a_y (4.2, 4.5)
-            }
-            self.fx.update(x);
-            self.fy.update(y);
-            self.filter_t = t;
-            self.frames_since_reset = self.frames_since_reset.saturating_add(1);
             self.last_meas_t = self.t;
             self.last_meas = [x, y];
+            self.filter_frame(t, [x, y]);
         }
+    }
+
+    /// One frame into the filters: the time update to its stamp, then the
+    /// measurement update — unless the frame falls outside the validation gate.
+    ///
+    /// (choice) The thesis's filters (sec. 4.1.2, Table A.1) model a ball rolling
+    /// freely and are reset only at a hit. A border or an obstacle changes the
+    /// ball's course at once, and with σ_a,x = 0.15 m/s² the filters take most of a
+    /// second to believe it: in `deviate` the predicted hitting point was still
+    /// 7 cm short 0.7 s after the deflection, and the racket met the ball 6 cm off
+    /// centre. The standard remedy of tracking (a χ² validation gate on the
+    /// innovation, Bar-Shalom et al., *Estimation with Applications to Tracking and
+    /// Navigation*, sec. 11.2): a frame off course is held back; `gate_frames` of
+    /// them in a row mean the course changed, and the filters restart from those
+    /// frames as after a launch. A single off frame is dropped.
+    fn filter_frame(&mut self, t: f64, z: [f64; 2]) {
+        let before = (self.fx.clone(), self.fy.clone(), self.filter_t);
+        self.predict_to(t);
+        let k = &self.cfg.kalman;
+        let tracked = self.frames_since_reset >= k.min_frames;
+        let nis = self.fx.innovation(z[0]) + self.fy.innovation(z[1]);
+        if tracked && (nis > k.gate || nis.is_nan()) {
+            self.off_course[self.n_off_course] = (t, z);
+            self.n_off_course += 1;
+            if self.n_off_course < k.gate_frames as usize {
+                // Held back: the filters stay where they were.
+                (self.fx, self.fy, self.filter_t) = before;
+                return;
+            }
+            let (held, n) = (self.off_course, self.n_off_course);
+            self.reset_filters();
+            self.filter_t = held[0].0;
+            for &(t, z) in &held[..n] {
+                self.predict_to(t);
+                self.update(z);
+            }
+            return;
+        }
+        self.n_off_course = 0;
+        self.update(z);
+    }
+
+    /// Time update of both filters to the frame's stamp `t`.
+    fn predict_to(&mut self, t: f64) {
+        let dt = t - self.filter_t;
+        if dt > 0.0 {
+            self.fx.predict(dt, 0.0);
+            self.fy.predict(dt, -self.a_y); // u_{k,y} = −a_y (4.2, 4.5)
+        }
+        self.filter_t = t;
+    }
+
+    /// Measurement update of both filters with a frame at `filter_t`.
+    fn update(&mut self, z: [f64; 2]) {
+        self.fx.update(z[0]);
+        self.fy.update(z[1]);
+        self.frames_since_reset = self.frames_since_reset.saturating_add(1);
     }
 
     fn substep(&mut self) {
