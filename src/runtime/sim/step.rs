@@ -350,19 +350,26 @@ pub(crate) fn readout_step(x: f64, sf: f64, sxf: f64, rate: f64) -> f64 {
 }
 
 /// Unit Gaussian `exp(−d²/2σ²)` over `n` samples around `c` (samples); circular
-/// fields use the distance round the ring, `min(|i − c| mod n, n − …)`. The fast
+/// fields use the distance round the ring, `min(|i − c₀|, n − |i − c₀|)` with the
+/// centre taken onto the ring once, `c₀ = c mod n` (one `fmod` per profile rather
+/// than one per sample). The fast
 /// [`math::exp`] clamps at −700, so far tails are `e^−700 ≈ 1e−304` instead of 0.
 #[inline(always)]
 fn gauss_profile(out: &mut [f64], c: f64, sigma: f64, circular: bool, n: usize) {
     let k = -0.5 / (sigma * sigma);
     let nf = n as f64;
-    for (i, o) in out.iter_mut().enumerate().take(n) {
-        let mut d = (i as f64 - c).abs();
-        if circular {
-            d = d.rem_euclid(nf);
-            d = d.min(nf - d);
+    if circular {
+        let c0 = c.rem_euclid(nf);
+        for (i, o) in out.iter_mut().enumerate().take(n) {
+            let d = (i as f64 - c0).abs();
+            let d = d.min(nf - d);
+            *o = math::exp(k * d * d);
         }
-        *o = math::exp(k * d * d);
+    } else {
+        for (i, o) in out.iter_mut().enumerate().take(n) {
+            let d = i as f64 - c;
+            *o = math::exp(k * d * d);
+        }
     }
 }
 
