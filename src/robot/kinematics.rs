@@ -142,6 +142,9 @@ pub enum IkError {
         /// φ, rad.
         phi: f64,
     },
+    /// A grip point or gripper frame with a NaN or infinite coordinate.
+    #[error("the grip point or the hand's frame is not finite")]
+    NotFiniteGrip,
     /// The wrist is farther from the shoulder than upper arm + forearm.
     #[error(
         "out of reach: the wrist would be {distance:.4} m from the shoulder, the arm reaches {reach:.4} m"
@@ -398,7 +401,6 @@ impl Kinematics {
         if !(x.is_finite() && y.is_finite() && phi.is_finite()) {
             return Err(IkError::NotFinite { x, y, phi });
         }
-        let s = &self.s;
         // (4.18): the hand vector r_h = R_z(φ) R_y(ϑ) ê_x l_h in Σ_wst (axes of Σ_P).
         let h = self.hand_direction(phi);
         // (4.19): r_g = r_h × (R_x(α) ê_z), the gripper axis parallel to the plane.
@@ -414,6 +416,26 @@ impl Kinematics {
         // The racket centre on the plane, then the grip point r_grip.
         let centre = self.plane.to_robot(Vector3::new(x, y, self.racket.height));
         let grip = centre - tool * self.racket.offset;
+        self.ik_grip(grip, tool, prev)
+    }
+
+    /// Inverse kinematics for a grip point and a gripper frame in Σ_b (columns:
+    /// the hand direction r̂_h, the gripper axis r̂_g, their cross product) — what
+    /// [`Kinematics::ik`] solves once it has placed the racket, and what the
+    /// robot-only world (`--world cora`) commands directly: eqs. 4.14–4.19 from the
+    /// wrist on. `prev` and the range checks as for [`Kinematics::ik`].
+    pub fn ik_grip(
+        &self,
+        grip: Vector3<f64>,
+        tool: Rotation3<f64>,
+        prev: Option<&Joints>,
+    ) -> Result<Joints, IkError> {
+        if !(grip.iter().all(|v| v.is_finite()) && tool.matrix().iter().all(|v| v.is_finite())) {
+            return Err(IkError::NotFiniteGrip);
+        }
+        let s = &self.s;
+        let h = tool * Vector3::x();
+        let g = tool * Vector3::y();
         // (4.14): r_wst = r_grip − r_h.
         let w = grip - h * s.l_h;
         // Fig. 4.12: the wrist position determines the trunk angle θ₀.
@@ -548,6 +570,49 @@ fn roll_pitch(v: Vector3<f64>, prev: Option<(f64, f64)>) -> (f64, f64) {
             if cost(b) < cost(a) { b } else { a }
         }
     }
+}
+
+/// The gripper frame in Σ_b for a hand orientation given as angles, the
+/// robot-only world's `hand.*` ports: the hand direction
+/// `r̂_h = R_z(φ)·R_y(ϑ)·ê_x` (azimuth φ about the robot's z from its x; elevation
+/// ϑ, positive downward, as in (4.18)), the gripper axis `r̂_g` the horizontal
+/// `r̂_h × ê_z` of (4.19) (with α = 0) turned by `roll` about r̂_h, and their cross
+/// product. The hand pointing straight up or down (ϑ = ±90°) leaves the roll
+/// undefined: a [`IkError::Singular`].
+pub fn hand_frame(phi: f64, theta: f64, roll: f64) -> Result<Rotation3<f64>, IkError> {
+    if !(phi.is_finite() && theta.is_finite() && roll.is_finite()) {
+        return Err(IkError::NotFiniteGrip);
+    }
+    let h = rot_z(phi) * rot_y(theta) * Vector3::x();
+    let g0 = h.cross(&Vector3::z());
+    if g0.norm() < 1e-6 {
+        return Err(IkError::Singular(
+            "the hand points straight up or down (elevation ±90°): its roll is undefined there",
+        ));
+    }
+    let g = Rotation3::from_axis_angle(&Unit::new_normalize(h), roll) * g0.normalize();
+    Ok(Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[
+        h,
+        g,
+        h.cross(&g),
+    ])))
+}
+
+/// The angles `(φ, ϑ, roll)` of a gripper frame, the inverse of [`hand_frame`]
+/// (roll NaN where the hand points straight up or down).
+pub fn hand_angles(r: &Rotation3<f64>) -> (f64, f64, f64) {
+    let h = r * Vector3::x();
+    let g = r * Vector3::y();
+    let phi = h.y.atan2(h.x);
+    let theta = (-h.z).atan2(h.x.hypot(h.y));
+    let g0 = h.cross(&Vector3::z());
+    let roll = if g0.norm() < 1e-6 {
+        f64::NAN
+    } else {
+        let g0 = g0.normalize();
+        g0.cross(&g).dot(&h).atan2(g0.dot(&g))
+    };
+    (phi, theta, roll)
 }
 
 /// An angle in (−π, π].

@@ -56,6 +56,7 @@ macro_rules! port_table {
 }
 
 pub mod catching;
+pub mod cora;
 pub mod plane;
 
 /// A world failed in a way the run cannot continue from: what kind of failure, a
@@ -226,6 +227,13 @@ pub fn ports_of(name: &str) -> Result<(String, Vec<PortDecl>, Vec<PortDecl>), Wo
         return Err(WorldError::usage(
             "the null world offers exactly the ports an architecture declares; there is nothing to check",
         ));
+    }
+    if name == "cora" {
+        // The arm's ports, without opening its bus (start-up homes the arm).
+        let robot = crate::robot::description::Robot::open("cora")
+            .map_err(|d| WorldError::config(format!("robot file:\n{d}")))?;
+        let (s, m) = cora::ports(&robot);
+        return Ok((name.to_string(), s, m));
     }
     let w = registry::open(
         name,

@@ -47,6 +47,11 @@ pub const WORLDS: &[WorldEntry] = &[
         open: open_catching,
     },
     WorldEntry {
+        name: "cora",
+        doc: "the CoRA arm alone (robots/cora.toml, thesis sec. 4.1.3) on its simulated CAN bus: task-space or joint motors, joint and grip-point sensors; scenarios: a path (start pose, target); --robot and --can choose the robot and the bus",
+        open: open_cora,
+    },
+    WorldEntry {
         name: "plane",
         doc: "ball on an inclined plane hit by a racket (thesis ch. 4); scenarios: campaign10, deviate, multi, reactivate, reflect, side, success, throw, or a path",
         open: open_plane,
@@ -57,6 +62,15 @@ fn open_plane(a: &WorldArgs<'_>, _plan: &Plan) -> Result<Box<dyn World>, WorldEr
     Ok(Box::new(super::plane::open_with(
         a.file, a.scenario, a.seed,
     )?))
+}
+
+fn open_cora(a: &WorldArgs<'_>, plan: &Plan) -> Result<Box<dyn World>, WorldError> {
+    if a.file.is_some() {
+        return Err(WorldError::usage(
+            "the cora world has no world file: the robot file (--robot) describes it",
+        ));
+    }
+    Ok(Box::new(super::cora::open_sim(a.scenario, plan)?))
 }
 
 fn open_catching(a: &WorldArgs<'_>, _plan: &Plan) -> Result<Box<dyn World>, WorldError> {

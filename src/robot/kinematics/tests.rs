@@ -248,3 +248,53 @@ fn joint_solutions_are_continuous_along_hitting_motions() {
         max_rate.map(|r| (r * 100.0).round() / 100.0)
     );
 }
+
+/// The robot-only world's IK (grip point and hand angles in Σ_b): FK returns the
+/// grip point and the hand angles over a grid in front of the robot, and the
+/// angles of a gripper frame invert [`hand_frame`].
+#[test]
+fn fk_of_ik_grip_is_the_grip_pose_in_front_of_the_robot() {
+    let k = cora();
+    let (mut n, mut worst, mut worst_angle) = (0, 0.0f64, 0.0f64);
+    let mut refused = Vec::new();
+    for x in [0.45, 0.6, 0.75, 0.9] {
+        for y in [-0.3, -0.15, 0.0, 0.15, 0.3] {
+            for z in [0.15, 0.3, 0.45] {
+                for (phi, theta, roll) in [(0.0, 0.5, 0.0), (-0.3, 0.8, 0.2), (0.3, 0.2, -0.4)] {
+                    let tool = hand_frame(phi, theta, roll).unwrap();
+                    let grip = Vector3::new(x, y, z);
+                    match k.ik_grip(grip, tool, None) {
+                        Ok(q) => {
+                            let p = k.fk(&q);
+                            worst = worst.max((p.grip - grip).norm());
+                            let (a, b, c) = hand_angles(&p.rotation);
+                            worst_angle = worst_angle
+                                .max(wrap(a - phi).abs())
+                                .max((b - theta).abs())
+                                .max(wrap(c - roll).abs());
+                            n += 1;
+                        }
+                        Err(e) => refused.push(format!("({x}, {y}, {z}): {e}")),
+                    }
+                }
+            }
+        }
+    }
+    println!("{n} grip poses, worst {worst:.2e} m, {worst_angle:.2e} rad; refused {refused:?}");
+    assert!(n >= 150, "{n} reached; refused {refused:?}");
+    assert!(worst < 1e-9 && worst_angle < 1e-9, "{worst} m, {worst_angle} rad");
+    // Out of reach and singular hands are errors, not panics.
+    let tool = hand_frame(0.0, 0.5, 0.0).unwrap();
+    assert!(matches!(
+        k.ik_grip(Vector3::new(3.0, 0.0, 0.4), tool, None),
+        Err(IkError::OutOfReach { .. })
+    ));
+    assert!(matches!(
+        k.ik_grip(Vector3::new(f64::NAN, 0.0, 0.4), tool, None),
+        Err(IkError::NotFiniteGrip)
+    ));
+    assert!(matches!(
+        hand_frame(0.0, std::f64::consts::FRAC_PI_2, 0.0),
+        Err(IkError::Singular(_))
+    ));
+}
