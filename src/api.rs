@@ -236,7 +236,7 @@ impl Default for RunOptions {
     }
 }
 
-/// Open world `name` (`null`, `catching`, `plane`) for `plan` as `dfc run
+/// Open world `name` (`null`, `catching`, `cora`, `plane`) for `plan` as `dfc run
 /// --world NAME [--scenario S] [--world-file F] --seed N` does.
 pub fn open_world(name: &str, plan: &Plan, opts: &RunOptions) -> Result<Box<dyn World>, Error> {
     let args = WorldArgs {

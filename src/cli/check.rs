@@ -29,12 +29,49 @@ pub(crate) struct CheckArgs {
     /// Also print the lowered plan's element counts, state size and couplings.
     #[arg(long)]
     pub(crate) plan: bool,
-    /// Check the ports against this world's: `catching`, `plane`, or `null`
+    /// Check the ports against this world's: `catching`, `cora`, `plane`, or `null`
     /// (which offers exactly the architecture's ports: nothing more to check).
     /// Units inside the architecture are checked without a world.
     #[arg(long, value_name = "NAME")]
     pub(crate) world: Option<String>,
+    /// Check against a robot's ports: alone (`cora`, the arm world: the grip
+    /// point, hand and joint ports), or with `--world plane` the plane's ports
+    /// and the robot's `cora.theta*` sensors. `cora` (robots/cora.toml) or a
+    /// robot file.
+    #[arg(long, value_name = "ROBOT")]
+    pub(crate) robot: Option<String>,
 }
+
+/// The ports `--robot` makes: the arm alone (`--world cora` or no world), or the
+/// plane's with the robot's joint sensors (`--world plane`), as `dfc run` opens
+/// them, without opening a bus. `None` without `--robot` (and not `cora`).
+fn robot_ports(world: Option<&str>, robot: Option<&str>) -> Option<Result<WorldPorts, String>> {
+    use dfc::robot::description::Robot;
+    if robot.is_none() && world != Some("cora") {
+        return None;
+    }
+    let name = robot.unwrap_or("cora");
+    Some((|| {
+        let r = Robot::open(name).map_err(|d| format!("robot file:\n{d}"))?;
+        match world {
+            None | Some("cora") => {
+                let (s, m) = dfc::world::cora::ports(&r);
+                Ok(("cora".to_owned(), s, m))
+            }
+            Some("plane") => {
+                let (n, mut s, m) = dfc::world::ports_of("plane").map_err(|e| e.to_string())?;
+                s.extend(dfc::robot::world::joint_sensors(&r));
+                Ok((n, s, m))
+            }
+            Some(w) => Err(format!(
+                "--robot checks against the arm alone (no --world, or --world cora) or the plane's racket through it (--world plane), not the {w} world"
+            )),
+        }
+    })())
+}
+
+/// A world's name and ports: `(name, sensors, motors)`.
+type WorldPorts = (String, Vec<dfc::world::PortDecl>, Vec<dfc::world::PortDecl>);
 
 /// Simulated seconds the noise estimate of `--plan` assumes (`dfc run`'s
 /// default duration).
@@ -58,20 +95,27 @@ pub(crate) fn run(args: &CheckArgs) -> ExitCode {
     // said in one line, so that a script checking "against the world it runs on"
     // works for every world.
     let world = args.world.as_deref().filter(|w| {
-        if *w == "null" {
+        if *w == "null" && args.robot.is_none() {
             eprintln!(
                 "note: the null world offers exactly the ports the architecture declares; nothing more to check"
             );
         }
         *w != "null"
     });
-    let world_ports = match world.map(dfc::world::ports_of) {
-        None => None,
+    let world_ports = match robot_ports(args.world.as_deref(), args.robot.as_deref()) {
         Some(Ok(p)) => Some(p),
         Some(Err(e)) => {
             eprintln!("error: {e}");
             return ExitCode::from(2);
         }
+        None => match world.map(dfc::world::ports_of) {
+            None => None,
+            Some(Ok(p)) => Some(p),
+            Some(Err(e)) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        },
     };
     let mut code = 0u8;
     for file in &args.files {

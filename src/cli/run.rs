@@ -107,7 +107,8 @@ pub(crate) struct RunArgs {
     /// with the state of every unchanged element carried over.
     #[arg(long)]
     pub(crate) watch: bool,
-    /// Drive the world's racket through a robot arm (`--robot cora --can sim`).
+    /// Drive the plane world's racket through a robot arm (`--world plane --robot
+    /// cora --can sim`), or choose the robot and bus of `--world cora`.
     #[command(flatten)]
     pub(crate) robot: dfc::robot::world::RobotArgs,
 }
@@ -359,7 +360,7 @@ fn open_run(plan: &Plan, args: &RunArgs) -> Result<OpenRun, SetupError> {
     };
     let world = match args
         .robot
-        .open(&args.world, &world_args, plan.dt, args.realtime)
+        .open(&args.world, &world_args, plan, args.realtime)
     {
         None => registry::open(&args.world, &world_args, plan),
         Some(w) => w,

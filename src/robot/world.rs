@@ -124,6 +124,26 @@ pub struct RobotWorld {
     log: Option<BusLog>,
 }
 
+/// The joint sensors `--robot` adds to the plane world's: `cora.theta0` …
+/// (rad), each naming its joint and module.
+pub fn joint_sensors(robot: &Robot) -> Vec<PortDecl> {
+    robot
+        .joints
+        .iter()
+        .enumerate()
+        .map(|(i, j)| {
+            PortDecl::new(
+                &format!("cora.theta{i}"),
+                "rad",
+                &format!(
+                    "joint {i} ({}, module {}) as its last acknowledge reported",
+                    j.name, j.module
+                ),
+            )
+        })
+        .collect()
+}
+
 /// Index of the first joint sensor (`cora.theta0`) in [`RobotWorld`]'s sensors.
 pub const THETA0: usize = port::N_SENSORS;
 
@@ -228,18 +248,8 @@ impl RobotWorld {
         link.approach(&target).map_err(fail)?;
         plane.drive_by_arm();
         let fb = link.feedback();
-        let d = |n: &str, u: &str, doc: &str| PortDecl::new(n, u, doc);
         let mut sensors = plane.sensors().to_vec();
-        for (i, j) in robot.joints.iter().enumerate() {
-            sensors.push(d(
-                &format!("cora.theta{i}"),
-                "rad",
-                &format!(
-                    "joint {i} ({}, module {}) as its last acknowledge reported",
-                    j.name, j.module
-                ),
-            ));
-        }
+        sensors.extend(joint_sensors(&robot));
         let motors = plane.motors().to_vec();
         let events = vec![WorldEvent::new(
             0.0,
@@ -519,45 +529,83 @@ pub fn open(
 /// The `--robot`, `--can` and `--faults` options of `dfc run`.
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct RobotArgs {
-    /// Drive the racket through this robot: `cora` (robots/cora.toml) or a robot
-    /// file (needs --world plane).
+    /// The robot: `cora` (robots/cora.toml) or a robot file. With --world plane it
+    /// drives the racket; --world cora is the arm alone (default robot: cora).
     #[arg(long, value_name = "ROBOT")]
     pub robot: Option<String>,
-    /// The robot's bus: sim, socketcan:IFACE or slcan:DEVICE.
-    #[arg(long, value_name = "SPEC", default_value = "sim", requires = "robot")]
-    pub can: String,
+    /// The robot's bus: sim (default), socketcan:IFACE or slcan:DEVICE.
+    #[arg(long, value_name = "SPEC")]
+    pub can: Option<String>,
     /// Faults of the simulated modules (--can sim): a TOML file or MODULE:KIND[@S|#N],…
-    #[arg(long, value_name = "F", requires = "robot")]
+    #[arg(long, value_name = "F")]
     pub faults: Option<String>,
 }
 
 impl RobotArgs {
-    /// The robot world when `--robot` was given (`None` otherwise).
+    /// The robot world when `--robot` was given or the world is `cora` (`None`
+    /// otherwise: the registry opens the world).
+    ///
+    /// `--world null --robot R` is refused rather than taken as `--world cora`:
+    /// the null world's contract is "exactly the architecture's ports, scripted
+    /// by a scenario of sensor tracks", the arm's ports are the robot's and its
+    /// scenarios a start pose and a target; one name for both would make either
+    /// scenario format wrong half the time.
     pub fn open(
         &self,
         world: &str,
         args: &WorldArgs<'_>,
-        dt: f64,
+        plan: &crate::plan::Plan,
         realtime: bool,
     ) -> Option<Result<Box<dyn World>, WorldError>> {
-        let robot = self.robot.as_deref()?;
+        if self.robot.is_none() && world != "cora" {
+            return (self.can.is_some() || self.faults.is_some()).then(|| {
+                Err(WorldError::usage(
+                    "--can and --faults choose the robot's bus: add --robot cora (the plane's racket through the arm) or use --world cora (the arm alone)",
+                ))
+            });
+        }
+        let robot = self.robot.as_deref().unwrap_or("cora");
         Some((|| {
-            if world != "plane" {
-                return Err(WorldError::usage(format!(
-                    "--robot drives the plane world's racket: use --world plane, not {world}"
-                )));
-            }
-            let can = CanSpec::parse(&self.can).map_err(WorldError::usage)?;
-            let faults = match &self.faults {
-                Some(f) => super::sim::parse_faults(f).map_err(WorldError::usage)?,
-                None => Vec::new(),
+            let connection = || -> Result<Connection, WorldError> {
+                let can = CanSpec::parse(self.can.as_deref().unwrap_or("sim"))
+                    .map_err(WorldError::usage)?;
+                let faults = match &self.faults {
+                    Some(f) => super::sim::parse_faults(f).map_err(WorldError::usage)?,
+                    None => Vec::new(),
+                };
+                Ok(Connection {
+                    can,
+                    faults,
+                    realtime,
+                })
             };
-            let c = Connection {
-                can,
-                faults,
-                realtime,
+            let w: Box<dyn World> = match world {
+                "plane" => Box::new(open(robot, &connection()?, args, plan.dt)?),
+                "cora" => {
+                    if args.file.is_some() {
+                        return Err(WorldError::usage(
+                            "the cora world has no world file: the robot file (--robot) describes it",
+                        ));
+                    }
+                    Box::new(crate::world::cora::open(
+                        robot,
+                        &connection()?,
+                        args.scenario,
+                        plan,
+                        plan.dt,
+                    )?)
+                }
+                "null" => {
+                    return Err(WorldError::usage(format!(
+                        "--robot {robot} with --world null: the null world offers exactly the architecture's ports and has no arm; the arm alone is --world cora (--robot {robot} for another robot file), whose motors are the grip point (grip.x_cmd, grip.y_cmd, grip.z_cmd), the hand's angles (hand.*_cmd) or the joints (cora.theta*_cmd)"
+                    )));
+                }
+                _ => {
+                    return Err(WorldError::usage(format!(
+                        "--robot drives the plane world's racket (--world plane) or is the arm alone (--world cora), not the {world} world"
+                    )));
+                }
             };
-            let w: Box<dyn World> = Box::new(open(robot, &c, args, dt)?);
             Ok(w)
         })())
     }

@@ -13,6 +13,7 @@ mod catching_with_timing;
 mod catching_world;
 mod cli;
 mod cora;
+mod cora_world;
 mod diagnostics_doc;
 mod fields;
 mod fuzz_compiler;

@@ -282,7 +282,10 @@ fn fk_of_ik_grip_is_the_grip_pose_in_front_of_the_robot() {
     }
     println!("{n} grip poses, worst {worst:.2e} m, {worst_angle:.2e} rad; refused {refused:?}");
     assert!(n >= 150, "{n} reached; refused {refused:?}");
-    assert!(worst < 1e-9 && worst_angle < 1e-9, "{worst} m, {worst_angle} rad");
+    assert!(
+        worst < 1e-9 && worst_angle < 1e-9,
+        "{worst} m, {worst_angle} rad"
+    );
     // Out of reach and singular hands are errors, not panics.
     let tool = hand_frame(0.0, 0.5, 0.0).unwrap();
     assert!(matches!(

@@ -323,9 +323,7 @@ impl Scenario {
 /// The joint solution of a grip pose.
 fn solve(robot: &Robot, p: &GripPose, prev: Option<&Joints>) -> Result<Joints, IkError> {
     let tool = hand_frame(p.phi, p.theta, p.roll)?;
-    robot
-        .kinematics
-        .ik_grip(Vector3::from(p.grip), tool, prev)
+    robot.kinematics.ik_grip(Vector3::from(p.grip), tool, prev)
 }
 
 /// What the architecture drives.
@@ -639,8 +637,9 @@ impl World for CoraWorld {
     fn sense(&mut self, out: &mut [f64]) {
         let p = &self.seen;
         let g = self.scenario.target;
-        let d = ((p.grip[0] - g[0]).powi(2) + (p.grip[1] - g[1]).powi(2) + (p.grip[2] - g[2]).powi(2))
-            .sqrt();
+        let d =
+            ((p.grip[0] - g[0]).powi(2) + (p.grip[1] - g[1]).powi(2) + (p.grip[2] - g[2]).powi(2))
+                .sqrt();
         let mut v = [0.0; port::N_SENSORS];
         v[port::THETA0..=port::THETA7].copy_from_slice(&self.fb);
         v[port::GRIP_X] = p.grip[0];

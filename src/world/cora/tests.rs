@@ -8,7 +8,11 @@ fn robot() -> Robot {
 fn plan(motors: &[&str]) -> Plan {
     let mut b = Plan::builder("p", 0.02);
     for m in motors {
-        b.motor(m, if m.starts_with("grip") { "m" } else { "rad" }, Signal::Const(0.0));
+        b.motor(
+            m,
+            if m.starts_with("grip") { "m" } else { "rad" },
+            Signal::Const(0.0),
+        );
     }
     b.finish()
 }
@@ -97,7 +101,8 @@ fn nan_and_unreachable_commands_halt_naming_the_port_or_the_pose() {
     w.act(&grip_cmd([2.5, 0.0, 0.4]));
     let e = w.advance(0.02).expect_err("out of reach");
     assert!(
-        e.message().contains("no joint solution for the command grip (2.500, 0.000, 0.400) m")
+        e.message()
+            .contains("no joint solution for the command grip (2.500, 0.000, 0.400) m")
             && e.message().contains("out of reach"),
         "{e}"
     );
@@ -117,12 +122,16 @@ fn joints_can_be_driven_instead() {
     let q = w.feedback();
     assert!((q[0] - 0.3).abs() < 2e-3, "{q:?}");
     assert!((q[4] - start[4] - 0.2).abs() < 2e-3, "{q:?}");
-    assert!((q[2] - start[2]).abs() < 2e-3, "undriven joints hold: {q:?}");
+    assert!(
+        (q[2] - start[2]).abs() < 2e-3,
+        "undriven joints hold: {q:?}"
+    );
     m[port::Q0_CMD] = 4.0;
     w.act(&m);
     let e = w.advance(0.02).expect_err("range");
     assert!(
-        e.message().contains("cora.theta0_cmd = 4.0000 rad is outside joint 0's range"),
+        e.message()
+            .contains("cora.theta0_cmd = 4.0000 rad is outside joint 0's range"),
         "{e}"
     );
 }
@@ -140,9 +149,16 @@ fn the_ports_an_architecture_drives_must_make_sense() {
             },
         )
         .unwrap();
-        CoraWorld::start(r.clone(), Scenario::default(), &plan(motors), bus, 0.02, false)
-            .err()
-            .map(|e| e.to_string())
+        CoraWorld::start(
+            r.clone(),
+            Scenario::default(),
+            &plan(motors),
+            bus,
+            0.02,
+            false,
+        )
+        .err()
+        .map(|e| e.to_string())
     };
     let e = open(&["grip.x_cmd", "hand.phi_cmd"]).expect("incomplete grip");
     assert!(
@@ -151,7 +167,10 @@ fn the_ports_an_architecture_drives_must_make_sense() {
     );
     let e = open(&["grip.x_cmd", "grip.y_cmd", "grip.z_cmd", "cora.theta1_cmd"]).expect("both");
     assert!(e.contains("not both"), "{e}");
-    assert!(open(&[]).is_none(), "an architecture that drives nothing holds the arm");
+    assert!(
+        open(&[]).is_none(),
+        "an architecture that drives nothing holds the arm"
+    );
 }
 
 #[test]
@@ -159,7 +178,8 @@ fn scenarios_are_checked_against_the_reach() {
     let r = robot();
     let e = Scenario::parse("target = [1.9, 0.0, 0.4]", "s.toml", &r).expect_err("far");
     assert!(
-        e.message().contains("target (1.900, 0.000, 0.400) m is out of the arm's reach")
+        e.message()
+            .contains("target (1.900, 0.000, 0.400) m is out of the arm's reach")
             && e.message().contains("s.toml"),
         "{e}"
     );
