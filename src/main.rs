@@ -37,6 +37,12 @@ enum Command {
     /// Print a trace's scalar channels as CSV (one row per recorded step).
     Export(cli::export::ExportArgs),
     /// CoRA lab tools: simulate, scan, status, home, halt (see docs/cora.md).
+    ///
+    /// With `--can sim`, scan, status, home and halt each make a simulation of
+    /// their own (fresh modules, not homed, gone when the command ends): `status`
+    /// after `home` sees a new one. `dfc cora simulate --can slcan:pty` keeps one
+    /// simulation for as long as it runs; commands given its pseudo-terminal
+    /// (`--can slcan:/dev/pts/N`) share its state.
     Cora(cli::cora::CoraArgs),
     /// Run many hitting sequences on the plane (thesis sec. 4.3.1, Table 4.1), in
     /// parallel or as one shard of a cluster job; `campaign merge` joins shards.

@@ -9,6 +9,12 @@
 //!
 //! Also `--robot cora` (the default) or a robot file's path. Exit codes: 0 done, 1
 //! the arm or the bus reported a fault, 2 usage or I/O error.
+//!
+//! With `--can sim` each of scan, status, home and halt makes simulated modules of
+//! its own, fresh at power-on (not homed), that end with it: `status` after `home`
+//! sees a new simulation, and says so. Modules that keep their state between
+//! commands are `simulate`'s: it serves one simulation for as long as it runs, and
+//! every command given its pseudo-terminal (`--can slcan:/dev/pts/N`) talks to it.
 
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -44,6 +50,11 @@ pub(crate) struct CoraArgs {
     #[arg(value_enum)]
     pub(crate) action: Action,
     /// The bus: sim, socketcan:IFACE, slcan:DEVICE, or (simulate) slcan:pty.
+    /// `sim` makes simulated modules for this command alone — fresh at
+    /// power-on (not homed) and gone when it ends, so `status` after `home`
+    /// sees new ones. For modules that keep their state, run `dfc cora simulate
+    /// --can slcan:pty` and give every command the pty it prints
+    /// (`--can slcan:/dev/pts/N`): the simulation lives as long as it runs.
     #[arg(long, value_name = "SPEC", default_value = "sim")]
     pub(crate) can: String,
     /// Robot file, or `cora` for the shipped robots/cora.toml.
@@ -94,6 +105,10 @@ fn go(a: &CoraArgs) -> Result<(), (u8, String)> {
         faults,
         realtime: true,
     };
+    let fresh = conn.can == CanSpec::Sim;
+    if fresh {
+        println!("{FRESH}");
+    }
     let bus = connect(&robot, &conn).map_err(usage)?;
     let mut link = Link::new(bus.transport, bus.clock, robot.clone(), 0.02);
     let fault = |e: dfc::robot::link::LinkError| (1u8, e.to_string());
@@ -122,8 +137,13 @@ fn go(a: &CoraArgs) -> Result<(), (u8, String)> {
             for (i, j) in robot.joints.iter().enumerate() {
                 match (link.module_state(j.module), link.module_position(j.module)) {
                     (Ok(s), Ok(p)) => {
+                        let homed = if s.has(dfc::robot::powercube::CubeState::HOME_OK) {
+                            ""
+                        } else {
+                            "not homed, "
+                        };
                         println!(
-                            "joint {i} ({}, module {}): {p:.4} rad, {s}",
+                            "joint {i} ({}, module {}): {p:.4} rad, {homed}CubeState {s}",
                             j.name, j.module
                         );
                         bad |= s.0 & dfc::robot::powercube::CubeState::FAULTS != 0;
@@ -147,6 +167,11 @@ fn go(a: &CoraArgs) -> Result<(), (u8, String)> {
                 s.positions.map(|q| (q * 1e4).round() / 1e4)
             );
             link.finish();
+            if fresh {
+                println!(
+                    "(that simulation ended with this command: `dfc cora status --can sim` starts a fresh one; `dfc cora simulate` keeps one)"
+                );
+            }
         }
         Action::Halt => {
             link.halt_all();
@@ -156,6 +181,9 @@ fn go(a: &CoraArgs) -> Result<(), (u8, String)> {
     }
     Ok(())
 }
+
+/// What every `--can sim` lab command says first.
+const FRESH: &str = "--can sim: a fresh simulation, made for this command alone (modules at power-on, not homed; it ends with the command). For modules that keep their state between commands, run `dfc cora simulate --can slcan:pty` and give each command the pty it prints (--can slcan:/dev/pts/N).";
 
 /// `dfc cora halt` on a real bus: the broadcast halt is the first thing written,
 /// before the adapter is drained or configured, and is sent again once the

@@ -533,7 +533,9 @@ pub struct RobotArgs {
     /// drives the racket; --world cora is the arm alone (default robot: cora).
     #[arg(long, value_name = "ROBOT")]
     pub robot: Option<String>,
-    /// The robot's bus: sim (default), socketcan:IFACE or slcan:DEVICE.
+    /// The robot's bus: sim (default: simulated modules of this run's own, fresh
+    /// at start-up), socketcan:IFACE or slcan:DEVICE (e.g. the pty of a running
+    /// `dfc cora simulate`).
     #[arg(long, value_name = "SPEC")]
     pub can: Option<String>,
     /// Faults of the simulated modules (--can sim): a TOML file or MODULE:KIND[@S|#N],…

@@ -711,6 +711,31 @@ fn dfc_cora_lab_tools_on_the_simulated_bus() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(so.contains("8 modules homed and checked"), "{so}");
+    assert!(
+        so.contains("that simulation ended with this command"),
+        "{so}"
+    );
+    // Each --can sim command has its own simulation, and status says so: the
+    // modules home homed are gone.
+    let out = dfc()
+        .args(["cora", "status", "--can", "sim"])
+        .current_dir(root())
+        .output()
+        .unwrap();
+    let so = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{so}");
+    assert!(
+        so.starts_with("--can sim: a fresh simulation, made for this command alone"),
+        "{so}"
+    );
+    assert!(so.contains("dfc cora simulate --can slcan:pty"), "{so}");
+    assert_eq!(so.matches("rad, not homed, CubeState").count(), 8, "{so}");
+    let out = dfc().args(["cora", "--help"]).output().unwrap();
+    let help = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        help.contains("make a simulation of") && help.contains("dfc cora simulate --can slcan:pty"),
+        "{help}"
+    );
     let out = dfc()
         .args(["cora", "scan", "--can", "sim"])
         .current_dir(root())
@@ -801,6 +826,15 @@ fn our_link_against_dfc_cora_simulate() {
         .current_dir(root())
         .output()
         .unwrap();
+    // The simulation outlives the command: status on the same pty sees the
+    // modules home has homed (and halted at its end).
+    let status = dfc()
+        .args(["cora", "status", "--robot"])
+        .arg(&file)
+        .args(["--can", &format!("slcan:{path}")])
+        .current_dir(root())
+        .output()
+        .unwrap();
     let _ = child.kill();
     let _ = child.wait();
     assert!(
@@ -812,6 +846,21 @@ fn our_link_against_dfc_cora_simulate() {
         "dfc cora home over SLCAN: {}",
         String::from_utf8_lossy(&out.stdout).trim()
     );
+    let so = String::from_utf8_lossy(&status.stdout);
+    assert!(
+        status.status.success(),
+        "{so}{}",
+        String::from_utf8_lossy(&status.stderr)
+    );
+    let joints: Vec<&str> = so.lines().filter(|l| l.starts_with("joint ")).collect();
+    assert_eq!(joints.len(), 8, "{so}");
+    assert!(
+        joints
+            .iter()
+            .all(|l| l.contains("HOME_OK") && l.contains("HALTED") && !l.contains("not homed")),
+        "{so}"
+    );
+    assert!(!so.contains("fresh simulation"), "{so}");
 }
 
 /// python-can's own SLCAN master (an implementation we did not write) scans,

@@ -718,15 +718,15 @@ impl World for CoraWorld {
                         continue;
                     }
                     let want = at(port::Q0_CMD + i);
-                    let r = self.robot.kinematics.ranges[i];
-                    if !(r.min..=r.max).contains(&want) {
+                    // The effective range: the tighter of the file's and the
+                    // module's (start-up read both).
+                    let (min, max, _, _) = self.startup.limits[i];
+                    if !(min..=max).contains(&want) {
                         self.pending = Some((
-                            ModuleId::new(r.module),
+                            ModuleId::new(self.robot.kinematics.ranges[i].module),
                             format!(
-                                "{} = {want:.4} rad is outside joint {i}'s range [{:.4}, {:.4}] rad",
+                                "{} = {want:.4} rad is outside joint {i}'s range [{min:.4}, {max:.4}] rad",
                                 port::MOTOR_NAMES[port::Q0_CMD + i],
-                                r.min,
-                                r.max
                             ),
                         ));
                         return;
