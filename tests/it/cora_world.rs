@@ -208,3 +208,20 @@ fn dfc_runs_the_reach_on_the_cora_world_and_checks_its_ports() {
         "{err}"
     );
 }
+
+/// The frame docs/cora.md shows for one joint of one control period.
+#[test]
+fn the_step_frame_docs_cora_md_shows_is_what_the_link_encodes() {
+    use dfc::robot::powercube::{Command, Message, ModuleId, Motion, encode};
+    let f = encode(&Message::Command(
+        ModuleId::new(15).unwrap(),
+        Command::Move {
+            motion: Motion::FStep { pos: 0.5, ms: 30 },
+            ack: true,
+        },
+    ));
+    assert_eq!(f.raw_id(), 0x0EF);
+    assert_eq!(f.bytes(), &[0x0B, 0x10, 0x00, 0x00, 0x00, 0x3F, 0x1E, 0x00]);
+    let doc = std::fs::read_to_string(repo("docs/cora.md")).unwrap();
+    assert!(doc.contains("0x0EF [0B 10 00 00 00 3F 1E 00]"));
+}
