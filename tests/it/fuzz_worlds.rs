@@ -1,5 +1,5 @@
 //! World and scenario files are user input too: on mutations of the shipped
-//! catching and plane files and on scenario files for the null world, opening the
+//! catching and plane files and on scenario files for the null and cora worlds, opening the
 //! world returns normally (a world or an error naming the file), and a world that
 //! opens can be stepped without panicking, its time never going back. Case counts follow `PROPTEST_CASES`
 //! (scripts/fuzz-campaign.sh runs them deep).
@@ -182,6 +182,103 @@ proptest! {
         let sp = sp.display().to_string();
         if let Ok(mut w) = dfc::world::plane::open_with(Some(&wp), Some(&sp), seed) {
             exercise(&mut w, 60, 0.02)?;
+        }
+    }
+}
+
+/// Motor values for the cora world: plausible grip points and angles, and the
+/// values that must not get through (NaN, infinities, far out of reach).
+fn cora_value() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        -1.0f64..1.5,
+        prop::sample::select(vec![
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1e308,
+            -1e308,
+            0.0,
+            0.7,
+            std::f64::consts::FRAC_PI_2,
+        ]),
+    ]
+}
+
+proptest! {
+    // Each case starts the arm on the simulated bus (homing, approach): fewer cases.
+    #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+
+    /// The robot-only world (issue 25.4): mutated scenarios are refused with the
+    /// file named, and any commands — NaN, infinite, unreachable — end in a world
+    /// error (the arm halted), never a panic.
+    #[test]
+    fn cora_scenarios_and_commands_never_panic(
+        mutations in prop::collection::vec(mutation(), 0..3),
+        commands in prop::collection::vec(prop::collection::vec(cora_value(), 6), 1..12),
+        joints in any::<bool>(),
+    ) {
+        use dfc::robot::description::Robot;
+        use dfc::world::cora::{CoraWorld, Scenario, port};
+        let robot = Robot::open("cora").unwrap();
+        let text = std::fs::read(crate::common::repo("tests/arch/reach_arm/front.toml")).unwrap();
+        let text = mutations.iter().fold(text, |t, m| m.apply(&t));
+        let text = String::from_utf8_lossy(&text);
+        let scenario = match Scenario::parse(&text, "fuzz.toml", &robot) {
+            Ok(s) => s,
+            Err(e) => {
+                prop_assert!(e.message().starts_with("scenario fuzz.toml"), "{e}");
+                return Ok(());
+            }
+        };
+        let mut b = Plan::builder("fuzz", 0.02);
+        let driven: Vec<usize> = if joints {
+            (port::Q0_CMD..port::Q0_CMD + 6).collect()
+        } else {
+            (port::GRIP_X_CMD..=port::HAND_ROLL_CMD).collect()
+        };
+        for &i in &driven {
+            b.motor(
+                port::MOTOR_NAMES[i],
+                if i <= port::GRIP_Z_CMD { "m" } else { "rad" },
+                dfc::plan::Signal::Const(0.0),
+            );
+        }
+        let plan = b.finish();
+        let c = dfc::robot::world::Connection {
+            can: dfc::robot::can::CanSpec::Sim,
+            faults: Vec::new(),
+            realtime: false,
+        };
+        let bus = dfc::robot::world::connect(&robot, &c).unwrap();
+        let mut w = match CoraWorld::start(robot, scenario, &plan, bus, 0.02, false) {
+            Ok(w) => w,
+            Err(e) => {
+                prop_assert!(e.message().starts_with("cora start-up"), "{e}");
+                return Ok(());
+            }
+        };
+        let mut sensors = vec![0.0; w.sensors().len()];
+        let mut motors = vec![f64::NAN; w.motors().len()];
+        for cmd in &commands {
+            for (&i, &v) in driven.iter().zip(cmd) {
+                motors[i] = v;
+            }
+            w.sense(&mut sensors);
+            w.act(&motors);
+            match w.advance(0.02) {
+                // hand.roll is undefined (NaN) with the hand straight up or down.
+                Ok(()) => prop_assert!(
+                    sensors
+                        .iter()
+                        .enumerate()
+                        .all(|(i, v)| v.is_finite() || i == port::HAND_ROLL),
+                    "{sensors:?}"
+                ),
+                Err(e) => {
+                    prop_assert!(e.message().contains("halted every module"), "{e}");
+                    break;
+                }
+            }
         }
     }
 }
