@@ -138,6 +138,23 @@ fn dfc_runs_the_reach_on_the_cora_world_and_checks_its_ports() {
         "1",
     ]);
     assert_eq!(code, 0, "{err}");
+    // A module fault mid-reach (the bus clock runs from start-up: homing and
+    // the approach take 3.6 s of it): exit 1, the module and the cause named.
+    let (code, _, err) = dfc(&[
+        "run",
+        "tests/arch/reach_arm.toml",
+        "--world",
+        "cora",
+        "--scenario",
+        "front",
+        "--faults",
+        "15:power-fault@5",
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("module 15 (joint 4, elbow)") && err.contains("POWERFAULT"),
+        "{err}"
+    );
     // The null world has no arm: a clear pointer to --world cora.
     let (code, _, err) = dfc(&[
         "run",
