@@ -149,13 +149,14 @@ pub fn check(path: &Path, world: Option<&str>) -> Result<Vec<Diag>, Error> {
         None | Some("null") => None,
         Some(w) => Some(crate::world::ports_of(w)?),
     };
-    let ports = ports
-        .as_ref()
-        .map(|(name, sensors, motors)| crate::compile::WorldPorts {
+    let ports = ports.as_ref().map(
+        |(name, sensors, motors, arrays)| crate::compile::WorldPorts {
             name,
             sensors,
             motors,
-        });
+            arrays,
+        },
+    );
     Ok(diags(&crate::compile::check_file(path, ports).1))
 }
 

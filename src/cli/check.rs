@@ -86,10 +86,11 @@ pub(crate) fn run(args: &CheckArgs) -> ExitCode {
         }
         let ports = world_ports
             .as_ref()
-            .map(|(name, s, m)| compile::WorldPorts {
+            .map(|(name, s, m, a)| compile::WorldPorts {
                 name,
                 sensors: s,
                 motors: m,
+                arrays: a,
             });
         let (compiled, diags) = compile::check_file(file, ports);
         if compile::is_io_failure(&diags) {

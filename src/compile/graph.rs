@@ -138,6 +138,8 @@ pub(crate) fn build(c: &Checked) -> Graph {
                 below,
                 ..
             } => vec![*signal, *above, *below],
+            // The sensor itself is an edge of its own below.
+            InputKind::Pattern { gain, .. } => gain.iter().copied().collect(),
         }
     };
     for (i, n) in ir.nodes.iter().enumerate() {
@@ -157,6 +159,13 @@ pub(crate) fn build(c: &Checked) -> Graph {
         for s in f.inputs.iter().flat_map(input_reads) {
             reads(&mut g, me, s);
         }
+    }
+    for &(f, _, si, _) in &c.patterns {
+        let (src, me) = (
+            idx.of(ElementKind::Sensor, si),
+            idx.of(ElementKind::Field, f.index()),
+        );
+        g.graph.add_edge(src, me, EdgeKind::Signal);
     }
     let end = |e: End| match e {
         End::Node(i) => idx.of(ElementKind::Node, i.index()),

@@ -184,6 +184,18 @@ pub(crate) enum InputKind {
         /// Weight.
         weight: f64,
     },
+    /// An array sensor's pattern, `weight · gain ·` the pattern resampled onto
+    /// the field's axes (a projection with the pattern as its source).
+    Pattern {
+        /// The array sensor.
+        sensor: Ref,
+        /// Gain.
+        weight: f64,
+        /// A signal multiplying the gain.
+        gain: Option<SigId>,
+        /// How the sensor axes the field lacks are reduced (default sum).
+        contract: Option<crate::plan::Contract>,
+    },
 }
 
 /// An input and where it was written.
@@ -386,6 +398,9 @@ pub(crate) struct SelectIr {
     pub default: SigId,
 }
 
+/// An array sensor's own samples and `(min, max)` along one axis, where given.
+pub(crate) type AxisGrid = (Option<f64>, Option<(f64, f64)>);
+
 /// A sensor port.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct SensorIr {
@@ -401,6 +416,13 @@ pub(crate) struct SensorIr {
     pub hold: f64,
     /// Initial value.
     pub init: f64,
+    /// (array sensors) The dimensions of its axes; empty for a scalar port.
+    pub over: Vec<Ref>,
+    /// (array sensors) Per axis, the samples and range when not the
+    /// dimension's.
+    pub grid: Vec<AxisGrid>,
+    /// Where `samples` or `range` is written (else the name).
+    pub grid_at: Origin,
 }
 
 /// A motor port.

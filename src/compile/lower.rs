@@ -16,8 +16,22 @@ pub(crate) fn lower(c: &Checked, sources: Vec<SourceFile>) -> Plan {
     for (pos, &i) in c.select_order.iter().enumerate() {
         renumber[i.index()] = SelectId::new(pos);
     }
+    // Scalar sensors and array sensors are numbered apart in the plan, each in
+    // file order.
+    let mut sensor_ids = Vec::with_capacity(ir.sensors.len());
+    let (mut n_scalar, mut n_array) = (0, 0);
+    for s in &ir.sensors {
+        if s.over.is_empty() {
+            sensor_ids.push(n_scalar);
+            n_scalar += 1;
+        } else {
+            sensor_ids.push(n_array);
+            n_array += 1;
+        }
+    }
     let sig = |s: SigId| match c.signal(s) {
         Signal::Select(i) => Signal::Select(renumber[i.index()]),
+        Signal::Sensor(i) => Signal::Sensor(SensorId::new(sensor_ids[i.index()])),
         other => other,
     };
     let dims: Vec<DimPlan> = ir
@@ -203,9 +217,67 @@ pub(crate) fn lower(c: &Checked, sources: Vec<SourceFile>) -> Plan {
             }
         })
         .collect();
+    let grid = |g: &[DimIr]| -> Vec<DimPlan> {
+        g.iter()
+            .map(|d| DimPlan {
+                name: d.name.clone(),
+                min: d.min,
+                max: d.max,
+                samples: d.samples as usize,
+                unit: d.unit.clone(),
+            })
+            .collect()
+    };
+    let arrays: Vec<ArraySensorPlan> = ir
+        .sensors
+        .iter()
+        .zip(&c.sensor_grids)
+        .filter(|(s, _)| !s.over.is_empty())
+        .map(|(s, g)| ArraySensorPlan {
+            name: s.name.clone(),
+            unit: s.unit.clone(),
+            axes: grid(g),
+        })
+        .collect();
+    let pattern_inputs = c
+        .patterns
+        .iter()
+        .map(|(to, j, si, map)| {
+            let InputKind::Pattern {
+                weight,
+                gain,
+                contract,
+                ..
+            } = &ir.fields[to.index()].inputs[*j].kind
+            else {
+                unreachable!("checked: a pattern input")
+            };
+            let sensor = ArrayId::new(sensor_ids[*si]);
+            let src = &arrays[sensor.index()].axes;
+            let dst = &fields[to.index()].axes;
+            PatternInput {
+                sensor,
+                to: *to,
+                weight: *weight,
+                gain: gain.map(sig),
+                axes: map
+                    .iter()
+                    .zip(dst)
+                    .map(|(s, dst)| {
+                        s.map(|s| ProjectedAxis {
+                            source: s,
+                            resample: (&src[s] != dst).then(|| resample(&src[s], dst)),
+                        })
+                    })
+                    .collect(),
+                contract: contract.unwrap_or_default(),
+            }
+        })
+        .collect();
     let sensors = ir
         .sensors
         .iter()
+        .filter(|s| s.over.is_empty())
         .map(|s| SensorPlan {
             name: s.name.clone(),
             unit: s.unit.clone(),
@@ -237,6 +309,8 @@ pub(crate) fn lower(c: &Checked, sources: Vec<SourceFile>) -> Plan {
         timings,
         selects,
         sensors,
+        arrays,
+        pattern_inputs,
         motors,
         sources,
     }
@@ -257,7 +331,7 @@ fn lower_input(
     axes: Option<(&[DimPlan], &[bool])>,
 ) -> Option<InputPlan> {
     Some(match &i.kind {
-        InputKind::Constant(_) => return None,
+        InputKind::Constant(_) | InputKind::Pattern { .. } => return None,
         InputKind::Boost {
             signal,
             weight,

@@ -112,6 +112,11 @@ fn inputs(
                 Some("weight"),
                 weight,
             ),
+            InputKind::Pattern { sensor, weight, .. } => (
+                format!("{prefix}.pattern@{}", sensor.name),
+                Some("weight"),
+                weight,
+            ),
         };
         let base = names.unique(base);
         match last {

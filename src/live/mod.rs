@@ -167,6 +167,7 @@ impl Session {
                 world: world.name().to_string(),
                 sensors: world.sensors().to_vec(),
                 motors: world.motors().to_vec(),
+                arrays: world.arrays().to_vec(),
                 watch: options.watch,
                 server: server.as_ref().and_then(|s| s.handle()),
                 board,

@@ -93,6 +93,7 @@ pub(crate) struct Config {
     pub(crate) world: String,
     pub(crate) sensors: Vec<PortDecl>,
     pub(crate) motors: Vec<PortDecl>,
+    pub(crate) arrays: Vec<crate::plan::ArrayPortDecl>,
     pub(crate) watch: bool,
     pub(crate) server: Option<Arc<foxglove::WebSocketServerHandle>>,
     pub(crate) board: Board,
@@ -247,8 +248,14 @@ impl Worker {
                 self.cfg.dt, plan.dt
             ));
         }
-        let binding = bind_ports(plan, &self.cfg.world, &self.cfg.sensors, &self.cfg.motors)
-            .map_err(|e| e.to_string())?;
+        let binding = bind_ports(
+            plan,
+            &self.cfg.world,
+            &self.cfg.sensors,
+            &self.cfg.motors,
+            &self.cfg.arrays,
+        )
+        .map_err(|e| e.to_string())?;
         let sim = Simulation::new(plan, self.cfg.seed).map_err(|e| e.to_string())?;
         Ok((sim, binding))
     }

@@ -55,4 +55,6 @@ ids! {
     SensorId => "sensor";
     /// A motor port of [`Plan::motors`](super::Plan::motors).
     MotorId => "motor";
+    /// An array sensor port of [`Plan::arrays`](super::Plan::arrays).
+    ArrayId => "array sensor";
 }

@@ -21,9 +21,9 @@ mod timing;
 mod validate;
 
 pub use builder::PlanBuilder;
-pub use ids::{FieldId, MotorId, NodeId, ReadoutId, SelectId, SensorId, TimingId};
+pub use ids::{ArrayId, FieldId, MotorId, NodeId, ReadoutId, SelectId, SensorId, TimingId};
 pub use kind::ElementKind;
-pub use ports::{PortDecl, PortMatch, match_port};
+pub use ports::{ArrayPortDecl, PortDecl, PortMatch, grid_text, match_port};
 pub use timing::{TimeRule, TimingParams, TimingPlan, TimingReads, TimingVar};
 pub use validate::{PlanError, PlanErrorKind};
 
@@ -108,6 +108,11 @@ pub enum ConvMethod {
 
 /// The most axes a field may have.
 pub const MAX_AXES: usize = 3;
+
+/// The most axes an array sensor may have: a line or an image (a camera's
+/// colour histogram over space); a third axis would be a volume no sensor of
+/// the thesis's robots delivers (choice).
+pub const MAX_SENSOR_AXES: usize = 2;
 
 /// The local part of a kernel along one axis, sampled at `d = −half..=half`
 /// samples (`taps.len() == 2 half + 1`).
@@ -492,6 +497,54 @@ pub struct SensorPlan {
     pub init: f64,
 }
 
+/// An array sensor port: a pattern over one or two dimensions, sampled on
+/// `axes` (row-major, the last axis fastest), delivered whole every step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArraySensorPlan {
+    /// Port name.
+    pub name: String,
+    /// Unit of the pattern's values.
+    pub unit: String,
+    /// The grid it is sampled on: per axis the dimension's name and unit, and
+    /// the sensor's own range and samples.
+    pub axes: Vec<DimPlan>,
+}
+
+impl ArraySensorPlan {
+    /// Number of values per reading.
+    pub fn len(&self) -> usize {
+        self.axes.iter().map(|d| d.samples).product()
+    }
+    /// Whether a reading is empty (never, in a valid plan).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// The sample counts of the axes.
+    pub fn shape(&self) -> Vec<usize> {
+        self.axes.iter().map(|d| d.samples).collect()
+    }
+}
+
+/// An array sensor's pattern entering a field:
+/// `to(y) += weight · gain · (E ∘ R ∘ C) pattern(sensor)`, the projection of
+/// [`Projection`] with the pattern as its source (the sensor's axes the field
+/// lacks contracted, the shared ones resampled, the field's others a ridge).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PatternInput {
+    /// The sensor.
+    pub sensor: ArrayId,
+    /// The field.
+    pub to: FieldId,
+    /// Gain.
+    pub weight: f64,
+    /// A signal the gain is multiplied by (1 when absent).
+    pub gain: Option<Signal>,
+    /// Per field axis, in its order: the sensor axis read, or `None` (a ridge).
+    pub axes: Vec<Option<ProjectedAxis>>,
+    /// How the sensor axes the field lacks are reduced.
+    pub contract: Contract,
+}
+
 /// A motor port the architecture drives.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MotorPlan {
@@ -541,6 +594,10 @@ pub struct Plan {
     pub selects: Vec<SelectPlan>,
     /// Sensor ports.
     pub sensors: Vec<SensorPlan>,
+    /// Array sensor ports.
+    pub arrays: Vec<ArraySensorPlan>,
+    /// Array sensors' patterns entering fields.
+    pub pattern_inputs: Vec<PatternInput>,
     /// Motor ports.
     pub motors: Vec<MotorPlan>,
     /// The files compiled, entry file first.

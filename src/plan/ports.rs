@@ -26,6 +26,43 @@ impl PortDecl {
     }
 }
 
+/// An array sensor port of a world: a pattern over `axes` (row-major, the last
+/// fastest), with the unit of its values.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArrayPortDecl {
+    /// Port name.
+    pub name: String,
+    /// Unit of the values (`"1"` for dimensionless).
+    pub unit: String,
+    /// The grid: per axis a dimension's name and unit, range and samples.
+    pub axes: Vec<super::DimPlan>,
+    /// One line saying what the port carries.
+    pub doc: String,
+}
+
+impl ArrayPortDecl {
+    /// The number of values of one reading.
+    pub fn len(&self) -> usize {
+        self.axes.iter().map(|d| d.samples).product()
+    }
+    /// Whether a reading is empty.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// `x[41] × hue[30]`, for messages.
+    pub fn grid(&self) -> String {
+        grid_text(&self.axes)
+    }
+}
+
+/// `x[41 over 0..1] × hue[30 over 0..1]`, for messages about grids.
+pub fn grid_text(axes: &[super::DimPlan]) -> String {
+    axes.iter()
+        .map(|d| format!("{}[{} over {}..{}]", d.name, d.samples, d.min, d.max))
+        .collect::<Vec<_>>()
+        .join(" × ")
+}
+
 /// How a port an architecture declares fits the ports a world offers.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum PortMatch<'a> {

@@ -64,6 +64,8 @@ impl Plan {
             timings,
             selects,
             sensors: _,
+            arrays,
+            pattern_inputs,
             motors,
             sources: _,
         } = self;
@@ -221,6 +223,22 @@ impl Plan {
                 self.check_signal(s, limit, "field input")?;
             }
         }
+        for (k, p) in pattern_inputs.iter().enumerate() {
+            self.check_pattern(k, p, limit)?;
+        }
+        for a in arrays {
+            for d in &a.axes {
+                if d.samples < 2 || d.min.partial_cmp(&d.max) != Some(std::cmp::Ordering::Less) {
+                    return err(
+                        PlanErrorKind::Shape,
+                        format!(
+                            "array sensor `{}`: axis `{}` has {} samples over [{}, {}] (needs ≥ 2 over a non-empty range)",
+                            a.name, d.name, d.samples, d.min, d.max
+                        ),
+                    );
+                }
+            }
+        }
         for (i, sel) in selects.iter().enumerate() {
             let what = format!("select `{}`", sel.name);
             for &(g, v) in &sel.cases {
@@ -353,6 +371,64 @@ impl Plan {
         self.check_field(*from, "projection")?;
         self.check_field(*to, "projection")?;
         let (src, dst) = (&self.fields[from.index()], &self.fields[to.index()]);
+        check_axis_maps(k, axes, &src.axes, &src.name, dst)
+    }
+
+    fn check_pattern(&self, k: usize, p: &PatternInput, selects: usize) -> Result<(), PlanError> {
+        let PatternInput {
+            sensor,
+            to,
+            weight: _,
+            gain,
+            axes,
+            contract: _,
+        } = p;
+        self.check_field(*to, "pattern input")?;
+        let Some(src) = self.arrays.get(sensor.index()) else {
+            return err(
+                PlanErrorKind::Index,
+                format!(
+                    "pattern input {k} names {sensor}, but the plan has {} array sensors",
+                    self.arrays.len()
+                ),
+            );
+        };
+        if src.axes.is_empty() || src.axes.len() > MAX_SENSOR_AXES {
+            return err(
+                PlanErrorKind::Shape,
+                format!(
+                    "array sensor `{}` has {} axes (1 to {MAX_SENSOR_AXES})",
+                    src.name,
+                    src.axes.len()
+                ),
+            );
+        }
+        if let Some(g) = gain {
+            self.check_signal(*g, selects, "pattern input")?;
+        }
+        check_axis_maps(k, axes, &src.axes, &src.name, &self.fields[to.index()])
+    }
+}
+
+/// Projection `k`'s axis maps from a source over `src_axes` onto `dst`: one
+/// per target axis, each source axis read at most once, every table the size
+/// of its axes.
+fn check_axis_maps(
+    k: usize,
+    axes: &[Option<ProjectedAxis>],
+    src_axes: &[DimPlan],
+    src_name: &str,
+    dst: &FieldPlan,
+) -> Result<(), PlanError> {
+    struct Src<'a> {
+        axes: &'a [DimPlan],
+        name: &'a str,
+    }
+    let src = Src {
+        axes: src_axes,
+        name: src_name,
+    };
+    {
         if axes.len() != dst.axes.len() {
             return err(
                 PlanErrorKind::Coupling,
@@ -380,7 +456,7 @@ impl Plan {
             }
             seen[a.source] = true;
             let (n_src, n_dst) = (src.axes[a.source].samples, dst.axes[t].samples);
-            check_table(k, a.resample.as_ref(), n_src, n_dst, &src.name, &dst.name)?;
+            check_table(k, a.resample.as_ref(), n_src, n_dst, src.name, &dst.name)?;
         }
         Ok(())
     }

@@ -9,7 +9,7 @@
 
 use std::fmt;
 
-use crate::plan::{Plan, PortDecl, PortMatch, match_port};
+use crate::plan::{ArrayPortDecl, Plan, PortDecl, PortMatch, grid_text, match_port};
 use crate::world::World;
 
 /// Which end of a port a binding problem concerns.
@@ -19,6 +19,8 @@ pub enum PortKind {
     Sensor,
     /// A motor the plan drives.
     Motor,
+    /// An array sensor (a pattern) the plan reads.
+    Array,
 }
 
 impl fmt::Display for PortKind {
@@ -26,6 +28,7 @@ impl fmt::Display for PortKind {
         f.write_str(match self {
             PortKind::Sensor => "sensor",
             PortKind::Motor => "motor",
+            PortKind::Array => "array sensor",
         })
     }
 }
@@ -33,6 +36,15 @@ impl fmt::Display for PortKind {
 /// One binding problem.
 #[derive(Debug, Clone, PartialEq)]
 pub enum BindIssue {
+    /// An array sensor on another grid than the world's.
+    Grid {
+        /// Port name.
+        name: String,
+        /// The plan's grid.
+        plan: String,
+        /// The world's grid.
+        world: String,
+    },
     /// The plan declares a port the world does not have.
     Missing {
         /// Sensor or motor.
@@ -68,6 +80,18 @@ impl fmt::Display for BindIssue {
                 name,
                 unit,
             } => write!(f, "motor `{name}` [{unit}] is not accepted by the world"),
+            BindIssue::Missing {
+                kind: PortKind::Array,
+                name,
+                unit,
+            } => write!(
+                f,
+                "array sensor `{name}` [{unit}] is not provided by the world (it delivers no such pattern)"
+            ),
+            BindIssue::Grid { name, plan, world } => write!(
+                f,
+                "array sensor `{name}` is sampled on {plan} in the architecture but {world} in the world"
+            ),
             BindIssue::UnitMismatch {
                 kind,
                 name,
@@ -111,6 +135,8 @@ impl fmt::Display for BindError {
 pub struct Binding {
     /// For plan sensor `i`, the world's sensor port index.
     pub sensors: Vec<usize>,
+    /// For plan array sensor `i`, the world's array port index.
+    pub arrays: Vec<usize>,
     /// For each world motor port, the plan motor driving it (`None`: sent `NaN`).
     pub motors: Vec<Option<usize>>,
     /// World sensors the plan does not read (names).
@@ -139,7 +165,13 @@ impl Binding {
 
 /// Check `plan`'s ports against `world`'s and map them by name.
 pub fn bind(plan: &Plan, world: &dyn World) -> Result<Binding, BindError> {
-    bind_ports(plan, world.name(), world.sensors(), world.motors())
+    bind_ports(
+        plan,
+        world.name(),
+        world.sensors(),
+        world.motors(),
+        world.arrays(),
+    )
 }
 
 /// [`bind`] against a world's port lists (`ws` sensors, `wm` motors) held apart
@@ -149,8 +181,37 @@ pub fn bind_ports(
     world: &str,
     ws: &[PortDecl],
     wm: &[PortDecl],
+    wa: &[ArrayPortDecl],
 ) -> Result<Binding, BindError> {
     let mut issues = Vec::new();
+    // Array sensors: by name, then unit, then the grid they are sampled on.
+    let mut arrays = Vec::with_capacity(plan.arrays.len());
+    for a in &plan.arrays {
+        let Some(j) = wa.iter().position(|w| w.name == a.name) else {
+            issues.push(BindIssue::Missing {
+                kind: PortKind::Array,
+                name: a.name.clone(),
+                unit: a.unit.clone(),
+            });
+            continue;
+        };
+        if wa[j].unit != a.unit {
+            issues.push(BindIssue::UnitMismatch {
+                kind: PortKind::Array,
+                name: a.name.clone(),
+                plan_unit: a.unit.clone(),
+                world_unit: wa[j].unit.clone(),
+            });
+        }
+        if wa[j].axes != a.axes {
+            issues.push(BindIssue::Grid {
+                name: a.name.clone(),
+                plan: grid_text(&a.axes),
+                world: wa[j].grid(),
+            });
+        }
+        arrays.push(j);
+    }
     let mut sensors = Vec::with_capacity(plan.sensors.len());
     let mut motors = vec![None; wm.len()];
     let declared = plan
@@ -186,6 +247,7 @@ pub fn bind_ports(
         match kind {
             PortKind::Sensor => sensors.push(index),
             PortKind::Motor => motors[index] = Some(k - plan.sensors.len()),
+            PortKind::Array => unreachable!("array sensors are bound above"),
         }
     }
     if !issues.is_empty() {
@@ -208,6 +270,7 @@ pub fn bind_ports(
         .collect();
     Ok(Binding {
         sensors,
+        arrays,
         motors,
         unused_sensors,
         undriven_motors,

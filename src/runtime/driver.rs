@@ -181,6 +181,9 @@ impl LockStep {
         world.sense(&mut self.world_sensors);
         b.map_sensors(&self.world_sensors, &mut self.plan_sensors);
         sim.set_sensors(&self.plan_sensors)?;
+        for (i, &w) in b.arrays.iter().enumerate() {
+            sim.set_array(i, world.sense_array(w))?;
+        }
         sim.step()?;
         b.map_motors(sim.motors(), &mut self.world_motors);
         world.act(&self.world_motors);

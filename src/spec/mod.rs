@@ -184,7 +184,7 @@ pub struct DimensionSpec {
 }
 
 /// An input to a node or field. Exactly one of `constant`, `gauss`, `boost`, `near`,
-/// `window`.
+/// `window`, `pattern`.
 #[derive(Debug, Clone, Default, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct InputSpec {
@@ -231,9 +231,19 @@ pub struct InputSpec {
     /// Gaussian amplitude multiplied by this signal.
     #[schemars(with = "Option<Sig>")]
     pub gain: Option<Spanned<Sig>>,
-    /// Boost weight.
+    /// Boost weight; for `pattern`, the gain the pattern is multiplied by
+    /// (default 1).
     #[schemars(with = "Option<Num>")]
     pub weight: Option<Spanned<Num>>,
+    /// (fields) An array sensor's pattern (`[sensor."NAME"] over = [...]`),
+    /// resampled onto the field's axes as a projection is: the sensor's axes the
+    /// field lacks are contracted, the field's axes the sensor lacks get a ridge.
+    #[schemars(with = "Option<String>")]
+    pub pattern: Option<Spanned<String>>,
+    /// (pattern) How the sensor's axes the field lacks are reduced: `sum`
+    /// (default) or `max`.
+    #[schemars(with = "Option<ContractSpec>")]
+    pub contract: Option<Spanned<ContractSpec>>,
     /// Pass the boost signal through a sigmoid first.
     #[serde(default)]
     pub sigmoid: Option<SigmoidSpec>,
@@ -593,10 +603,26 @@ pub struct SelectSpec {
     pub doc: Option<String>,
 }
 
-/// `[sensor."NAME"]`: a port the world provides.
+/// `[sensor."NAME"]`: a port the world provides: one value, or with `over` a
+/// pattern over one or two of the architecture's dimensions (an array sensor).
 #[derive(Debug, Clone, Default, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SensorSpec {
+    /// (array sensors) The dimensions the pattern spans, one or two
+    /// (`["x", "hue"]`, row-major: the last varies fastest).
+    #[serde(default)]
+    #[schemars(with = "Option<Over>")]
+    pub over: Option<Spanned<Over>>,
+    /// (array sensors) Samples per axis when the sensor's grid is not its
+    /// dimension's (default: the dimension's `samples`).
+    #[serde(default)]
+    #[schemars(with = "Option<PerAxis<Num>>")]
+    pub samples: Option<Spanned<PerAxis<Num>>>,
+    /// (array sensors) `[min, max]` per axis when the sensor's grid is not its
+    /// dimension's (default: the dimension's `range`).
+    #[serde(default)]
+    #[schemars(with = "Option<PerAxis<[Num; 2]>>")]
+    pub range: Option<Spanned<PerAxis<Vec<Num>>>>,
     /// Unit (default `"1"`).
     #[schemars(with = "Option<String>")]
     pub unit: Option<Spanned<String>>,

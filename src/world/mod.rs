@@ -19,7 +19,7 @@ pub mod registry;
 use std::fmt;
 use std::sync::Arc;
 
-pub use crate::plan::PortDecl;
+pub use crate::plan::{ArrayPortDecl, PortDecl};
 pub use event::{EventKind, WorldEvent};
 
 /// One table per world for a list of ports (or of truth values): each entry's
@@ -183,6 +183,20 @@ pub trait World {
     /// Write the current sensor values into `out` (`out.len() == sensors().len()`);
     /// `NaN` where a sensor has no reading.
     fn sense(&mut self, out: &mut [f64]);
+    /// Array sensor ports (a pattern over one or two dimensions each), in the
+    /// order [`World::sense_array`] numbers them. None by default.
+    fn arrays(&self) -> &[ArrayPortDecl] {
+        &[]
+    }
+    /// The current pattern of array port `port` (its declared grid, row-major),
+    /// called after [`World::sense`] each step. The runtime copies it into a
+    /// buffer of its own and stops the run, naming the port and the step, when
+    /// its length is not the grid's or a value is not finite. Must not
+    /// allocate; the default (no array ports) delivers nothing.
+    fn sense_array(&mut self, port: usize) -> &[f64] {
+        let _ = port;
+        &[]
+    }
     /// Accept motor commands (`motors.len() == motors().len()`).
     fn act(&mut self, motors: &[f64]);
     /// Advance world time by `dt` seconds.
@@ -218,9 +232,12 @@ pub trait World {
 }
 
 /// The ports of a known world, by name, for `dfc check --world NAME`:
-/// `(name, sensors, motors)`. Opens the world through [`registry`], so every world
+/// `(name, sensors, motors, array sensors)`. Opens the world through [`registry`], so every world
 /// it knows can be checked against.
-pub fn ports_of(name: &str) -> Result<(String, Vec<PortDecl>, Vec<PortDecl>), WorldError> {
+#[allow(clippy::type_complexity)]
+pub fn ports_of(
+    name: &str,
+) -> Result<(String, Vec<PortDecl>, Vec<PortDecl>, Vec<ArrayPortDecl>), WorldError> {
     if name == "null" {
         // The null world provides whatever the architecture declares.
         return Err(WorldError::usage(
@@ -232,5 +249,10 @@ pub fn ports_of(name: &str) -> Result<(String, Vec<PortDecl>, Vec<PortDecl>), Wo
         &registry::WorldArgs::default(),
         &crate::plan::Plan::default(),
     )?;
-    Ok((name.to_string(), w.sensors().to_vec(), w.motors().to_vec()))
+    Ok((
+        name.to_string(),
+        w.sensors().to_vec(),
+        w.motors().to_vec(),
+        w.arrays().to_vec(),
+    ))
 }

@@ -22,13 +22,35 @@
 //! (`[ball.catch_point]`, which TOML reads as a table `ball` holding a table
 //! `catch_point`) names the same sensor as the quoted one.
 //!
+//! An array sensor (`[sensor."scene"] over = ["x", "hue"]`) is zero
+//! everywhere, or renders the objects its table describes, one Gaussian blob
+//! each over the sensor's axes:
+//!
+//! ```toml
+//! ["scene"]
+//! blob = { x = 0.05, hue = 0.04 }    # σ per axis, the axis's unit (default 2 samples)
+//! objects = [
+//!     { x = 0.3, hue = 0.0, salience = 3.0, on = 0.5, off = 6.0 },
+//!     { x = [[0.0, 0.7], [3.0, 0.7], [3.5, 0.4]], hue = 0.33 },   # moves
+//! ]
+//! ```
+//!
+//! The pattern at time `t` is `Σ salience · Π_a exp(−(x_a − c_a)²/2σ_a²)` over the
+//! objects with `on ≤ t < off`; each coordinate (one per sensor axis, all
+//! required) and the salience (default 1) is a number or a `[t, value]` list
+//! interpolated linearly; `on` and `off` default to always. The default blob
+//! width, 2 samples of each axis, is the narrowest that linear resampling onto
+//! a field of another grid does not distort much (a blob between two samples
+//! keeps `exp(−0.5²/8) ≈ 97 %` of its height), and still leaves objects a few
+//! samples apart distinct (choice).
+//!
 //! Order: step k reads the sensors at world time `k·dt`, then integrates to
 //! `(k+1)·dt`; the trace sample stamped `(k+1)·dt` is the first that saw them.
 //! Motor commands are kept and readable as [`NullWorld::last_motors`].
 
 use std::collections::BTreeMap;
 
-use super::{PortDecl, World, WorldError};
+use super::{ArrayPortDecl, PortDecl, World, WorldError};
 use crate::plan::Plan;
 
 /// How a scripted value runs between two points.
@@ -69,11 +91,86 @@ impl Track {
 /// The keys of a sensor's table in a scenario file.
 const SCRIPT_KEYS: &str = "points, interpolation";
 
+/// The keys of an array sensor's table.
+const ARRAY_KEYS: &str = "objects, blob";
+
+/// Default blob width, in samples of each axis (see the module doc).
+const BLOB_SAMPLES: f64 = 2.0;
+
+/// A number or a track.
+#[derive(Debug, Clone, PartialEq)]
+enum Value {
+    Const(f64),
+    Track(Track),
+}
+
+impl Value {
+    fn at(&self, t: f64) -> f64 {
+        match self {
+            Value::Const(c) => *c,
+            Value::Track(k) => k.at(t),
+        }
+    }
+}
+
+/// One object of a scene.
+#[derive(Debug, Clone, PartialEq)]
+struct Object {
+    /// One coordinate per sensor axis.
+    at: Vec<Value>,
+    salience: Value,
+    on: f64,
+    off: f64,
+}
+
+/// An array sensor's grid, its objects and the buffer it renders into.
+#[derive(Debug, Clone, PartialEq)]
+struct Scene {
+    axes: Vec<crate::plan::DimPlan>,
+    /// Blob σ per axis, the axis's unit.
+    blob: Vec<f64>,
+    objects: Vec<Object>,
+    out: Vec<f64>,
+}
+
+impl Scene {
+    fn render(&mut self, t: f64) {
+        self.out.fill(0.0);
+        let inner = self.axes.get(1).map_or(1, |d| d.samples);
+        for o in &self.objects {
+            if !(o.on <= t && t < o.off) {
+                continue;
+            }
+            let s = o.salience.at(t);
+            let c0 = o.at[0].at(t);
+            let c1 = o.at.get(1).map(|v| v.at(t));
+            let (d0, w0) = (&self.axes[0], self.blob[0]);
+            for i in 0..d0.samples {
+                let e0 = d0.position(i) - c0;
+                let g0 = s * (-e0 * e0 / (2.0 * w0 * w0)).exp();
+                let row = &mut self.out[i * inner..(i + 1) * inner];
+                match c1 {
+                    None => row[0] += g0,
+                    Some(c1) => {
+                        let (d1, w1) = (&self.axes[1], self.blob[1]);
+                        for (j, r) in row.iter_mut().enumerate() {
+                            let e1 = d1.position(j) - c1;
+                            *r += g0 * (-e1 * e1 / (2.0 * w1 * w1)).exp();
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// The null world.
 #[derive(Debug, Clone)]
 pub struct NullWorld {
     sensors: Vec<PortDecl>,
     motors: Vec<PortDecl>,
+    arrays: Vec<ArrayPortDecl>,
+    scenes: Vec<Scene>,
     values: Vec<Result<Track, f64>>,
     last_motors: Vec<f64>,
     duration: Option<f64>,
@@ -93,6 +190,26 @@ impl NullWorld {
                 .motors
                 .iter()
                 .map(|m| PortDecl::new(&m.name, &m.unit, "accepted and ignored (null world)"))
+                .collect(),
+            arrays: plan
+                .arrays
+                .iter()
+                .map(|a| ArrayPortDecl {
+                    name: a.name.clone(),
+                    unit: a.unit.clone(),
+                    axes: a.axes.clone(),
+                    doc: "zero, or the scenario's objects (null world)".to_owned(),
+                })
+                .collect(),
+            scenes: plan
+                .arrays
+                .iter()
+                .map(|a| Scene {
+                    blob: a.axes.iter().map(|d| BLOB_SAMPLES * d.step()).collect(),
+                    axes: a.axes.clone(),
+                    objects: Vec::new(),
+                    out: vec![0.0; a.len()],
+                })
                 .collect(),
             values: plan.sensors.iter().map(|s| Err(s.init)).collect(),
             last_motors: vec![f64::NAN; plan.motors.len()],
@@ -140,15 +257,23 @@ impl NullWorld {
             }
         }
         for (name, l, table) in scripts {
+            if let Some(i) = plan.arrays.iter().position(|p| p.name == name) {
+                match scene(&table, &mut w.scenes[i]) {
+                    Ok(()) => {}
+                    Err(e) => problems.push(format!("line {l}: `{name}`: {e}")),
+                }
+                continue;
+            }
             let Some(i) = plan.sensors.iter().position(|p| p.name == name) else {
                 problems.push(format!(
                     "line {l}: `{name}` is not a sensor of the architecture (its sensors: {})",
-                    if plan.sensors.is_empty() {
+                    if plan.sensors.is_empty() && plan.arrays.is_empty() {
                         "none".to_owned()
                     } else {
                         plan.sensors
                             .iter()
                             .map(|s| s.name.as_str())
+                            .chain(plan.arrays.iter().map(|a| a.name.as_str()))
                             .collect::<Vec<_>>()
                             .join(", ")
                     }
@@ -187,6 +312,7 @@ fn number(v: &toml::Value) -> Option<f64> {
 /// sub-table is a script, named by its path.
 fn flatten(name: String, t: toml::Table, line: usize, out: &mut Vec<(String, usize, toml::Table)>) {
     let nested = !t.contains_key("points")
+        && !t.contains_key("objects")
         && !t.is_empty()
         && t.values().all(toml::Value::is_table)
         // Sensor names have a few parts; deeper nesting is reported as it stands.
@@ -258,7 +384,127 @@ fn track(t: &toml::Table) -> Result<Track, String> {
     })
 }
 
+/// An array sensor's table, checked, into `scene`.
+fn scene(t: &toml::Table, scene: &mut Scene) -> Result<(), String> {
+    if let Some(k) = t
+        .keys()
+        .find(|k| !ARRAY_KEYS.split(", ").any(|s| s == k.as_str()))
+    {
+        return Err(format!(
+            "unknown key `{k}` (an array sensor's table has: {ARRAY_KEYS}; its pattern is drawn from objects, not points)"
+        ));
+    }
+    let names: Vec<&str> = scene.axes.iter().map(|d| d.name.as_str()).collect();
+    let axes_text = names.join(", ");
+    if let Some(b) = t.get("blob") {
+        let Some(b) = b.as_table() else {
+            return Err(format!(
+                "blob must be a table of widths per axis ({axes_text}), e.g. blob = {{ {} = 0.05 }}",
+                names[0]
+            ));
+        };
+        for (k, v) in b {
+            let Some(a) = names.iter().position(|n| n == k) else {
+                return Err(format!(
+                    "blob names `{k}`, which is not an axis of the sensor ({axes_text})"
+                ));
+            };
+            match number(v) {
+                Some(w) if w.is_finite() && w > 0.0 => scene.blob[a] = w,
+                _ => {
+                    return Err(format!(
+                        "blob width of `{k}` must be a positive number, not {v}"
+                    ));
+                }
+            }
+        }
+    }
+    let example = format!(
+        "e.g. objects = [{{ {}, salience = 3.0, on = 0.0, off = 5.0 }}]",
+        names
+            .iter()
+            .map(|n| format!("{n} = 0.5"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let Some(list) = t.get("objects").and_then(toml::Value::as_array) else {
+        return Err(format!("no list of `objects`; {example}"));
+    };
+    for (k, o) in list.iter().enumerate() {
+        let Some(o) = o.as_table() else {
+            return Err(format!("object {k} is not a table; {example}"));
+        };
+        let value = |key: &str, v: &toml::Value| -> Result<Value, String> {
+            match v {
+                toml::Value::Array(_) => {
+                    let mut t = toml::Table::new();
+                    t.insert("points".into(), v.clone());
+                    track(&t)
+                        .map(Value::Track)
+                        .map_err(|e| format!("object {k}: `{key}`: {e}"))
+                }
+                v => match number(v) {
+                    Some(x) if x.is_finite() => Ok(Value::Const(x)),
+                    _ => Err(format!(
+                        "object {k}: `{key}` must be a number or a list of [t, value] points, not {v}"
+                    )),
+                },
+            }
+        };
+        for key in o.keys() {
+            if !names.contains(&key.as_str())
+                && !["salience", "on", "off", "name"].contains(&key.as_str())
+            {
+                return Err(format!(
+                    "object {k}: unknown key `{key}` (an object has one coordinate per axis ({axes_text}), salience, on, off, name)"
+                ));
+            }
+        }
+        let mut at = Vec::with_capacity(names.len());
+        for n in &names {
+            let Some(v) = o.get(*n) else {
+                return Err(format!(
+                    "object {k} has no `{n}` (it needs a coordinate on every axis: {axes_text})"
+                ));
+            };
+            at.push(value(n, v)?);
+        }
+        let salience = o
+            .get("salience")
+            .map_or(Ok(Value::Const(1.0)), |v| value("salience", v))?;
+        let time = |key: &str, default: f64| -> Result<f64, String> {
+            match o.get(key) {
+                None => Ok(default),
+                Some(v) => number(v)
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| format!("object {k}: `{key}` must be a time in s, not {v}")),
+            }
+        };
+        let (on, off) = (time("on", f64::NEG_INFINITY)?, time("off", f64::INFINITY)?);
+        if on >= off {
+            return Err(format!(
+                "object {k}: `on` ({on} s) must come before `off` ({off} s)"
+            ));
+        }
+        scene.objects.push(Object {
+            at,
+            salience,
+            on,
+            off,
+        });
+    }
+    Ok(())
+}
+
 impl World for NullWorld {
+    fn arrays(&self) -> &[ArrayPortDecl] {
+        &self.arrays
+    }
+    fn sense_array(&mut self, port: usize) -> &[f64] {
+        let scene = &mut self.scenes[port];
+        scene.render(self.t);
+        &scene.out
+    }
     fn name(&self) -> &str {
         "null"
     }
@@ -364,6 +610,72 @@ mod tests {
             [1.0, 2.0, 3.0, 3.0, 3.0, 3.0],
             "the dotted header names ball.x"
         );
+    }
+
+    fn scene_plan() -> Plan {
+        let mut p = Plan::builder("p", 0.5).finish();
+        p.arrays.push(crate::plan::ArraySensorPlan {
+            name: "cam".into(),
+            unit: "1".into(),
+            axes: vec![
+                crate::plan::DimPlan::new("x", 0.0, 1.0, 11, "m"),
+                crate::plan::DimPlan::new("hue", 0.0, 1.0, 5, "1"),
+            ],
+        });
+        p
+    }
+
+    #[test]
+    fn objects_are_rendered_as_blobs_while_they_are_on() {
+        let p = scene_plan();
+        let text = "[cam]\nblob = { hue = 0.1 }\nobjects = [\n  { x = [[0.0, 0.2], [1.0, 0.6]], hue = 0.5, salience = 2.0, on = 0.5, off = 1.5 },\n]\n";
+        let mut w = NullWorld::with_scenario(&p, text, "test").expect("scenario");
+        assert_eq!(w.arrays()[0].axes, p.arrays[0].axes);
+        let at = |w: &mut NullWorld| w.sense_array(0).to_vec();
+        assert!(at(&mut w).iter().all(|&v| v == 0.0), "off before `on`");
+        w.advance(0.5).unwrap();
+        let f = at(&mut w);
+        assert_eq!(f.len(), 55);
+        // At 0.5 s the object is at x = 0.4 (sample 4), hue 0.5 (sample 2).
+        let (k, &m) = f
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .unwrap();
+        assert_eq!((k / 5, k % 5), (4, 2));
+        assert!((m - 2.0).abs() < 1e-12, "{m}");
+        // Along x the default width is 2 samples (0.2 m): one sample off, exp(-1/8).
+        assert!((f[3 * 5 + 2] / m - (-0.125f64).exp()).abs() < 1e-12);
+        // Along hue the blob's width is the table's 0.1: one sample (0.25) off.
+        assert!((f[4 * 5 + 3] / m - (-0.25f64 * 0.25 / 0.02).exp()).abs() < 1e-12);
+        w.advance(1.0).unwrap();
+        assert!(at(&mut w).iter().all(|&v| v == 0.0), "off from `off`");
+    }
+
+    #[test]
+    fn scene_errors_name_the_object_and_the_key() {
+        let p = scene_plan();
+        let bad = [
+            ("[cam]\nobjects = [{ x = 0.5 }]", "object 0 has no `hue`"),
+            (
+                "[cam]\nobjects = [{ x = 0.5, hue = 0.1, size = 3 }]",
+                "unknown key `size`",
+            ),
+            ("[cam]\npoints = [[0.0, 1.0]]", "unknown key `points`"),
+            (
+                "[cam]\nobjects = [{ x = 0.5, hue = 0.1, on = 2, off = 1 }]",
+                "must come before `off`",
+            ),
+            (
+                "[cam]\nblob = { y = 0.1 }\nobjects = []",
+                "not an axis of the sensor",
+            ),
+        ];
+        for (text, want) in bad {
+            let e = NullWorld::with_scenario(&p, text, "s.toml").expect_err(text);
+            assert!(e.message.contains(want), "{text}: {e}");
+            assert!(e.message.contains("line 1: `cam`"), "{e}");
+        }
     }
 
     #[test]

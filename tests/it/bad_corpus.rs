@@ -48,6 +48,7 @@ pub fn manifest() -> Manifest {
 pub struct TestWorld {
     sensors: Vec<PortDecl>,
     motors: Vec<PortDecl>,
+    arrays: Vec<dfc::plan::ArrayPortDecl>,
 }
 
 impl TestWorld {
@@ -58,6 +59,19 @@ impl TestWorld {
                 PortDecl::new("arm.x", "m", "end-effector position"),
             ],
             motors: vec![PortDecl::new("arm.x_cmd", "m", "end-effector command")],
+            // A camera's salience along x: 21 samples over [0, 1] m.
+            arrays: vec![dfc::plan::ArrayPortDecl {
+                name: "camera.row".into(),
+                unit: "1".into(),
+                axes: vec![dfc::plan::DimPlan {
+                    name: "x".into(),
+                    min: 0.0,
+                    max: 1.0,
+                    samples: 21,
+                    unit: "m".into(),
+                }],
+                doc: "salience along x".into(),
+            }],
         }
     }
     fn ports(&self) -> WorldPorts<'_> {
@@ -65,6 +79,7 @@ impl TestWorld {
             name: "test",
             sensors: &self.sensors,
             motors: &self.motors,
+            arrays: &self.arrays,
         }
     }
 }

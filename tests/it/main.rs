@@ -6,6 +6,7 @@
 
 mod common;
 
+mod arrays;
 mod bad_corpus;
 mod campaign;
 mod catching_scenarios;

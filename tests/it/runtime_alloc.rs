@@ -6,8 +6,9 @@ use std::cell::Cell;
 
 use dfc::Plan;
 use dfc::plan::{
-    AxisKernel, Boundary, Contract, ConvMethod, DimPlan, Dynamics, GaussAxis, InputPlan,
-    KernelPlan, MAX_AXES, NodeId, ProjectedAxis, Signal,
+    ArrayId, ArraySensorPlan, AxisKernel, Boundary, Contract, ConvMethod, DimPlan, Dynamics,
+    FieldId, GaussAxis, InputPlan, KernelPlan, MAX_AXES, NodeId, PatternInput, ProjectedAxis,
+    Signal,
 };
 use dfc::runtime::Simulation;
 
@@ -164,15 +165,69 @@ fn plan() -> Plan {
         p.field_node(s, nodes[5], 0.1);
         p.readout_along(&format!("{name}.hue"), s, 1, 0.1, 0.5);
     }
-    p.finish()
+    let mut plan = p.finish();
+    // An array sensor over (x at 32 samples, hue): its pattern enters `s`
+    // (x resampled onto 64 samples) and `a` (hue contracted by max), with a
+    // gain from a node.
+    let sensor_x = DimPlan::new("x", 0.0, 1.0, 32, "m");
+    plan.arrays.push(ArraySensorPlan {
+        name: "cam".into(),
+        unit: "1".into(),
+        axes: vec![sensor_x, hue],
+    });
+    let onto_64: Vec<Option<(usize, f64)>> = (0..64)
+        .map(|i| {
+            let s = f64::from(i as u8) * 31.0 / 63.0;
+            let i0 = (s.floor() as usize).min(30);
+            Some((i0, s - i0 as f64))
+        })
+        .collect();
+    let x = || ProjectedAxis {
+        source: 0,
+        resample: Some(onto_64.clone()),
+    };
+    let same_hue = ProjectedAxis {
+        source: 1,
+        resample: None,
+    };
+    plan.pattern_inputs.push(PatternInput {
+        sensor: ArrayId::new(0),
+        to: FieldId::new(2),
+        weight: 2.0,
+        gain: Some(Signal::NodeOutput(NodeId::new(6))),
+        axes: vec![Some(x()), Some(same_hue)],
+        contract: Contract::Sum,
+    });
+    plan.pattern_inputs.push(PatternInput {
+        sensor: ArrayId::new(0),
+        to: FieldId::new(0),
+        weight: 1.0,
+        gain: None,
+        axes: vec![Some(x())],
+        contract: Contract::Max,
+    });
+    plan
 }
 
 #[test]
 fn a_step_allocates_nothing() {
     let mut sim = Simulation::new(&plan(), 1).expect("plan");
+    // A moving blob on the array sensor, computed before counting.
+    let frames: Vec<Vec<f64>> = (0..8)
+        .map(|k| {
+            (0..32 * 24)
+                .map(|s| {
+                    let d = (s / 24) as f64 - 4.0 * f64::from(k as u8);
+                    (-d * d / 8.0).exp()
+                })
+                .collect()
+        })
+        .collect();
+    sim.set_array(0, &frames[0]).expect("pattern");
     sim.step().expect("warm-up");
     let before = allocs();
-    for _ in 0..500 {
+    for k in 0..500 {
+        sim.set_array(0, &frames[k % 8]).expect("pattern");
         sim.step().expect("step");
     }
     assert_eq!(allocs() - before, 0, "allocations during 500 steps");

@@ -247,7 +247,8 @@ pub(super) fn input_bounds(
                     sigmoid: Some(_),
                     ..
                 } => weight.max(0.0),
-                InputKind::Gauss { gain: Some(_), .. } => f64::INFINITY,
+                // A pattern is the world's: nothing bounds it here.
+                InputKind::Gauss { gain: Some(_), .. } | InputKind::Pattern { .. } => f64::INFINITY,
                 InputKind::Gauss { amplitude, .. } => amplitude.max(0.0),
                 InputKind::Near { weight, .. } | InputKind::Window { weight, .. } => {
                     weight.max(0.0)
@@ -496,7 +497,9 @@ impl Bounds {
                             sigmoid: Some(_),
                             ..
                         } => weight.max(0.0),
-                        InputKind::Gauss { gain: Some(_), .. } => f64::INFINITY,
+                        InputKind::Gauss { gain: Some(_), .. } | InputKind::Pattern { .. } => {
+                            f64::INFINITY
+                        }
                         InputKind::Gauss { amplitude, .. } => amplitude.max(0.0),
                         InputKind::Near { weight, .. } | InputKind::Window { weight, .. } => {
                             weight.max(0.0)

@@ -45,43 +45,66 @@ impl Checker<'_> {
                 );
                 return None;
             }
-            self.overlap(x, y, cp);
+            self.overlap(x, y, &cp.to.at);
             return Some(AxisMap {
                 axes: vec![Some(0)],
             });
         }
-        let mut axes: Vec<Option<usize>> =
-            db.iter().map(|t| da.iter().position(|s| s == t)).collect();
-        for (t, dt) in db.iter().enumerate() {
+        let src: Vec<&DimIr> = da.iter().map(|d| &ir.dims[d.index()]).collect();
+        let dst: Vec<&DimIr> = db.iter().map(|d| &ir.dims[d.index()]).collect();
+        let axes = self.map_axes(&src, &dst, &cp.from.name, &cp.to.name, &cp.to.at)?;
+        Some(AxisMap { axes })
+    }
+
+    /// The projection rule, for a source over `src` axes (a field's, or an
+    /// array sensor's grid) onto a target over `dst`: each target axis reads the
+    /// source axis of the same dimension (by name), else the one source axis of
+    /// its unit, else none (a ridge); they must share at least one. Problems are
+    /// reported at `at`.
+    pub(super) fn map_axes(
+        &mut self,
+        src: &[&DimIr],
+        dst: &[&DimIr],
+        from: &str,
+        to: &str,
+        at: &Origin,
+    ) -> Option<Vec<Option<usize>>> {
+        let mut axes: Vec<Option<usize>> = dst
+            .iter()
+            .map(|t| src.iter().position(|s| s.name == t.name))
+            .collect();
+        for (t, &s) in axes.iter().enumerate() {
+            if let Some(s) = s
+                && (src[s].min, src[s].max, src[s].samples)
+                    != (dst[t].min, dst[t].max, dst[t].samples)
+            {
+                self.overlap(src[s], dst[t], at);
+            }
+        }
+        for (t, dt) in dst.iter().enumerate() {
             if axes[t].is_some() {
                 continue;
             }
-            let unit = &ir.dims[dt.index()].unit;
-            let free: Vec<usize> = (0..da.len())
-                .filter(|s| !axes.contains(&Some(*s)) && &ir.dims[da[*s].index()].unit == unit)
+            let unit = &dt.unit;
+            let free: Vec<usize> = (0..src.len())
+                .filter(|s| !axes.contains(&Some(*s)) && &src[*s].unit == unit)
                 .collect();
             match free.as_slice() {
                 [] => {}
                 [s] => {
-                    self.overlap(&ir.dims[da[*s].index()], &ir.dims[dt.index()], cp);
+                    self.overlap(src[*s], dt, at);
                     axes[t] = Some(*s);
                 }
                 many => {
-                    let names: Vec<&str> = many
-                        .iter()
-                        .map(|&s| ir.dims[da[s].index()].name.as_str())
-                        .collect();
+                    let names: Vec<&str> = many.iter().map(|&s| src[s].name.as_str()).collect();
                     self.diags.push(
-                        cp.to
-                            .at
+                        at
                             .error(
                                 Code::DimensionMismatch,
                                 format!(
-                                    "the axis '{}' ({unit}) of '{}' could read any of the axes {} of '{}'",
-                                    ir.dims[dt.index()].name,
-                                    cp.to.name,
+                                    "the axis '{}' ({unit}) of '{to}' could read any of the axes {} of '{from}'",
+                                    dt.name,
                                     names.join(", "),
-                                    cp.from.name
                                 ),
                                 "ambiguous axis",
                             )
@@ -92,23 +115,20 @@ impl Checker<'_> {
             }
         }
         if axes.iter().all(Option::is_none) {
-            let names = |d: &[DimId]| {
+            let names = |d: &[&DimIr]| {
                 d.iter()
-                    .map(|d| ir.dims[d.index()].name.as_str())
+                    .map(|d| d.name.as_str())
                     .collect::<Vec<_>>()
                     .join(", ")
             };
             self.diags.push(
-                cp.to
-                    .at
+                at
                     .error(
                         Code::DimensionMismatch,
                         format!(
-                            "'{}' spans {} and '{}' spans {}: no axis in common",
-                            cp.from.name,
-                            names(da),
-                            cp.to.name,
-                            names(db)
+                            "'{from}' spans {} and '{to}' spans {}: no axis in common",
+                            names(src),
+                            names(dst)
                         ),
                         "no shared axis",
                     )
@@ -116,29 +136,30 @@ impl Checker<'_> {
             );
             return None;
         }
-        Some(AxisMap { axes })
+        Some(axes)
     }
 
     /// A warning when two dimensions a coupling resamples between do not overlap.
-    fn overlap(&mut self, x: &DimIr, y: &DimIr, cp: &CoupleIr) {
+    fn overlap(&mut self, x: &DimIr, y: &DimIr, at: &Origin) {
         if x.max < y.min || y.max < x.min {
             self.diags.push(
-                cp.to
-                    .at
-                    .warning(
-                        Code::DimensionMismatch,
-                        format!(
-                            "'{}' and '{}' do not overlap: [{}, {}] vs [{}, {}]",
-                            x.name,
-                            y.name,
-                            show(x.min),
-                            show(x.max),
-                            show(y.min),
-                            show(y.max)
-                        ),
-                        "no overlap",
-                    )
-                    .hint("the coupling would carry nothing"),
+                at.warning(
+                    Code::DimensionMismatch,
+                    format!(
+                        "{} do not overlap: [{}, {}] vs [{}, {}]",
+                        if x.name == y.name {
+                            format!("the two grids over '{}'", x.name)
+                        } else {
+                            format!("'{}' and '{}'", x.name, y.name)
+                        },
+                        show(x.min),
+                        show(x.max),
+                        show(y.min),
+                        show(y.max)
+                    ),
+                    "no overlap",
+                )
+                .hint("the coupling would carry nothing"),
             );
         }
     }

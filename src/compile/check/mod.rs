@@ -29,8 +29,8 @@ use std::collections::HashMap;
 use super::ir::*;
 use crate::diag::{Code, Diagnostic};
 use crate::plan::{
-    ElementKind, FieldId, MotorId, NodeId, PortDecl, ReadoutId, SelectId, SensorId, Signal,
-    TimingId, TimingVar,
+    ArrayPortDecl, ElementKind, FieldId, MotorId, NodeId, PortDecl, ReadoutId, SelectId, SensorId,
+    Signal, TimingId, TimingVar,
 };
 
 /// Largest sample count of one dimension.
@@ -115,6 +115,11 @@ pub(crate) struct Checked {
     pub(crate) projections: Vec<Option<couplings::AxisMap>>,
     /// Selects (file-order ids) in evaluation order: each reads only earlier ones.
     pub(crate) select_order: Vec<SelectId>,
+    /// Each array sensor's grid (by index in `Ir::sensors`; empty for scalars).
+    pub(crate) sensor_grids: Vec<Vec<DimIr>>,
+    /// Each pattern input: `(field, input index in its list, sensor index in
+    /// Ir::sensors, per field axis the sensor axis read)`.
+    pub(crate) patterns: Vec<(FieldId, usize, usize, Vec<Option<usize>>)>,
 }
 
 impl Checked {
@@ -133,6 +138,8 @@ pub struct WorldPorts<'a> {
     pub sensors: &'a [PortDecl],
     /// Motors it accepts.
     pub motors: &'a [PortDecl],
+    /// Array sensors it provides.
+    pub arrays: &'a [ArrayPortDecl],
 }
 
 struct Checker<'w> {
@@ -150,6 +157,8 @@ struct Checker<'w> {
     /// Module-parameter bindings (file, offset) already reported as naming
     /// nothing: one binding used twice in a module is one diagnostic.
     bound_reported: std::collections::HashSet<(crate::diag::FileId, usize)>,
+    /// The sensors (index in `Ir::sensors`) that carry a pattern (`over`).
+    array_sensors: std::collections::HashSet<usize>,
 }
 
 impl Checker<'_> {
@@ -183,6 +192,7 @@ pub(crate) fn check(
             ..Ir::default()
         },
         bound_reported: Default::default(),
+        array_sensors: Default::default(),
     };
     c.declare_all(&ir);
     // Every signal, once.
@@ -228,6 +238,33 @@ pub(crate) fn check(
         }
     }
     c.euler_elements(dt, ir.dt_at.as_ref());
+
+    // Array sensors and the patterns that enter fields.
+    let sensor_grids: Vec<Option<Vec<DimIr>>> =
+        ir.sensors.iter().map(|s| c.sensor_grid(&ir, s)).collect();
+    let mut patterns = Vec::new();
+    let mut patterns_ok = true;
+    for (k, (f, dim)) in ir.fields.iter().zip(&field_dims).enumerate() {
+        for (j, inp) in f.inputs.iter().enumerate() {
+            let InputKind::Pattern { sensor, .. } = &inp.kind else {
+                continue;
+            };
+            let Some(si) = c.pattern_sensor(&ir, sensor) else {
+                patterns_ok = false;
+                continue;
+            };
+            let (Some(grid), Some(dim)) = (&sensor_grids[si], dim) else {
+                patterns_ok = false;
+                continue;
+            };
+            let src: Vec<&DimIr> = grid.iter().collect();
+            let dst: Vec<&DimIr> = dim.iter().map(|d| &ir.dims[d.index()]).collect();
+            match c.map_axes(&src, &dst, &sensor.name, &f.name, &inp.at) {
+                Some(axes) => patterns.push((FieldId::new(k), j, si, axes)),
+                None => patterns_ok = false,
+            }
+        }
+    }
 
     // Couplings.
     let mut couple_ends = Vec::with_capacity(ir.couples.len());
@@ -283,7 +320,7 @@ pub(crate) fn check(
     for s in &ir.sensors {
         c.sensor(s);
     }
-    c.ports(&ir);
+    c.ports(&ir, &sensor_grids);
     let select_order = c.select_order(&ir, &signals);
 
     if c.failed() {
@@ -305,6 +342,16 @@ pub(crate) fn check(
         readout_fields.into_iter().collect::<Option<Vec<_>>>(),
         readout_axes.into_iter().collect::<Option<Vec<_>>>(),
     );
+    if !patterns_ok {
+        if complete {
+            c.diags.push(all("pattern input"));
+        }
+        return (None, c.diags);
+    }
+    let sensor_grids = sensor_grids
+        .into_iter()
+        .map(Option::unwrap_or_default)
+        .collect();
     let (
         Some(signals),
         Some(field_dims),
@@ -330,6 +377,8 @@ pub(crate) fn check(
             readout_axes,
             projections,
             select_order,
+            sensor_grids,
+            patterns,
         }),
         c.diags,
     )

@@ -376,7 +376,9 @@ impl Checker<'_> {
         match &i.kind {
             // Its bounds are signals; a window whose bounds never open is legal
             // (a perceptual condition that did not occur).
-            InputKind::Constant(_) | InputKind::Window { .. } => {}
+            // A pattern's weight is any finite number; its axes are checked
+            // with the array sensor's grid (`Checker::map_axes`).
+            InputKind::Constant(_) | InputKind::Window { .. } | InputKind::Pattern { .. } => {}
             InputKind::Boost { sigmoid, .. } => {
                 if let Some((beta, _)) = sigmoid
                     && !(*beta > 0.0)

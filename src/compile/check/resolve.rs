@@ -120,6 +120,9 @@ impl Checker<'_> {
         }
         for (i, s) in ir.sensors.iter().enumerate() {
             self.declare(&s.name, Sym::Sensor(SensorId::new(i)), &s.at);
+            if !s.over.is_empty() {
+                self.array_sensors.insert(i);
+            }
         }
         for (i, m) in ir.motors.iter().enumerate() {
             // Motors are written to, never read: a motor may share its name with
@@ -246,7 +249,13 @@ impl Checker<'_> {
             Sym::Node(i) => return Some(Signal::NodeOutput(i)),
             Sym::Readout(i) => return Some(Signal::Readout(i)),
             Sym::Select(i) => return Some(Signal::Select(i)),
-            Sym::Sensor(i) => return Some(Signal::Sensor(i)),
+            Sym::Sensor(i) if !self.array_sensors.contains(&i.index()) => {
+                return Some(Signal::Sensor(i));
+            }
+            Sym::Sensor(_) => format!(
+                "'{}' carries a pattern: enter it into a field with inputs = [{{ pattern = \"{}\", weight = ... }}]",
+                r.name, r.name
+            ),
             Sym::TimingVar(i, v) => return Some(Signal::Timing(i, v)),
             Sym::Field(_) => {
                 "read a field's peak position with [readout.NAME] field = \"...\"".to_string()
@@ -381,7 +390,68 @@ impl Checker<'_> {
         }
     }
 
-    /// The field a readout reads, and its time scale.
+    /// An array sensor's grid: per axis its dimension with the sensor's own
+    /// `samples` and `range` where it gives them, each checked as a
+    /// dimension is. `None` for a scalar sensor or when an axis is unusable.
+    pub(super) fn sensor_grid(&mut self, ir: &Ir, s: &SensorIr) -> Option<Vec<DimIr>> {
+        if s.over.is_empty() {
+            return None;
+        }
+        let dims: Vec<Option<DimId>> = s.over.iter().map(|o| self.axis_dim(o)).collect();
+        let dims: Vec<DimId> = dims.into_iter().collect::<Option<_>>()?;
+        let mut grid = Vec::with_capacity(dims.len());
+        let mut ok = true;
+        for (d, (samples, range)) in dims.iter().zip(&s.grid) {
+            let mut g = ir.dims[d.index()].clone();
+            if samples.is_some() || range.is_some() {
+                if let Some(n) = samples {
+                    g.samples = *n;
+                    g.samples_at = s.grid_at.clone();
+                }
+                if let Some((lo, hi)) = range {
+                    (g.min, g.max) = (*lo, *hi);
+                    g.range_at = s.grid_at.clone();
+                }
+                // The dimension itself is checked where it is declared.
+                self.dimension(&g);
+            }
+            ok &= super::usable_dim(&g);
+            grid.push(g);
+        }
+        ok.then_some(grid)
+    }
+
+    /// The array sensor a pattern input reads (its index in `ir.sensors`).
+    pub(super) fn pattern_sensor(&mut self, ir: &Ir, r: &Ref) -> Option<usize> {
+        let sym = self.lookup(r, Want::Signal)?;
+        let hint = match sym {
+            Sym::Sensor(i) if !ir.sensors[i.index()].over.is_empty() => return Some(i.index()),
+            Sym::Sensor(_) => format!(
+                "'{}' is a scalar sensor: enter it with {{ gauss = \"{}\", ... }} or {{ boost = \"{}\", ... }}, or give it over = [...] to make it carry a pattern",
+                r.name, r.name, r.name
+            ),
+            _ => "a pattern input reads an array sensor: [sensor.\"NAME\"] over = [\"x\", ...]"
+                .to_string(),
+        };
+        self.diags.push(
+            r.at.error(
+                Code::BadInput,
+                format!(
+                    "'{}' is {}, not an array sensor",
+                    r.name,
+                    if let Sym::Sensor(_) = sym {
+                        "a scalar sensor"
+                    } else {
+                        sym.what()
+                    }
+                ),
+                "not an array sensor",
+            )
+            .hint(hint),
+        );
+        None
+    }
+
     /// The axis of its field a readout reads: the only one, or the one named.
     pub(super) fn readout_axis(&mut self, r: &ReadoutIr, f: Option<&FieldIr>) -> Option<usize> {
         let f = f?;

@@ -6,7 +6,7 @@ use toml::Spanned;
 use super::{Ctx, Expander};
 use crate::compile::ir::*;
 use crate::diag::Code;
-use crate::plan::{TimeRule, TimingParams, TimingReads};
+use crate::plan::{MAX_SENSOR_AXES, TimeRule, TimingParams, TimingReads};
 use crate::spec::{self, Item, Num, PerAxis};
 
 impl Expander {
@@ -146,6 +146,7 @@ impl Expander {
                 i.boost.is_some(),
                 i.near.is_some(),
                 i.window.is_some(),
+                i.pattern.is_some(),
             ]
             .iter()
             .filter(|&&b| b)
@@ -228,6 +229,34 @@ impl Expander {
                     amplitude,
                     widths,
                     gain,
+                }
+            } else if let Some(p) = &i.pattern {
+                if axes.is_none() {
+                    self.diags.push(
+                        at.error(
+                            Code::BadInput,
+                            "a pattern input needs a field; nodes have no dimension",
+                            "pattern on a node",
+                        )
+                        .hint("enter the pattern into a field and couple the field to the node (a sum over its samples)"),
+                    );
+                    continue;
+                }
+                let Some(sensor) = self.name_ref(cx, p) else {
+                    continue;
+                };
+                let weight = self.opt_num(cx, i.weight.as_ref()).unwrap_or(1.0);
+                let Some(gain) = self.opt_sig(cx, i.gain.as_ref()) else {
+                    continue;
+                };
+                InputKind::Pattern {
+                    sensor,
+                    weight,
+                    gain,
+                    contract: i.contract.as_ref().map(|c| match c.get_ref() {
+                        spec::ContractSpec::Sum => crate::plan::Contract::Sum,
+                        spec::ContractSpec::Max => crate::plan::Contract::Max,
+                    }),
                 }
             } else if let Some(b) = &i.boost {
                 let signal = self.sig(cx, b);
@@ -692,7 +721,13 @@ impl Expander {
             .opt_num(cx, s.spec.hold.as_ref())
             .unwrap_or(cx.defaults.sensor_hold);
         let init = self.opt_num(cx, s.spec.init.as_ref()).unwrap_or(0.0);
+        let Some((over, grid, grid_at)) = self.sensor_axes(cx, s, &at) else {
+            return;
+        };
         self.ir.sensors.push(SensorIr {
+            over,
+            grid,
+            grid_at,
             name: s.name.clone(),
             at,
             unit: s
@@ -704,6 +739,112 @@ impl Expander {
             hold,
             init,
         });
+    }
+
+    /// An array sensor's axes (`over`, at most [`MAX_SENSOR_AXES`]) and its grid
+    /// per axis (`samples`, `range`); none for a scalar port, which may not
+    /// have a grid.
+    fn sensor_axes(
+        &mut self,
+        cx: &Ctx<'_>,
+        s: &Item<spec::SensorSpec>,
+        at: &Origin,
+    ) -> Option<(Vec<Ref>, Vec<AxisGrid>, Origin)> {
+        let sp = &s.spec;
+        let grid_at = sp
+            .samples
+            .as_ref()
+            .map(|g| cx.origin(g.span()))
+            .or_else(|| sp.range.as_ref().map(|g| cx.origin(g.span())))
+            .unwrap_or_else(|| at.clone());
+        let Some(over) = &sp.over else {
+            if sp.samples.is_some() || sp.range.is_some() {
+                self.diags.push(
+                    grid_at
+                        .error(
+                            Code::BadAxis,
+                            format!("sensor '{}' has 'samples' or 'range' but no 'over'", s.name),
+                            "a grid without axes",
+                        )
+                        .hint("an array sensor names the dimensions its pattern spans: over = [\"x\", \"hue\"]"),
+                );
+                return None;
+            }
+            return Some((Vec::new(), Vec::new(), grid_at));
+        };
+        let over_at = cx.origin(over.span());
+        let written: Vec<String> = match over.get_ref() {
+            spec::Over::One(n) => vec![n.clone()],
+            spec::Over::Many(v) => v.clone(),
+        };
+        if written.is_empty() || written.len() > MAX_SENSOR_AXES {
+            self.diags.push(
+                over_at
+                    .error(
+                        Code::BadAxis,
+                        format!(
+                            "an array sensor spans 1 to {MAX_SENSOR_AXES} dimensions, not {}",
+                            written.len()
+                        ),
+                        "axes",
+                    )
+                    .hint("a sensor's pattern is a line or an image: over = \"x\" or over = [\"x\", \"hue\"]"),
+            );
+            return None;
+        }
+        if let Some(d) = written
+            .iter()
+            .enumerate()
+            .find_map(|(i, a)| written[..i].contains(a).then_some(a))
+        {
+            self.diags.push(
+                over_at
+                    .error(
+                        Code::BadAxis,
+                        format!("the sensor spans '{d}' twice"),
+                        "an axis repeated",
+                    )
+                    .hint("each axis of a sensor is a different dimension"),
+            );
+            return None;
+        }
+        let mut refs = Vec::new();
+        for w in &written {
+            refs.push(self.name_ref(cx, &Spanned::new(over.span(), w.clone())));
+        }
+        let refs = refs.into_iter().collect::<Option<Vec<Ref>>>()?;
+        let mut grid = vec![(None, None); written.len()];
+        if let Some(n) = &sp.samples {
+            let at = cx.origin(n.span());
+            let per = self.per_axis(&at, n.get_ref(), &written, "a sensor's 'samples'", true)?;
+            for (g, v) in grid.iter_mut().zip(per) {
+                if let Some(v) = v {
+                    g.0 = Some(self.num(cx, &Spanned::new(n.span(), v))?);
+                }
+            }
+        }
+        if let Some(r) = &sp.range {
+            let at = cx.origin(r.span());
+            let per = self.per_axis(&at, r.get_ref(), &written, "a sensor's 'range'", true)?;
+            for (g, v) in grid.iter_mut().zip(per) {
+                let Some(v) = v else { continue };
+                if v.len() != 2 {
+                    self.diags.push(
+                        at.error(
+                            Code::BadDimension,
+                            format!("a range has two values [min, max], not {}", v.len()),
+                            "here",
+                        )
+                        .hint("e.g. range = { x = [0.0, 1.0] }"),
+                    );
+                    return None;
+                }
+                let lo = self.num(cx, &Spanned::new(r.span(), v[0].clone()))?;
+                let hi = self.num(cx, &Spanned::new(r.span(), v[1].clone()))?;
+                g.1 = Some((lo, hi));
+            }
+        }
+        Some((refs, grid, grid_at))
     }
 
     pub(super) fn motor(&mut self, cx: &Ctx<'_>, m: &Item<spec::MotorSpec>) {

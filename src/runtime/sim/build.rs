@@ -70,6 +70,7 @@ impl Simulation {
                 node_in: Vec::new(),
                 field_in: Vec::new(),
                 proj_in: Vec::new(),
+                pattern_in: Vec::new(),
             })
             .collect();
         let field_inputs: Vec<(usize, InputPlan)> = plan
@@ -109,7 +110,30 @@ impl Simulation {
         for p in &cp.projections {
             let (src, dst) = (&plan.fields[p.from.index()], &plan.fields[p.to.index()]);
             fields[p.to.index()].proj_in.push(projs.len());
-            projs.push(Proj::new(p, src, dst));
+            projs.push(Proj::new(
+                p.from.index(),
+                p.weight,
+                p.contract,
+                &p.axes,
+                &src.shape(),
+                &dst.shape(),
+            ));
+        }
+        // Array sensors' patterns: projections whose source is the pattern.
+        let mut pattern_projs = Vec::new();
+        let mut patterns = Vec::new();
+        for p in &plan.pattern_inputs {
+            let (src, dst) = (&plan.arrays[p.sensor.index()], &plan.fields[p.to.index()]);
+            fields[p.to.index()].pattern_in.push(pattern_projs.len());
+            pattern_projs.push(Proj::new(
+                p.sensor.index(),
+                1.0,
+                p.contract,
+                &p.axes,
+                &src.shape(),
+                &dst.shape(),
+            ));
+            patterns.push((p.weight, p.gain));
         }
 
         let st = Static {
@@ -121,6 +145,8 @@ impl Simulation {
             readout_names: plan.readouts.iter().map(|r| r.name.clone()).collect(),
             timing_names: plan.timings.iter().map(|t| t.name.clone()).collect(),
             sensor_names: plan.sensors.iter().map(|s| s.name.clone()).collect(),
+            array_names: plan.arrays.iter().map(|a| a.name.clone()).collect(),
+            patterns,
             node_a,
             node_b,
             node_bias,
@@ -246,6 +272,9 @@ impl Simulation {
             rng_timings: (0..plan.timings.len()).map(|i| rng(3, i)).collect(),
             sensors: plan.sensors.iter().map(|s| s.init).collect(),
             sensor_stale: vec![0; plan.sensors.len()],
+            arrays: plan.arrays.iter().map(|a| vec![0.0; a.len()]).collect(),
+            pattern_gain: vec![0.0; plan.pattern_inputs.len()],
+            pattern_projs,
             f_nodes: vec![0.0; nn],
             f_fields: vec![0.0; plan.field_len],
             f_sums: vec![0.0; nf],

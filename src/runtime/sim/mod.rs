@@ -74,6 +74,38 @@ pub enum StepError {
         /// Simulated time of the new state, s.
         t: f64,
     },
+    /// An array sensor delivered a pattern of another length than its grid's.
+    #[error(
+        "array sensor `{name}` delivered {got} values at step {step} (t = {t} s); its grid has {expected}"
+    )]
+    PatternLength {
+        /// Port name.
+        name: String,
+        /// Values delivered.
+        got: usize,
+        /// The grid's sample count.
+        expected: usize,
+        /// The step about to be taken.
+        step: u64,
+        /// Simulated time, s.
+        t: f64,
+    },
+    /// An array sensor delivered a value that is NaN or infinite.
+    #[error(
+        "array sensor `{name}` delivered {value} at sample {sample} at step {step} (t = {t} s); a pattern must be finite everywhere"
+    )]
+    PatternNonFinite {
+        /// Port name.
+        name: String,
+        /// The first bad sample (row-major).
+        sample: usize,
+        /// Its value.
+        value: f64,
+        /// The step about to be taken.
+        step: u64,
+        /// Simulated time, s.
+        t: f64,
+    },
     /// A sensor delivered no value for longer than its policy allows.
     #[error(
         "sensor `{name}` delivered no value for {steps} consecutive steps (policy holds at most {hold}) at t = {t} s"
@@ -120,6 +152,8 @@ struct FieldStatic {
     field_in: Vec<usize>,
     /// Indices into `Simulation::projs` with this field as target.
     proj_in: Vec<usize>,
+    /// Indices into `Simulation::pattern_projs` with this field as target.
+    pattern_in: Vec<usize>,
 }
 
 /// A field's lateral convolution: 1-D, or separable over several axes.
@@ -157,6 +191,9 @@ struct Static {
     readout_names: Vec<String>,
     timing_names: Vec<String>,
     sensor_names: Vec<String>,
+    array_names: Vec<String>,
+    /// `(weight, gain)` of each pattern input.
+    patterns: Vec<(f64, Option<Signal>)>,
     // Nodes, structure of arrays.
     node_a: Vec<f64>,
     node_b: Vec<f64>,
@@ -208,6 +245,11 @@ pub struct Simulation {
     rng_timings: Vec<normal::Stream>,
     sensors: Vec<f64>,
     sensor_stale: Vec<u32>,
+    /// The last pattern of each array sensor (plan order).
+    arrays: Vec<Vec<f64>>,
+    /// `weight · gain` of each pattern input this step.
+    pattern_gain: Vec<f64>,
+    pattern_projs: Vec<project::Proj>,
     // Derived values and scratch.
     f_nodes: Vec<f64>,
     f_fields: Vec<f64>,
@@ -313,6 +355,7 @@ impl Simulation {
             .chain(&self.u_fields)
             .chain(&self.readouts)
             .chain(&self.sensors)
+            .chain(self.arrays.iter().flatten())
             .map(|x| x.to_bits())
             .collect();
         for t in &self.timings {
@@ -347,6 +390,39 @@ impl Simulation {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// The last pattern of array sensor `i` (plan order, row-major over its grid).
+    pub fn array(&self, i: crate::plan::ArrayId) -> &[f64] {
+        &self.arrays[i.index()]
+    }
+
+    /// Feed this step's pattern of array sensor `i` (plan order): copied into
+    /// the simulation's own buffer. A pattern of the wrong length or with a
+    /// value that is not finite stops the run, naming the port and the step
+    /// (a pattern has no "no reading": a camera frame with holes is a fault).
+    pub fn set_array(&mut self, i: usize, pattern: &[f64]) -> Result<(), StepError> {
+        let buf = &mut self.arrays[i];
+        if pattern.len() != buf.len() {
+            return Err(StepError::PatternLength {
+                name: self.st.array_names[i].clone(),
+                got: pattern.len(),
+                expected: buf.len(),
+                step: self.step,
+                t: self.time(),
+            });
+        }
+        if let Some(k) = super::math::first_non_finite(pattern) {
+            return Err(StepError::PatternNonFinite {
+                name: self.st.array_names[i].clone(),
+                sample: k,
+                value: pattern[k],
+                step: self.step,
+                t: self.time(),
+            });
+        }
+        buf.copy_from_slice(pattern);
         Ok(())
     }
 

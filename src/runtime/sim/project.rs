@@ -4,7 +4,7 @@
 //! interpolation per shared axis that needs it, `E` (expand) one gather from the
 //! final buffer per target sample. Every buffer is allocated when built.
 
-use crate::plan::{Contract, FieldPlan, Projection};
+use crate::plan::{Contract, ProjectedAxis};
 
 /// One interpolation stage: the buffer's axis `axis` goes from `n_in` to
 /// `n_out` samples; `outer` and `inner` are the products of the axis counts
@@ -42,13 +42,22 @@ fn coords(mut s: usize, shape: &[usize], out: &mut [usize]) {
 }
 
 impl Proj {
-    /// Lay out projection `p` from `src` to `dst` (validated).
-    pub(super) fn new(p: &Projection, src: &FieldPlan, dst: &FieldPlan) -> Self {
-        let src_shape = src.shape();
-        let dst_shape = dst.shape();
+    /// Lay out a projection (validated) from source `from` over `src_shape`
+    /// onto a target over `dst_shape`: a field's (`plan::Projection`) or an
+    /// array sensor's pattern (`plan::PatternInput`, whose gain is applied by
+    /// [`Proj::add_scaled_into`]).
+    pub(super) fn new(
+        from: usize,
+        weight: f64,
+        contract: Contract,
+        axes: &[Option<ProjectedAxis>],
+        src_shape: &[usize],
+        dst_shape: &[usize],
+    ) -> Self {
+        let src_len: usize = src_shape.iter().product();
+        let dst_len: usize = dst_shape.iter().product();
         // The shared axes in the target's order: (target axis, source axis).
-        let shared: Vec<(usize, usize)> = p
-            .axes
+        let shared: Vec<(usize, usize)> = axes
             .iter()
             .enumerate()
             .filter_map(|(t, a)| a.as_ref().map(|a| (t, a.source)))
@@ -56,9 +65,9 @@ impl Proj {
         let red_shape: Vec<usize> = shared.iter().map(|&(_, s)| src_shape[s]).collect();
         let red_len: usize = red_shape.iter().product();
         let mut c = vec![0; src_shape.len()];
-        let gather = (0..src.len())
+        let gather = (0..src_len)
             .map(|s| {
-                coords(s, &src_shape, &mut c);
+                coords(s, src_shape, &mut c);
                 shared
                     .iter()
                     .zip(&red_shape)
@@ -68,7 +77,7 @@ impl Proj {
         let mut shape = red_shape.clone();
         let mut stages = Vec::new();
         for (k, &(t, _)) in shared.iter().enumerate() {
-            let Some(tab) = &p.axes[t].as_ref().expect("shared").resample else {
+            let Some(tab) = &axes[t].as_ref().expect("shared").resample else {
                 continue;
             };
             let n_in = shape[k];
@@ -91,9 +100,9 @@ impl Proj {
             });
         }
         let mut c = vec![0; dst_shape.len()];
-        let scatter = (0..dst.len())
+        let scatter = (0..dst_len)
             .map(|s| {
-                coords(s, &dst_shape, &mut c);
+                coords(s, dst_shape, &mut c);
                 shared
                     .iter()
                     .zip(&shape)
@@ -101,9 +110,9 @@ impl Proj {
             })
             .collect();
         Self {
-            from: p.from.index(),
-            weight: p.weight,
-            contract: p.contract,
+            from,
+            weight,
+            contract,
             gather,
             reduced: vec![0.0; red_len],
             stages,
@@ -114,6 +123,13 @@ impl Proj {
     /// `acc[y] += weight · (E ∘ R ∘ C) f`, `f` the source's outputs.
     #[inline(always)]
     pub(super) fn add_into(&mut self, f: &[f64], acc: &mut [f64]) {
+        let w = self.weight;
+        self.add_scaled_into(f, acc, w);
+    }
+
+    /// `acc[y] += w · (E ∘ R ∘ C) f`.
+    #[inline(always)]
+    pub(super) fn add_scaled_into(&mut self, f: &[f64], acc: &mut [f64], w: f64) {
         let r = &mut self.reduced;
         match self.contract {
             Contract::Sum => {
@@ -145,7 +161,6 @@ impl Proj {
             }
             cur = &st.out;
         }
-        let w = self.weight;
         for (a, &s) in acc.iter_mut().zip(&self.scatter) {
             *a += w * cur[s as usize];
         }

@@ -196,6 +196,9 @@ impl Simulation {
                 }
             }
         }
+        for (j, &(w, gain)) in st.patterns.iter().enumerate() {
+            self.pattern_gain[j] = w * gain.map_or(1.0, |g| self.sig(g));
+        }
         for (r, (field, _, pos)) in st.readouts.iter().enumerate() {
             let fs = &st.fields[*field];
             let f = &self.f_fields[fs.offset..fs.offset + fs.n];
@@ -322,6 +325,10 @@ impl Simulation {
             let p = &mut self.projs[j];
             let src = &st.fields[p.from];
             p.add_into(&self.f_fields[src.offset..src.offset + src.n], acc);
+        }
+        for &j in &fs.pattern_in {
+            let p = &mut self.pattern_projs[j];
+            p.add_scaled_into(&self.arrays[p.from], acc, self.pattern_gain[j]);
         }
         let (a, b, h) = (fs.a, fs.b, self.field_h[k]);
         let u = &mut self.u_fields[r];
