@@ -8,11 +8,8 @@ use dfc::plan::{ArrayPortDecl, DimPlan, PortDecl};
 use dfc::runtime::Simulation;
 use dfc::runtime::StepError;
 use dfc::runtime::bind::{BindIssue, PortKind, bind, bind_ports};
-use dfc::runtime::driver::{LockStep, NoObserver, RunError, run_lockstep};
-use dfc::world::null::NullWorld;
+use dfc::runtime::driver::{NoObserver, RunError, run_lockstep};
 use dfc::world::{World, WorldError};
-
-use crate::common::repo;
 
 /// A world with one array port over x (11 samples) that delivers what it is told.
 struct Camera {
