@@ -28,6 +28,7 @@ mod repo;
 mod runtime;
 mod runtime_alloc;
 mod runtime_arch;
+mod select_red;
 mod stroke_physics;
 mod timing;
 mod trace;
