@@ -90,7 +90,121 @@ pub fn peak(kind: &ChannelKind, u: &[f64]) -> Option<(f64, f64)> {
     Some((umax, wx / w))
 }
 
+/// `(max u, peak position along every axis)` of one sample of a field over
+/// `grid`: the `u`-weighted centroid of the supra-threshold region connected
+/// (along the axes) to the maximum, or the maximum's position while `max u ≤ 0`;
+/// `None` when every value is NaN.
+pub fn peak_on_grid(grid: &[super::GridAxis], u: &[f64]) -> Option<(f64, Vec<f64>)> {
+    let (imax, &umax) = u
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| !v.is_nan())
+        .max_by(|a, b| a.1.total_cmp(b.1))?;
+    let shape: Vec<usize> = grid.iter().map(|a| a.samples).collect();
+    let coords = |mut s: usize| {
+        let mut c = vec![0; shape.len()];
+        for a in (0..shape.len()).rev() {
+            c[a] = s % shape[a];
+            s /= shape[a];
+        }
+        c
+    };
+    let at =
+        |c: &[usize]| -> Vec<f64> { grid.iter().zip(c).map(|(g, &i)| g.position(i)).collect() };
+    if umax <= 0.0 {
+        return Some((umax, at(&coords(imax))));
+    }
+    let mut seen = vec![false; u.len()];
+    let mut stack = vec![imax];
+    seen[imax] = true;
+    let (mut w, mut wx) = (0.0, vec![0.0; grid.len()]);
+    while let Some(s) = stack.pop() {
+        let c = coords(s);
+        w += u[s];
+        for (x, p) in wx.iter_mut().zip(at(&c)) {
+            *x += u[s] * p;
+        }
+        let mut stride = 1;
+        for a in (0..shape.len()).rev() {
+            for n in [
+                c[a].checked_sub(1),
+                Some(c[a] + 1).filter(|&i| i < shape[a]),
+            ]
+            .into_iter()
+            .flatten()
+            {
+                let t = s - c[a] * stride + n * stride;
+                if !seen[t] && u[t] > 0.0 {
+                    seen[t] = true;
+                    stack.push(t);
+                }
+            }
+            stride *= shape[a];
+        }
+    }
+    Some((umax, wx.into_iter().map(|x| x / w).collect()))
+}
+
+/// `x = 0.300 m, hue = 0.000`.
+fn positions_text(grid: &[super::GridAxis], x: &[f64]) -> String {
+    grid.iter()
+        .zip(x)
+        // `+ 0.0` makes −0 print as 0.
+        .map(|(g, &v)| (g, v + 0.0))
+        .map(|(g, v)| match g.unit.as_str() {
+            "" | "1" => format!("{} = {v:.3}", g.name),
+            u => format!("{} = {v:.3} {u}", g.name),
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Field events of a channel over several axes: as [`field_events`], the
+/// position on every axis in the event's detail (`at` stays empty: one number
+/// cannot say it), a move reported when the peak moved more than
+/// `move_fraction` of any axis's range.
+fn grid_field_events(ch: &ChannelData, opts: &EventOptions, out: &mut Vec<Event>) {
+    let grid = &ch.spec.grid;
+    let mut reported: Option<Vec<f64>> = None;
+    let ev = |t: f64, name: &str, x: &[f64]| Event {
+        t,
+        source: ch.spec.name.clone(),
+        name: name.into(),
+        at: None,
+        detail: positions_text(grid, x),
+        world: None,
+    };
+    for (i, &t) in ch.times.iter().enumerate() {
+        let Some((umax, x)) = peak_on_grid(grid, ch.sample(i)) else {
+            continue;
+        };
+        match &reported {
+            None if umax > opts.band => {
+                out.push(ev(t, "peak", &x));
+                reported = Some(x);
+            }
+            Some(last) if umax < -opts.band => {
+                out.push(ev(t, "peak-lost", last));
+                reported = None;
+            }
+            Some(last)
+                if umax > 0.0
+                    && grid.iter().zip(last.iter().zip(&x)).any(|(g, (a, b))| {
+                        (a - b).abs() > opts.move_fraction * (g.max - g.min).abs()
+                    }) =>
+            {
+                out.push(ev(t, "peak-moved", &x));
+                reported = Some(x);
+            }
+            _ => {}
+        }
+    }
+}
+
 fn field_events(ch: &ChannelData, opts: &EventOptions, out: &mut Vec<Event>) {
+    if ch.spec.grid.len() > 1 {
+        return grid_field_events(ch, opts, out);
+    }
     let range = match ch.spec.kind {
         ChannelKind::Vector { min, max, .. } => (max - min).abs(),
         ChannelKind::Scalar => return,
@@ -208,6 +322,42 @@ pub fn json_line(e: &Event) -> String {
 mod tests {
     use super::*;
     use crate::trace::ChannelSpec;
+
+    #[test]
+    fn a_peak_on_a_grid_is_the_centroid_of_its_own_region_on_every_axis() {
+        let grid = vec![
+            crate::trace::GridAxis {
+                name: "x".into(),
+                unit: "m".into(),
+                min: 0.0,
+                max: 1.0,
+                samples: 11,
+            },
+            crate::trace::GridAxis {
+                name: "hue".into(),
+                unit: "1".into(),
+                min: 0.0,
+                max: 0.4,
+                samples: 5,
+            },
+        ];
+        let mut u = vec![-1.0; 55];
+        // The peak: (x 0.3, hue 0.1) at 2, its neighbour (x 0.4, hue 0.1) at 1.
+        u[3 * 5 + 1] = 2.0;
+        u[4 * 5 + 1] = 1.0;
+        // A second region, not connected to it, is left out.
+        u[9 * 5 + 4] = 1.5;
+        let (m, x) = peak_on_grid(&grid, &u).unwrap();
+        assert_eq!(m, 2.0);
+        assert!((x[0] - (2.0 * 0.3 + 0.4) / 3.0).abs() < 1e-12, "{x:?}");
+        assert!((x[1] - 0.1).abs() < 1e-12, "{x:?}");
+        assert_eq!(positions_text(&grid, &x), "x = 0.333 m, hue = 0.100");
+        // Below threshold: the maximum's position.
+        let v = vec![-1.0; 55];
+        let mut v = v;
+        v[7 * 5 + 2] = -0.5;
+        assert_eq!(peak_on_grid(&grid, &v).unwrap().1, vec![0.7, 0.2]);
+    }
 
     /// Deterministic pseudo-noise in [−a, a] (no RNG needed).
     fn noise(k: usize, a: f64) -> f64 {

@@ -168,6 +168,31 @@ pub struct ChannelSpec {
     /// positions in, for axes and event positions. Traces written before it was
     /// recorded have none.
     pub axis: Option<Axis>,
+    /// A field over several axes: each axis's dimension and sampling, in the
+    /// field's row-major order (empty for 1-D fields and older traces).
+    pub grid: Vec<GridAxis>,
+}
+
+/// One axis of a field channel over several axes.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct GridAxis {
+    /// The dimension's name.
+    pub name: String,
+    /// Its unit.
+    pub unit: String,
+    /// Position of sample 0.
+    pub min: f64,
+    /// Position of the last sample.
+    pub max: f64,
+    /// Number of samples.
+    pub samples: usize,
+}
+
+impl GridAxis {
+    /// Position of sample `i`.
+    pub fn position(&self, i: usize) -> f64 {
+        self.min + (self.max - self.min) * i as f64 / (self.samples.max(2) - 1) as f64
+    }
 }
 
 /// The dimension a field channel spans.
@@ -205,6 +230,7 @@ impl ChannelSpec {
             unit: unit.into(),
             group,
             axis: None,
+            grid: Vec::new(),
         }
     }
 
@@ -216,6 +242,7 @@ impl ChannelSpec {
             unit: "1".into(),
             group: Group::FIELD,
             axis: None,
+            grid: Vec::new(),
         }
     }
 
@@ -256,8 +283,20 @@ impl ChannelSpec {
                     .with_axis(&d.name, &d.unit),
                 axes => {
                     let names: Vec<&str> = axes.iter().map(|d| d.name.as_str()).collect();
-                    ChannelSpec::vector(&f.name, f.len(), 0.0, (f.len() - 1) as f64)
-                        .with_axis(names.join("×"), "sample")
+                    ChannelSpec {
+                        grid: axes
+                            .iter()
+                            .map(|d| GridAxis {
+                                name: d.name.clone(),
+                                unit: d.unit.clone(),
+                                min: d.min,
+                                max: d.max,
+                                samples: d.samples,
+                            })
+                            .collect(),
+                        ..ChannelSpec::vector(&f.name, f.len(), 0.0, (f.len() - 1) as f64)
+                            .with_axis(names.join("×"), "sample")
+                    }
                 }
             };
             v.push((

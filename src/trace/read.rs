@@ -174,6 +174,13 @@ fn spec_from_channel(topic: &str, meta: &BTreeMap<String, String>) -> Option<Cha
             name: name.clone(),
             unit: meta.get("dimension_unit").cloned().unwrap_or_default(),
         }),
+        // A grid that does not parse, or does not have the channel's length,
+        // is left out: positions are then sample indices, as in older traces.
+        grid: meta
+            .get("grid")
+            .and_then(|g| serde_json::from_str::<Vec<super::GridAxis>>(g).ok())
+            .filter(|g| g.iter().map(|a| a.samples).product::<usize>() == kind.len())
+            .unwrap_or_default(),
     })
 }
 

@@ -97,6 +97,12 @@ fn channel_meta(spec: &ChannelSpec) -> BTreeMap<String, String> {
         meta.insert("dimension".into(), a.name.clone());
         meta.insert("dimension_unit".into(), a.unit.clone());
     }
+    if !spec.grid.is_empty() {
+        meta.insert(
+            "grid".into(),
+            serde_json::to_string(&spec.grid).unwrap_or_default(),
+        );
+    }
     meta
 }
 

@@ -123,3 +123,45 @@ fn select_red_looks_at_the_red_object_follows_it_and_ends_when_it_is_gone() {
         );
     }
 }
+
+/// `dfc events` on a trace of the example gives the colour × space field's
+/// peak with a position on both axes (issue 26 item 5): at the red object
+/// (x = 0.3 m, hue 0), then at 0.7 m after the move.
+#[test]
+fn events_give_the_scene_peak_on_every_axis() {
+    let trace = crate::common::scratch_path("select_red", "run.mcap");
+    let trace = trace.to_str().unwrap();
+    let (code, _, err) = crate::common::dfc(&[
+        "run",
+        repo("architectures/examples/select_red.toml")
+            .to_str()
+            .unwrap(),
+        "--world",
+        "null",
+        "--scenario",
+        repo("worlds/null/select_red.toml").to_str().unwrap(),
+        "--out",
+        trace,
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (code, out, err) = crate::common::dfc(&["events", trace]);
+    assert_eq!(code, 0, "{err}");
+    let scene: Vec<&str> = out.lines().filter(|l| l.contains("  scene  ")).collect();
+    assert!(
+        scene[0].ends_with("scene  peak (x = 0.300 m, hue = 0.000)"),
+        "{scene:?}"
+    );
+    // Moves are reported in steps of 5 % of each axis's range (0.05 m along x).
+    let moves: Vec<f64> = scene
+        .iter()
+        .filter(|l| l.contains("peak-moved") && l.ends_with("hue = 0.000)"))
+        .map(|l| {
+            let x = l.split("(x = ").nth(1).unwrap();
+            x.split(' ').next().unwrap().parse().unwrap()
+        })
+        .collect();
+    assert!(moves.len() >= 6, "{scene:?}");
+    assert!(moves.windows(2).all(|w| w[1] > w[0]), "{moves:?}");
+    assert!((moves.last().unwrap() - 0.7).abs() < 0.05, "{moves:?}");
+    assert!(scene.last().unwrap().contains("peak-lost"), "{scene:?}");
+}

@@ -223,6 +223,7 @@ impl Golden {
                 unit: s(&c["unit"]),
                 group,
                 axis: None,
+                grid: Vec::new(),
             };
             let times = c["t"].as_array().ok_or("missing \"t\"")?;
             let rows = c["values"].as_array().ok_or("missing \"values\"")?;
