@@ -6,6 +6,7 @@
 
 mod common;
 
+mod arrays;
 mod bad_corpus;
 mod campaign;
 mod catching_scenarios;
@@ -28,6 +29,7 @@ mod repo;
 mod runtime;
 mod runtime_alloc;
 mod runtime_arch;
+mod select_red;
 mod stroke_physics;
 mod timing;
 mod trace;
