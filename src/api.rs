@@ -149,14 +149,12 @@ pub fn check(path: &Path, world: Option<&str>) -> Result<Vec<Diag>, Error> {
         None | Some("null") => None,
         Some(w) => Some(crate::world::ports_of(w)?),
     };
-    let ports = ports.as_ref().map(
-        |(name, sensors, motors, arrays)| crate::compile::WorldPorts {
-            name,
-            sensors,
-            motors,
-            arrays,
-        },
-    );
+    let ports = ports.as_ref().map(|p| crate::compile::WorldPorts {
+        name: &p.name,
+        sensors: &p.sensors,
+        motors: &p.motors,
+        arrays: &p.arrays,
+    });
     Ok(diags(&crate::compile::check_file(path, ports).1))
 }
 

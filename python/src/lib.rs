@@ -295,8 +295,8 @@ impl Plan {
         )
     }
 
-    /// Run against a world: a name (`"catching"`, `"plane"`, `"null"`) or an
-    /// object with the World interface.
+    /// Run against a world: a name (`"catching"`, `"plane"`, `"null"`, or `"cora"`,
+    /// the arm alone on its simulated bus) or an object with the World interface.
     #[pyo3(signature = (world=None, *, scenario=None, seed=0, duration=None, record=None, every=1, world_file=None))]
     #[allow(clippy::too_many_arguments)]
     fn run<'py>(

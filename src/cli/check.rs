@@ -7,6 +7,7 @@ use std::process::ExitCode;
 
 use dfc::compile::{self, Diagnostics};
 use dfc::plan::{Plan, noise};
+use dfc::world::Ports;
 
 /// Output format of `dfc check`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -45,7 +46,7 @@ pub(crate) struct CheckArgs {
 /// The ports `--robot` makes: the arm alone (`--world cora` or no world), or the
 /// plane's with the robot's joint sensors (`--world plane`), as `dfc run` opens
 /// them, without opening a bus. `None` without `--robot` (and not `cora`).
-fn robot_ports(world: Option<&str>, robot: Option<&str>) -> Option<Result<WorldPorts, String>> {
+fn robot_ports(world: Option<&str>, robot: Option<&str>) -> Option<Result<Ports, String>> {
     use dfc::robot::description::Robot;
     if robot.is_none() && world != Some("cora") {
         return None;
@@ -55,13 +56,18 @@ fn robot_ports(world: Option<&str>, robot: Option<&str>) -> Option<Result<WorldP
         let r = Robot::open(name).map_err(|d| format!("robot file:\n{d}"))?;
         match world {
             None | Some("cora") => {
-                let (s, m) = dfc::world::cora::ports(&r);
-                Ok(("cora".to_owned(), s, m))
+                let (sensors, motors) = dfc::world::cora::ports(&r);
+                Ok(Ports {
+                    name: "cora".to_owned(),
+                    sensors,
+                    motors,
+                    arrays: Vec::new(),
+                })
             }
             Some("plane") => {
-                let (n, mut s, m) = dfc::world::ports_of("plane").map_err(|e| e.to_string())?;
-                s.extend(dfc::robot::world::joint_sensors(&r));
-                Ok((n, s, m))
+                let mut p = dfc::world::ports_of("plane").map_err(|e| e.to_string())?;
+                p.sensors.extend(dfc::robot::world::joint_sensors(&r));
+                Ok(p)
             }
             Some(w) => Err(format!(
                 "--robot checks against the arm alone (no --world, or --world cora) or the plane's racket through it (--world plane), not the {w} world"
@@ -69,9 +75,6 @@ fn robot_ports(world: Option<&str>, robot: Option<&str>) -> Option<Result<WorldP
         }
     })())
 }
-
-/// A world's name and ports: `(name, sensors, motors)`.
-type WorldPorts = (String, Vec<dfc::world::PortDecl>, Vec<dfc::world::PortDecl>);
 
 /// Simulated seconds the noise estimate of `--plan` assumes (`dfc run`'s
 /// default duration).
@@ -128,14 +131,12 @@ pub(crate) fn run(args: &CheckArgs) -> ExitCode {
             }
             continue;
         }
-        let ports = world_ports
-            .as_ref()
-            .map(|(name, s, m, a)| compile::WorldPorts {
-                name,
-                sensors: s,
-                motors: m,
-                arrays: a,
-            });
+        let ports = world_ports.as_ref().map(|p| compile::WorldPorts {
+            name: &p.name,
+            sensors: &p.sensors,
+            motors: &p.motors,
+            arrays: &p.arrays,
+        });
         let (compiled, diags) = compile::check_file(file, ports);
         if compile::is_io_failure(&diags) {
             code = 2;

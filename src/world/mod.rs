@@ -232,13 +232,24 @@ pub trait World {
     }
 }
 
-/// The ports of a known world, by name, for `dfc check --world NAME`:
-/// `(name, sensors, motors, array sensors)`. Opens the world through [`registry`], so every world
-/// it knows can be checked against.
-#[allow(clippy::type_complexity)]
-pub fn ports_of(
-    name: &str,
-) -> Result<(String, Vec<PortDecl>, Vec<PortDecl>, Vec<ArrayPortDecl>), WorldError> {
+/// A world's name and the ports it offers, as `dfc check --world NAME` checks an
+/// architecture against them.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Ports {
+    /// World name.
+    pub name: String,
+    /// Sensors it provides.
+    pub sensors: Vec<PortDecl>,
+    /// Motors it accepts.
+    pub motors: Vec<PortDecl>,
+    /// Array sensors it provides.
+    pub arrays: Vec<ArrayPortDecl>,
+}
+
+/// The ports of a known world, by name, for `dfc check --world NAME`. Opens the
+/// world through [`registry`], so every world it knows can be checked against;
+/// the arm's (`cora`) without opening its bus.
+pub fn ports_of(name: &str) -> Result<Ports, WorldError> {
     if name == "null" {
         // The null world provides whatever the architecture declares.
         return Err(WorldError::usage(
@@ -249,18 +260,23 @@ pub fn ports_of(
         // The arm's ports, without opening its bus (start-up homes the arm).
         let robot = crate::robot::description::Robot::open("cora")
             .map_err(|d| WorldError::config(format!("robot file:\n{d}")))?;
-        let (s, m) = cora::ports(&robot);
-        return Ok((name.to_string(), s, m));
+        let (sensors, motors) = cora::ports(&robot);
+        return Ok(Ports {
+            name: name.to_string(),
+            sensors,
+            motors,
+            arrays: Vec::new(),
+        });
     }
     let w = registry::open(
         name,
         &registry::WorldArgs::default(),
         &crate::plan::Plan::default(),
     )?;
-    Ok((
-        name.to_string(),
-        w.sensors().to_vec(),
-        w.motors().to_vec(),
-        w.arrays().to_vec(),
-    ))
+    Ok(Ports {
+        name: name.to_string(),
+        sensors: w.sensors().to_vec(),
+        motors: w.motors().to_vec(),
+        arrays: w.arrays().to_vec(),
+    })
 }

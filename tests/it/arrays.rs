@@ -184,7 +184,12 @@ fn a_world_without_the_port_or_with_another_grid_is_refused_before_the_run() {
         "{e}"
     );
     // The shipped worlds deliver no patterns: `dfc check --world catching` says so.
-    let (_, s, m, a) = dfc::world::ports_of("catching").expect("ports");
+    let dfc::world::Ports {
+        sensors: s,
+        motors: m,
+        arrays: a,
+        ..
+    } = dfc::world::ports_of("catching").expect("ports");
     let ports = dfc::compile::WorldPorts {
         name: "catching",
         sensors: &s,
