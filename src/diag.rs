@@ -83,7 +83,7 @@ codes! {
     BadInput = "bad-input", "An input with no kind or two, a Gaussian on a node or with an unusable width, a non-positive 'within'.";
     OutOfRange = "out-of-range", "A constant Gaussian centre outside its dimension's range.";
     BadTiming = "bad-timing", "A timing parameter out of range (negative rates, substeps not a whole number from 1 to 1000).";
-    BadPort = "bad-port", "A sensor's hold is not a whole number of steps in range, or an array sensor's grid is not the world's.";
+    BadPort = "bad-port", "A sensor's hold is not a whole number of steps in range, an array sensor's grid is not the world's, or an array sensor given a scalar sensor's hold or init.";
     EulerUnstable = "euler-unstable", "dt is at least twice an element's time scale: explicit Euler diverges.";
     EulerStability = "euler-stability", "dt exceeds an element's time scale: explicit Euler overshoots.";
     SignMismatch = "sign-mismatch", "A coupling declared excitatory or inhibitory with a weight of the other sign, or a negative c_inh.";

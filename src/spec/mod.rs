@@ -626,11 +626,11 @@ pub struct SensorSpec {
     /// Unit (default `"1"`).
     #[schemars(with = "Option<String>")]
     pub unit: Option<Spanned<String>>,
-    /// Steps to hold the last value when readings stop (default: `[defaults]
-    /// sensor_hold`, else 5).
+    /// (scalar sensors) Steps to hold the last value when readings stop
+    /// (default: `[defaults] sensor_hold`, else 5).
     #[schemars(with = "Option<Num>")]
     pub hold: Option<Spanned<Num>>,
-    /// Value before the first reading (default 0).
+    /// (scalar sensors) Value before the first reading (default 0).
     #[schemars(with = "Option<Num>")]
     pub init: Option<Spanned<Num>>,
     /// What it measures.

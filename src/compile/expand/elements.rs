@@ -724,6 +724,28 @@ impl Expander {
         let Some((over, grid, grid_at)) = self.sensor_axes(cx, s, &at) else {
             return;
         };
+        // The world hands over a whole pattern every step (`World::sense_array`):
+        // there is no last reading to hold and no scalar start value, so written,
+        // the keys would be ignored.
+        if !over.is_empty() {
+            for (key, span) in [
+                ("hold", s.spec.hold.as_ref().map(|v| v.span())),
+                ("init", s.spec.init.as_ref().map(|v| v.span())),
+            ] {
+                let Some(span) = span else { continue };
+                self.diags.push(
+                    cx.origin(span)
+                        .error(
+                            Code::BadPort,
+                            format!("array sensor '{}' takes no '{key}'", s.name),
+                            "a scalar sensor's key",
+                        )
+                        .hint(
+                            "the world gives the whole pattern every step, from the first; remove the key",
+                        ),
+                );
+            }
+        }
         self.ir.sensors.push(SensorIr {
             over,
             grid,
