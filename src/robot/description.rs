@@ -74,6 +74,21 @@ pub struct JointSection {
     /// Acceleration limit, rad/s².
     #[schemars(with = "f64")]
     pub acceleration: Spanned<f64>,
+    /// Largest following error (set-point minus position) before the module trips
+    /// TOW_ERROR and halts: its MaxDeltaPos, rad. Default 0.1.
+    #[serde(default)]
+    #[schemars(with = "Option<f64>")]
+    pub following_error: Option<Spanned<f64>>,
+    /// Time constant of the module's servo following its motion profile (a
+    /// first-order lag), s. Default 0.004.
+    #[serde(default)]
+    #[schemars(with = "Option<f64>")]
+    pub servo_lag: Option<Spanned<f64>>,
+    /// Encoder resolution: the step of the positions the module reports, rad.
+    /// Default 1e-4.
+    #[serde(default)]
+    #[schemars(with = "Option<f64>")]
+    pub encoder: Option<Spanned<f64>>,
     /// Notes.
     #[serde(default)]
     pub doc: Option<String>,
@@ -244,7 +259,20 @@ pub struct Joint {
     pub velocity: f64,
     /// Acceleration limit, rad/s².
     pub acceleration: f64,
+    /// Following-error limit (MaxDeltaPos), rad.
+    pub following_error: f64,
+    /// Servo lag time constant, s.
+    pub servo_lag: f64,
+    /// Encoder resolution, rad.
+    pub encoder: f64,
 }
+
+/// Default following-error limit, rad (choice).
+pub const DEFAULT_FOLLOWING_ERROR: f64 = 0.1;
+/// Default servo lag, s (choice).
+pub const DEFAULT_SERVO_LAG: f64 = 0.004;
+/// Default encoder resolution, rad (choice).
+pub const DEFAULT_ENCODER: f64 = 1e-4;
 
 /// Link settings with defaults filled in.
 #[derive(Debug, Clone, PartialEq)]
@@ -644,6 +672,93 @@ impl Checker<'_> {
         false
     }
 
+    /// A limit the link writes or reads as a PowerCube f32 parameter: it must
+    /// survive the f32 encoding (finite and not rounded to zero).
+    fn f32_encodable(&mut self, v: &Spanned<f64>, what: &str, param: &str) -> bool {
+        let x = *v.get_ref();
+        let f = x as f32;
+        if f.is_finite() && f > 0.0 {
+            return true;
+        }
+        self.err(
+            Code::RobotValue,
+            v.span(),
+            format!(
+                "{what} {} does not fit the PowerCube's f32 {param} (it encodes {f})",
+                show(x)
+            ),
+            "beyond what the protocol can carry",
+            &format!(
+                "{param} is an IEEE-754 f32 on the wire: keep it between about 1e-38 and 3.4e38"
+            ),
+        );
+        false
+    }
+
+    /// The module keys: following error, servo lag, encoder resolution (defaults
+    /// filled in), checked on their own and against each other.
+    fn dynamics(&mut self, j: &JointSection, (lo, hi): (f64, f64)) -> Option<(f64, f64, f64)> {
+        let name = j.name.get_ref().clone();
+        let key = |s: &mut Self, v: &Option<Spanned<f64>>, what: &str, unit: &str, d: f64| match v {
+            None => Some(d),
+            Some(v) => s.positive(v, what, unit).then(|| *v.get_ref()),
+        };
+        let fe = key(
+            self,
+            &j.following_error,
+            "following_error",
+            "rad",
+            DEFAULT_FOLLOWING_ERROR,
+        );
+        let lag = key(self, &j.servo_lag, "servo_lag", "s", DEFAULT_SERVO_LAG);
+        let enc = key(self, &j.encoder, "encoder", "rad", DEFAULT_ENCODER);
+        let (fe, lag, enc) = (fe?, lag?, enc?);
+        let span = |v: &Option<Spanned<f64>>| v.as_ref().map(Spanned::span);
+        let vel = *j.velocity.get_ref();
+        // At its own top speed a first-order servo lags by velocity × lag.
+        if vel.is_finite() && vel * lag >= fe {
+            let at = span(&j.following_error)
+                .or(span(&j.servo_lag))
+                .unwrap_or(j.velocity.span());
+            self.err(
+                Code::RobotLimits,
+                at,
+                format!(
+                    "joint '{name}' would trip its following error at its own velocity limit: {vel} rad/s × servo lag {lag} s = {:.4} rad ≥ following_error {fe} rad",
+                    vel * lag
+                ),
+                "here",
+                "the following-error limit must exceed velocity × servo_lag (the lag at full speed)",
+            );
+            return None;
+        }
+        if enc >= fe {
+            self.err(
+                Code::RobotLimits,
+                span(&j.encoder).unwrap_or(j.velocity.span()),
+                format!("joint '{name}': encoder resolution {enc} rad is not below the following error {fe} rad"),
+                "here",
+                "the encoder must resolve the following error it is to detect",
+            );
+            return None;
+        }
+        // PosCount is an i32 count of encoder steps.
+        let ticks = lo.abs().max(hi.abs()) / enc;
+        if lo.is_finite() && hi.is_finite() && ticks > f64::from(i32::MAX) {
+            self.err(
+                Code::RobotLimits,
+                span(&j.encoder).unwrap_or(j.max.span()),
+                format!(
+                    "joint '{name}': {ticks:.3e} encoder steps to its limit do not fit the PowerCube's i32 PosCount"
+                ),
+                "here",
+                "a coarser encoder resolution, or narrower position limits",
+            );
+            return None;
+        }
+        Some((fe, lag, enc))
+    }
+
     fn finite3(&mut self, v: &Spanned<[f64; 3]>, what: &str) -> bool {
         if v.get_ref().iter().all(|x| x.is_finite()) {
             return true;
@@ -760,9 +875,14 @@ impl Checker<'_> {
                     "position limits are in radians, not degrees",
                 );
             }
-            let v = self.positive(&j.velocity, "velocity", "rad/s");
-            let a = self.positive(&j.acceleration, "acceleration", "rad/s²");
-            if let (Some(module), true, true) = (module, v, a) {
+            let v = self.positive(&j.velocity, "velocity", "rad/s")
+                && self.f32_encodable(&j.velocity, "velocity", "MaxVel");
+            let a = self.positive(&j.acceleration, "acceleration", "rad/s²")
+                && self.f32_encodable(&j.acceleration, "acceleration", "MaxAcc");
+            let dynamics = self.dynamics(j, (lo, hi));
+            if let (Some(module), true, true, Some((following_error, servo_lag, encoder))) =
+                (module, v, a, dynamics)
+            {
                 joints.push(Joint {
                     name: j.name.get_ref().clone(),
                     module,
@@ -770,6 +890,9 @@ impl Checker<'_> {
                     max: hi,
                     velocity: *j.velocity.get_ref(),
                     acceleration: *j.acceleration.get_ref(),
+                    following_error,
+                    servo_lag,
+                    encoder,
                 });
             }
         }

@@ -167,7 +167,7 @@ pub fn parse_faults(s: &str) -> Result<Vec<Fault>, String> {
 /// sub-step `h`, stops exactly there: the speeds `v, v − ah, …` down to a last one
 /// in `(0, ah]` cover `d`. The sub-step form of `√(2 a d)` (the continuous one
 /// overshoots by up to one sub-step's braking).
-fn brake_speed(d: f64, ah: f64, h: f64) -> f64 {
+pub(crate) fn brake_speed(d: f64, ah: f64, h: f64) -> f64 {
     if !(d > 0.0 && ah > 0.0) {
         return 0.0;
     }
@@ -203,6 +203,8 @@ pub struct ModuleParams {
     pub homing_time: f64,
     /// Servo lag time constant, s.
     pub servo_tau: f64,
+    /// Encoder resolution: the step of every reported position, rad.
+    pub encoder: f64,
     /// Position at power-on, rad.
     pub start_pos: f64,
 }
@@ -217,6 +219,7 @@ impl Default for ModuleParams {
             max_delta_pos: 0.1,
             homing_time: 1.0,
             servo_tau: 0.004,
+            encoder: 1e-4,
             start_pos: 0.0,
         }
     }
@@ -310,6 +313,24 @@ impl SimModule {
     /// The joint's actual position, rad.
     pub fn position(&self) -> f64 {
         self.pos
+    }
+    /// The encoder count of the joint's position (PosCount), saturating at the
+    /// i32 range.
+    pub fn ticks(&self) -> i32 {
+        let r = self.params.encoder;
+        if !(r > 0.0 && r.is_finite()) {
+            return (self.pos * 1e4).round() as i32;
+        }
+        (self.pos / r).round() as i32
+    }
+    /// The position the module reports (ActPos, the acknowledges): the joint's
+    /// position to its encoder's resolution.
+    pub fn reported(&self) -> f64 {
+        let r = self.params.encoder;
+        if !(r > 0.0 && r.is_finite()) {
+            return self.pos;
+        }
+        (self.pos / r).round() * r
     }
     /// Motion commands received.
     pub fn motions(&self) -> u64 {
@@ -480,13 +501,13 @@ impl SimModule {
             Param::DefVersion => Value::U16(0x3518),
             Param::DefAddress => Value::U8(self.id.get()),
             Param::DefCanBaud => Value::U8(wire::baud::B1M),
-            Param::PosCount => Value::I32((self.pos * 1e4) as i32),
+            Param::PosCount => Value::I32(self.ticks()),
             Param::Dio => Value::U32(self.dio),
             Param::CubeState => Value::U32(self.state),
             Param::Config => Value::U32(self.config),
-            Param::IncRatio => Value::F32(1e4),
-            Param::ActPos => f(self.pos),
-            Param::DeltaPos => f(self.setpoint - self.pos),
+            Param::IncRatio => f(1.0 / self.params.encoder),
+            Param::ActPos => f(self.reported()),
+            Param::DeltaPos => f(self.setpoint - self.reported()),
             Param::MaxDeltaPos => Value::F32(self.params.max_delta_pos),
             Param::ActVel => f(self.vel),
             Param::IPolVel => f(self.vel),
@@ -501,7 +522,7 @@ impl SimModule {
             Param::Setup => Value::U32(0),
             Param::HomeOffset => Value::F32(self.home_offset),
             Param::PosStateDio => Value::PosStateDio {
-                pos: self.pos as f32,
+                pos: self.reported() as f32,
                 state: self.state().short(),
                 dio: Dio((self.dio & 0xFF) as u8),
             },
@@ -606,7 +627,7 @@ impl SimModule {
                 if ack {
                     Reply::MotionState {
                         kind,
-                        pos: self.pos as f32,
+                        pos: self.reported() as f32,
                         state: self.state().short(),
                         dio: Dio((self.dio & 0xFF) as u8),
                     }
@@ -663,6 +684,9 @@ impl SimModules {
                     max_pos: j.max as f32,
                     max_vel: j.velocity as f32,
                     max_acc: j.acceleration as f32,
+                    max_delta_pos: j.following_error as f32,
+                    servo_tau: j.servo_lag,
+                    encoder: j.encoder,
                     start_pos: 0.02 * (i as f64 - 3.5),
                     ..ModuleParams::default()
                 },
@@ -1001,6 +1025,73 @@ mod tests {
             Some(Reply::Value(v)) => assert!((v.value().as_f64() - 0.5).abs() < 1e-3),
             other => panic!("{other:?}"),
         }
+    }
+
+    #[test]
+    fn reported_positions_are_quantised_to_the_encoder_resolution() {
+        let enc = 1e-3;
+        let c = VirtualClock::new();
+        let p = ModuleParams {
+            encoder: enc,
+            ..ModuleParams::default()
+        };
+        let m = SimModules::new([(ModuleId::new(3).unwrap(), p)]);
+        let mut t = SimTransport::new(m, Arc::new(c.clone()), 1_000_000);
+        ask(&mut t, Command::Home);
+        c.advance(1.1);
+        let step = Command::Move {
+            motion: Motion::FStep {
+                pos: 0.123_456,
+                ms: 100,
+            },
+            ack: true,
+        };
+        let mut seen = Vec::new();
+        for k in 0..40 {
+            // Mid-ramp and at rest: every reported position is a whole number of
+            // encoder steps, within half a step of the joint.
+            let ack = ask(&mut t, step);
+            c.advance(0.0137);
+            let Some(Reply::MotionState { pos, .. }) = ack else {
+                panic!("{ack:?}")
+            };
+            let actual = match ask(&mut t, Command::Get(Param::ActPos)) {
+                Some(Reply::Value(v)) => v.value().as_f64(),
+                other => panic!("{other:?}"),
+            };
+            let ticks = match ask(&mut t, Command::Get(Param::PosCount)) {
+                Some(Reply::Value(v)) => v.value().as_f64(),
+                other => panic!("{other:?}"),
+            };
+            // (The replies went over the wire, a few microseconds apart: compare the
+            // module's own report with its joint at one instant.)
+            let (joint, reported, count) = {
+                let ms = t.modules();
+                let ms = ms.lock().unwrap();
+                let m = &ms.modules()[0];
+                (m.position(), m.reported(), m.ticks())
+            };
+            for x in [f64::from(pos), actual, reported] {
+                let n = x / enc;
+                assert!(
+                    (n - n.round()).abs() < 1e-3,
+                    "{x} is not a multiple of {enc} (k = {k})"
+                );
+            }
+            assert!(
+                (reported - joint).abs() <= enc / 2.0 + 1e-12,
+                "{reported} vs {joint}"
+            );
+            assert_eq!(f64::from(count), (joint / enc).round());
+            assert!((ticks - actual / enc).abs() <= 1.5, "{ticks} vs {actual}");
+            seen.push(actual);
+        }
+        // It moved (not stuck on one count) and settled on the step nearest the target.
+        assert!(
+            seen.windows(2).filter(|w| w[0] != w[1]).count() > 5,
+            "{seen:?}"
+        );
+        assert!((seen[seen.len() - 1] - 0.123).abs() < 1e-6, "{seen:?}");
     }
 
     #[test]

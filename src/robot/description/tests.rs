@@ -82,6 +82,46 @@ fn mistakes_are_located_with_a_code_and_a_hint() {
             "{ x = [-0.38, 0.38], y = [-0.15, 0.0], phi_deg = [65.0, 115.0] }",
         ),
         (
+            base.replacen("acceleration = 10.0 ", "acceleration = 1e39 ", 1),
+            Code::RobotValue,
+            "1e39",
+        ),
+        (
+            base.replacen("velocity = 5.0 ", "velocity = 1e-50", 1),
+            Code::RobotValue,
+            "1e-50",
+        ),
+        (
+            base.replacen("following_error = 0.1 ", "following_error = 0.0 ", 1),
+            Code::RobotValue,
+            "0.0",
+        ),
+        (
+            base.replacen("following_error = 0.1 ", "following_error = 0.01", 1),
+            Code::RobotLimits,
+            "0.01",
+        ),
+        (
+            base.replacen("servo_lag = 0.004 ", "servo_lag = -0.004", 1),
+            Code::RobotValue,
+            "-0.004",
+        ),
+        (
+            base.replacen("encoder = 1e-4 ", "encoder = 0.2  ", 1),
+            Code::RobotLimits,
+            "0.2",
+        ),
+        (
+            base.replacen("encoder = 1e-4 ", "encoder = 1e-12", 1),
+            Code::RobotLimits,
+            "1e-12",
+        ),
+        (
+            base.replacen("encoder = 1e-4 ", "encodr = 1e-4  ", 1),
+            Code::UnknownKey,
+            "encodr",
+        ),
+        (
             base.replacen("beta_deg = 102.5", "beta_deg = \"wide\"", 1),
             Code::TypeMismatch,
             "\"wide\"",
