@@ -34,6 +34,7 @@ use super::powercube::{
     Broadcast, Command, CubeState, Message, ModuleConfig, ModuleId, Motion, MotionKind, Param,
     ParamValue, Reply, Session, ShortState, Value, encode,
 };
+use super::sim::brake_speed;
 
 /// Why the link stopped; the modules were halted before this was made.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -101,6 +102,8 @@ pub struct Link {
     limits: Vec<(f64, f64, f64, f64)>,
     feedback: Joints,
     commanded: Option<Joints>,
+    /// The velocity the last period's targets implied, rad/s (zero at rest).
+    velocity: Joints,
     ready: bool,
     halted: bool,
     interrupt: Arc<AtomicBool>,
@@ -133,6 +136,7 @@ impl Link {
             p,
             ids,
             feedback: [0.0; JOINTS],
+            velocity: [0.0; JOINTS],
             commanded: None,
             ready: false,
             halted: false,
@@ -221,6 +225,15 @@ impl Link {
             && let Ok(Value::U32(s)) = self.get_quiet(m, Param::CubeState)
         {
             cause = format!("{cause} (CubeState {})", CubeState(s));
+            if s & CubeState::TOW_ERROR != 0 {
+                let limit = match self.get_quiet(m, Param::MaxDeltaPos) {
+                    Ok(v) => format!("{:.4} rad", v.as_f64()),
+                    Err(_) => "its limit".into(),
+                };
+                cause = format!(
+                    "{cause}: following error, the joint fell behind its motion profile by more than MaxDeltaPos {limit} (TOW_ERROR) and the module halted"
+                );
+            }
         }
         self.err(module, cause)
     }
@@ -504,6 +517,7 @@ impl Link {
         }
         self.feedback = positions;
         self.commanded = Some(positions);
+        self.velocity = [0.0; JOINTS];
         self.ready = true;
         Ok(Startup {
             found,
@@ -516,12 +530,12 @@ impl Link {
         })
     }
 
-    /// Check a target against the limits: position, and velocity from the last
-    /// target over `dt`.
+    /// Check a target against the limits: position, velocity from the last
+    /// target over `dt`, and acceleration from the last period's velocity.
     fn check(&self, q: &Joints, dt: f64) -> Result<(), (ModuleId, String)> {
         for i in 0..JOINTS {
             let m = self.ids[i];
-            let (lo, hi, vmax, _) = self.limits[i];
+            let (lo, hi, vmax, amax) = self.limits[i];
             if !q[i].is_finite() {
                 return Err((m, format!("NaN target ({})", q[i])));
             }
@@ -541,6 +555,18 @@ impl Link {
                         m,
                         format!(
                             "target needs {v:.3} rad/s, beyond its velocity limit {vmax:.3} rad/s"
+                        ),
+                    ));
+                }
+                let v = (q[i] - prev[i]) / dt;
+                let a = (v - self.velocity[i]).abs() / dt;
+                if a > amax * 1.000_001 + 1e-9 {
+                    return Err((
+                        m,
+                        format!(
+                            "target needs {a:.3} rad/s² (from {:.3} to {v:.3} rad/s in {} ms), beyond its acceleration limit {amax:.3} rad/s²",
+                            self.velocity[i],
+                            ms(dt)
                         ),
                     ));
                 }
@@ -622,38 +648,82 @@ impl Link {
         }
         self.send(Message::Broadcast(Broadcast::StartMotion))
             .map_err(|e| self.fault_from(e))?;
+        if let Some(prev) = self.commanded {
+            for i in 0..JOINTS {
+                self.velocity[i] = (q[i] - prev[i]) / self.dt;
+            }
+        }
         self.commanded = Some(*q);
         self.stats.cycles += 1;
         Ok(self.feedback)
     }
 
+    /// The targets streamed last, rad.
+    pub fn commanded(&self) -> Option<Joints> {
+        self.commanded
+    }
+
+    /// The velocity the last targets implied, rad/s.
+    pub fn velocity(&self) -> Joints {
+        self.velocity
+    }
+
+    /// The next period's targets on the way to `want` that stay within `margin`
+    /// of every joint's velocity and acceleration limits: per joint the ramp a
+    /// module runs (speed up by at most `margin × a dt` from the last period's
+    /// velocity, no faster than `margin × v`, and slow enough to stop at `want`),
+    /// so [`Link::cycle`] takes them. Worlds shape their commands with it.
+    pub fn shape(&self, want: &Joints, margin: f64) -> Joints {
+        self.shape_with(want, margin, margin)
+    }
+
+    fn shape_with(&self, want: &Joints, vfrac: f64, afrac: f64) -> Joints {
+        let from = self.commanded.unwrap_or(self.feedback);
+        let dt = self.dt;
+        let mut q = from;
+        for i in 0..JOINTS {
+            let (lo, hi, vmax, amax) = self.limits[i];
+            let (vm, ah) = (vfrac * vmax, afrac * amax * dt);
+            let v0 = self.velocity[i];
+            let d = want[i] - from[i];
+            if !d.is_finite() {
+                q[i] = want[i];
+                continue;
+            }
+            let speed = (d.abs() / dt).min(vm).min(brake_speed(d.abs(), ah, dt));
+            let v = v0 + (d.signum() * speed - v0).clamp(-ah, ah);
+            // Arriving this period: exactly there (no rounding left over).
+            let to = if (d - v * dt).abs() <= 1e-12 {
+                want[i]
+            } else {
+                from[i] + v * dt
+            };
+            q[i] = to.clamp(lo, hi);
+        }
+        q
+    }
+
     /// Stream from the current position to `target` at `approach_speed` of the
-    /// velocity limits, one period at a time (sleeping on the clock), until every
-    /// joint is within `approach_tolerance`.
+    /// velocity limits (on a ramp under the acceleration limits), one period at a
+    /// time (sleeping on the clock), until every joint is within
+    /// `approach_tolerance`.
     pub fn approach(&mut self, target: &Joints) -> Result<(), LinkError> {
         let dt = self.dt;
         let start = self.commanded.unwrap_or(self.feedback);
         let mut far = 0.0f64;
         for i in 0..JOINTS {
-            far =
-                far.max((target[i] - start[i]).abs() / (self.limits[i].2 * self.p.approach_speed));
+            let v = self.limits[i].2 * self.p.approach_speed;
+            far = far.max((target[i] - start[i]).abs() / v + v / self.limits[i].3);
         }
-        let periods = (far / dt).ceil().max(1.0) as u64;
         let give_up = self.clock.now() + far * 2.0 + 2.0;
-        let mut k = 0;
         loop {
-            k += 1;
-            let s = (k as f64 / periods as f64).min(1.0);
-            let mut q = [0.0; JOINTS];
-            for i in 0..JOINTS {
-                q[i] = start[i] + (target[i] - start[i]) * s;
-            }
+            let q = self.shape_with(target, self.p.approach_speed, 0.98);
             let next = self.clock.now() + dt;
             let fb = self.cycle(&q)?;
             let off = (0..JOINTS)
                 .map(|i| (fb[i] - target[i]).abs())
                 .fold(0.0, f64::max);
-            if s >= 1.0 && off <= self.p.approach_tolerance {
+            if q == *target && off <= self.p.approach_tolerance {
                 return Ok(());
             }
             if self.clock.now() > give_up {

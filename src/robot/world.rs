@@ -438,7 +438,11 @@ impl World for RobotWorld {
             }
             self.last_advance = Some(now);
         }
-        let fb = match self.link.cycle(&self.target) {
+        // The stream on a ramp toward the targets: under 98 % of every joint's
+        // velocity and acceleration limits from the last period's velocity (the
+        // link refuses more).
+        let q = self.link.shape(&self.target, 0.98);
+        let fb = match self.link.cycle(&q) {
             Ok(fb) => fb,
             Err(e) => return Err(self.stop(e)),
         };
@@ -490,7 +494,7 @@ impl World for RobotWorld {
     fn truth(&self, out: &mut [f64]) {
         let n = out.len() - self.target.len();
         self.plane.truth(&mut out[..n]);
-        out[n..].copy_from_slice(&self.target);
+        out[n..].copy_from_slice(&self.link.commanded().unwrap_or(self.target));
     }
 }
 

@@ -417,6 +417,121 @@ fn a_jump_beyond_the_velocity_limit_halts_naming_the_module() {
 }
 
 #[test]
+fn a_jump_beyond_the_acceleration_limit_is_refused_and_a_shaped_stream_is_not() {
+    let r = robot();
+    let (bus, _, log, _) = sim_bus(&r);
+    let mut link = Link::new(bus.transport, bus.clock, r.clone(), DT);
+    let s = link.startup().expect("startup");
+    let mut q = s.positions;
+    q[2] += 0.08; // 4 rad/s from rest in one 20 ms period: 200 rad/s², velocity within
+    let e = link.cycle(&q).unwrap_err();
+    assert_eq!(e.module, Some(5));
+    let m = e.to_string();
+    assert!(
+        m.contains("module 5 (joint 2, shoulder-pitch)")
+            && m.contains("needs 200.000 rad/s²")
+            && m.contains("beyond its acceleration limit 10.000 rad/s²"),
+        "{m}"
+    );
+    assert!(halted_after(&log, 0));
+
+    // The same move on the link's ramp: every period taken, the velocity and
+    // acceleration by finite differences within the limits, and it arrives.
+    let (bus, _, _, _) = sim_bus(&r);
+    let mut link = Link::new(bus.transport, bus.clock, r, DT);
+    let s = link.startup().expect("startup");
+    let mut want = s.positions;
+    want[2] += 1.0;
+    want[4] -= 0.5;
+    let mut sent = vec![s.positions];
+    for _ in 0..150 {
+        let q = link.shape(&want, 0.98);
+        link.cycle(&q).expect("a shaped stream is taken");
+        sent.push(q);
+    }
+    let (mut vmax, mut amax) = (0.0f64, 0.0f64);
+    for w in sent.windows(3) {
+        for ((a, b), c) in w[0].iter().zip(w[1]).zip(w[2]) {
+            let (v0, v1) = ((b - a) / DT, (c - b) / DT);
+            vmax = vmax.max(v1.abs());
+            amax = amax.max((v1 - v0).abs() / DT);
+        }
+    }
+    assert!(
+        vmax <= 0.98 * 5.0 + 1e-9 && amax <= 0.98 * 10.0 + 1e-6,
+        "{vmax} {amax}"
+    );
+    assert!(amax > 9.0, "it ramps at the limit: {amax}");
+    assert_eq!(sent.last().unwrap(), &want, "arrived");
+}
+
+#[test]
+fn a_servo_that_cannot_follow_trips_its_following_error_naming_the_module() {
+    let mut r = robot();
+    // A slow servo: at 4.9 rad/s a 50 ms lag trails by 0.245 rad, beyond 0.05 rad.
+    r.joints[2].servo_lag = 0.05;
+    r.joints[2].following_error = 0.05;
+    let (bus, modules, log, _) = sim_bus(&r);
+    let mut link = Link::new(bus.transport, bus.clock, r, DT);
+    let s = link.startup().expect("startup");
+    let mut want = s.positions;
+    want[2] += 2.0;
+    let e = (0..200)
+        .find_map(|_| {
+            let q = link.shape(&want, 0.98);
+            link.cycle(&q).err()
+        })
+        .expect("a following-error trip");
+    let m = e.to_string();
+    assert_eq!(e.module, Some(5), "{m}");
+    assert!(
+        m.contains("TOW_ERROR") && m.contains("following error") && m.contains("0.0500 rad"),
+        "{m}"
+    );
+    assert!(halted_after(&log, 0));
+    let ms = modules.lock().unwrap();
+    let m5 = ms.modules().iter().find(|m| m.id().get() == 5).unwrap();
+    assert!(m5.state().has(dfc::robot::powercube::CubeState::TOW_ERROR));
+    assert!(m5.state().has(dfc::robot::powercube::CubeState::ERROR));
+    // The others kept their profiles: nothing tripped but module 5.
+    for m in ms.modules().iter().filter(|m| m.id().get() != 5) {
+        assert!(!m.state().has(dfc::robot::powercube::CubeState::TOW_ERROR));
+    }
+}
+
+#[test]
+fn forward_kinematics_of_encoder_quantised_joints_stays_within_its_bound() {
+    let r = robot();
+    let enc = r.joints[0].encoder;
+    assert!(r.joints.iter().all(|j| j.encoder == enc));
+    // Each joint's half step turns the rest of the chain about its axis; no point
+    // of the chain is farther from any axis than the chain is long (1.2022 m from
+    // the trunk axis to the grip point, robots/cora.toml), so the grip point moves
+    // at most 8 × 1.2022 m × enc / 2 = 0.48 mm at 1e-4 rad.
+    let bound = 8.0 * 1.2022 * enc / 2.0;
+    assert!(bound < 0.5e-3, "{bound}");
+    let mut seed = 1u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut worst = 0.0f64;
+    for _ in 0..2000 {
+        let mut q = [0.0; 8];
+        for (i, x) in q.iter_mut().enumerate() {
+            *x = r.joints[i].min + rnd() * (r.joints[i].max - r.joints[i].min);
+        }
+        let quantised = q.map(|x| (x / enc).round() * enc);
+        let d = (r.kinematics.fk(&q).grip - r.kinematics.fk(&quantised).grip).norm();
+        assert!(d <= bound, "{d} > {bound} at {q:?}");
+        worst = worst.max(d);
+    }
+    assert!(worst > 0.0 && worst < bound);
+}
+
+#[test]
 fn an_interrupt_halts_at_the_next_period() {
     let (mut w, log) = started();
     w.act(&[0.0, -0.08, 1.6]);
@@ -569,7 +684,7 @@ fn dfc_check_reads_robot_files_with_located_diagnostics() {
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("error[dfc::robot-duplicate-module]"), "{err}");
-    assert!(err.contains("bad.toml:72:10"), "{err}");
+    assert!(err.contains("bad.toml:87:10"), "{err}");
     assert!(err.contains("= hint:"), "{err}");
     let json = dfc()
         .args(["check", "--format", "json"])
@@ -577,7 +692,7 @@ fn dfc_check_reads_robot_files_with_located_diagnostics() {
         .output()
         .unwrap();
     let v: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
-    assert_eq!(v["diagnostics"][0]["line"], 72);
+    assert_eq!(v["diagnostics"][0]["line"], 87);
 }
 
 #[test]

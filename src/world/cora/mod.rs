@@ -771,7 +771,11 @@ impl World for CoraWorld {
             }
             self.last_advance = Some(now);
         }
-        let fb = match self.link.cycle(&self.target) {
+        // The stream on a ramp toward the targets: under 98 % of every joint's
+        // velocity and acceleration limits from the last period's velocity (the
+        // link refuses more).
+        let q = self.link.shape(&self.target, 0.98);
+        let fb = match self.link.cycle(&q) {
             Ok(fb) => fb,
             Err(e) => return Err(self.halt_with(e)),
         };
@@ -807,7 +811,10 @@ impl World for CoraWorld {
     }
 
     fn truth(&self, out: &mut [f64]) {
-        for (o, q) in out.iter_mut().zip(self.target) {
+        for (o, q) in out
+            .iter_mut()
+            .zip(self.link.commanded().unwrap_or(self.target))
+        {
             *o = q;
         }
     }
