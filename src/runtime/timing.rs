@@ -223,7 +223,10 @@ pub fn step(p: &TimingParams, s: &mut TimingState, inp: &TimingInputs, dt: f64, 
     // d), so φ comes back to its aim as b_tim runs out; within `arrive` of the aim
     // it holds. Once b_tim has run out (no prediction) the swing turns forward again.
     let r_sign = if r > 0.0 { 1.0 } else { -1.0 };
-    let passed = inp.rule_target != inp.target
+    // (`rule = "passing"` keeps its own answer: past its aim it keeps the last
+    // frequency, the sinusoid it was built to keep.)
+    let passed = p.rule == TimeRule::Frequency
+        && inp.rule_target != inp.target
         && rule_on
         && (inp.rule_target - s.x) * r_sign <= 0.0
         && inp.time_to_impact.is_finite()
