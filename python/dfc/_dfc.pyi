@@ -20,7 +20,8 @@ class SetupError(DfcError): ...
 
 class RunError(DfcError):
     kind: str
-    """`non-finite`, `stale-sensor` or `world`."""
+    """`non-finite`, `stale-sensor`, `bad-pattern` (an array sensor's pattern of
+    the wrong length or not finite) or `world`."""
     element: Optional[str]
     step: int
     t: float

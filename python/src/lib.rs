@@ -393,6 +393,9 @@ fn finished(
         RsRunError::Step(StepError::StaleSensor { name, .. }) => {
             ("stale-sensor", Some(name.clone()))
         }
+        RsRunError::Step(
+            StepError::PatternLength { name, .. } | StepError::PatternNonFinite { name, .. },
+        ) => ("bad-pattern", Some(name.clone())),
         RsRunError::World { .. } => ("world", None),
         RsRunError::Interrupted { .. } => {
             return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err(
@@ -1023,6 +1026,8 @@ impl Simulation {
                     let (kind, element) = match &e {
                         StepError::NonFinite { name, .. } => ("non-finite", name.clone()),
                         StepError::StaleSensor { name, .. } => ("stale-sensor", name.clone()),
+                        StepError::PatternLength { name, .. }
+                        | StepError::PatternNonFinite { name, .. } => ("bad-pattern", name.clone()),
                     };
                     let err = RunError::new_err(format!("{e} (step {k})"));
                     let v = err.value(py);
