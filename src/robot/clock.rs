@@ -10,6 +10,30 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
+/// The real-time pace of a stream of control periods: the moment of the last one,
+/// and the check that the next came within its period (plus a slack).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Pace {
+    last: Option<Instant>,
+}
+
+impl Pace {
+    /// Mark a control period now; `Err` with the missed-deadline text when it came
+    /// more than `dt · (1 + slack)` after the last one.
+    pub fn period(&mut self, dt: f64, slack: f64) -> Result<(), String> {
+        let now = Instant::now();
+        let last = self.last.replace(now);
+        match last.map(|l| (now - l).as_secs_f64()) {
+            Some(gap) if gap > dt * (1.0 + slack) => Err(format!(
+                "missed deadline: {:.1} ms between control periods (dt = {:.1} ms)",
+                gap * 1e3,
+                dt * 1e3
+            )),
+            _ => Ok(()),
+        }
+    }
+}
+
 /// A source of time that can also be waited on.
 pub trait Clock: Send + Sync {
     /// Seconds since the clock's start.

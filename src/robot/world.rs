@@ -18,10 +18,9 @@
 //! too.
 
 use std::sync::Arc;
-use std::time::Instant;
 
 use super::can::{BusLog, CanSpec, Transport};
-use super::clock::{SharedClock, VirtualClock, WallClock};
+use super::clock::{Pace, SharedClock, VirtualClock, WallClock};
 use super::description::Robot;
 use super::kinematics::{IkError, JOINTS, Joints, TaskPose, wrap};
 use super::link::{Link, LinkError, Startup};
@@ -115,7 +114,7 @@ pub struct RobotWorld {
     fb_prev: Joints,
     pending: Option<(Option<ModuleId>, String)>,
     failed: Option<String>,
-    last_advance: Option<Instant>,
+    pace: Pace,
     sensors: Vec<PortDecl>,
     motors: Vec<PortDecl>,
     events: Vec<WorldEvent>,
@@ -273,7 +272,7 @@ impl RobotWorld {
             fb_prev: fb,
             pending: None,
             failed: None,
-            last_advance: None,
+            pace: Pace::default(),
             sensors,
             motors,
             events,
@@ -420,23 +419,11 @@ impl World for RobotWorld {
             let e = self.link.fault(m, cause);
             return Err(self.stop(e));
         }
-        if self.realtime {
-            let now = Instant::now();
-            if let Some(last) = self.last_advance {
-                let gap = (now - last).as_secs_f64();
-                if gap > dt * (1.0 + self.robot.link.deadline_slack) {
-                    let e = self.link.fault(
-                        None,
-                        format!(
-                            "missed deadline: {:.1} ms between control periods (dt = {:.1} ms)",
-                            gap * 1e3,
-                            dt * 1e3
-                        ),
-                    );
-                    return Err(self.stop(e).deadline());
-                }
-            }
-            self.last_advance = Some(now);
+        if self.realtime
+            && let Err(cause) = self.pace.period(dt, self.robot.link.deadline_slack)
+        {
+            let e = self.link.fault(None, cause);
+            return Err(self.stop(e).deadline());
         }
         // The stream on a ramp toward the targets: under 98 % of every joint's
         // velocity and acceleration limits from the last period's velocity (the

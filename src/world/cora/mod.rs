@@ -41,8 +41,6 @@
 //! hand_deg = [0.0, 30.0, 0.0]     # φ, ϑ (positive down), roll, degrees
 //! ```
 
-use std::time::Instant;
-
 use nalgebra::Vector3;
 use serde::Deserialize;
 
@@ -50,7 +48,7 @@ use super::event::RobotEvent;
 use super::{PortDecl, World, WorldError, WorldEvent};
 use crate::plan::Plan;
 use crate::robot::can::{BusLog, CanSpec};
-use crate::robot::clock::VirtualClock;
+use crate::robot::clock::{Pace, VirtualClock};
 use crate::robot::description::Robot;
 use crate::robot::kinematics::{IkError, JOINTS, Joints, hand_angles, hand_frame, wrap};
 use crate::robot::link::{Link, LinkError, Startup};
@@ -407,7 +405,7 @@ pub struct CoraWorld {
     seen: GripPose,
     pending: Option<(Option<ModuleId>, String)>,
     failed: Option<String>,
-    last_advance: Option<Instant>,
+    pace: Pace,
     sensors: Vec<PortDecl>,
     motors: Vec<PortDecl>,
     events: Vec<WorldEvent>,
@@ -484,7 +482,7 @@ impl CoraWorld {
             seen: GripPose::DEFAULT_START,
             pending: None,
             failed: None,
-            last_advance: None,
+            pace: Pace::default(),
             sensors,
             motors,
             events,
@@ -753,23 +751,11 @@ impl World for CoraWorld {
                 self.dt
             )));
         }
-        if self.realtime {
-            let now = Instant::now();
-            if let Some(last) = self.last_advance {
-                let gap = (now - last).as_secs_f64();
-                if gap > dt * (1.0 + self.robot.link.deadline_slack) {
-                    let e = self.link.fault(
-                        None,
-                        format!(
-                            "missed deadline: {:.1} ms between control periods (dt = {:.1} ms)",
-                            gap * 1e3,
-                            dt * 1e3
-                        ),
-                    );
-                    return Err(self.halt_with(e).deadline());
-                }
-            }
-            self.last_advance = Some(now);
+        if self.realtime
+            && let Err(cause) = self.pace.period(dt, self.robot.link.deadline_slack)
+        {
+            let e = self.link.fault(None, cause);
+            return Err(self.halt_with(e).deadline());
         }
         // The stream on a ramp toward the targets: under 98 % of every joint's
         // velocity and acceleration limits from the last period's velocity (the
